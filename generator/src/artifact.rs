@@ -1,0 +1,285 @@
+//! The controller artifact: versioned JSON that carries the problem as solved, every region with
+//! its affine law and value function, and the solver's statistics and tolerances. The tree
+//! builder, the emitters and `include_controller!` read only this.
+//!
+//! Plain `Vec`s (no nalgebra) so that the proc macro can depend on this module alone.
+
+use serde::{Deserialize, Serialize};
+
+/// Bumped whenever a field changes meaning or is removed; readers refuse other versions.
+pub const SCHEMA_VERSION: u32 = 1;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Artifact {
+    pub schema_version: u32,
+    /// `tessera` version that wrote the file.
+    pub tool_version: String,
+    /// Hash of the canonical JSON of `problem` (see [`crate::hash::fnv1a64`]).
+    pub problem_hash: String,
+    pub name: String,
+    pub kind: ArtifactKind,
+    /// The problem specification as solved (defaults filled in).
+    pub problem: serde_json::Value,
+    pub dimensions: Dimensions,
+    /// The partitioned parameter box.
+    pub domain: BoxDomain,
+    /// Critical regions in canonical order.
+    pub regions: Vec<Region>,
+    /// True when regions may overlap and the evaluator must pick the lowest value (PWA).
+    #[serde(default)]
+    pub overlapping: bool,
+    pub solver: SolverReport,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArtifactKind {
+    /// θ = x(0) (plus measured parameters); the law is the first input u(0).
+    Cftoc,
+    /// A raw mpQP; the law is the whole optimiser z.
+    Mpqp,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dimensions {
+    /// Length of the parameter vector θ.
+    pub ntheta: usize,
+    /// Length of the law's output (nu for a CFTOC, nz for a raw mpQP).
+    pub nout: usize,
+    /// Number of decision variables of the mpQP.
+    pub nz: usize,
+    /// Names of θ's entries (e.g. `x1`, …), for messages and generated code.
+    pub theta_names: Vec<String>,
+    /// Names of the output entries (`u1`, … or `z1`, …).
+    pub output_names: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxDomain {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+}
+
+/// An affine map y = gain·θ + offset; `gain` is stored row by row.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AffineLaw {
+    pub gain: Vec<Vec<f64>>,
+    pub offset: Vec<f64>,
+}
+
+impl AffineLaw {
+    pub fn apply(&self, theta: &[f64]) -> Vec<f64> {
+        self.gain
+            .iter()
+            .zip(&self.offset)
+            .map(|(row, g)| dot(row, theta) + g)
+            .collect()
+    }
+}
+
+/// J(θ) = θᵀ·quadratic·θ + linearᵀθ + constant: the optimal cost on the region.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadraticValue {
+    pub quadratic: Vec<Vec<f64>>,
+    pub linear: Vec<f64>,
+    pub constant: f64,
+}
+
+impl QuadraticValue {
+    pub fn at(&self, theta: &[f64]) -> f64 {
+        let quad: f64 = self
+            .quadratic
+            .iter()
+            .zip(theta)
+            .map(|(row, t)| t * dot(row, theta))
+            .sum();
+        quad + dot(&self.linear, theta) + self.constant
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Half-spaces a_i·θ ≤ b_i with ‖a_i‖₂ = 1, redundant rows removed.
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<f64>,
+    /// Chebyshev centre and radius (largest inscribed ball).
+    pub center: Vec<f64>,
+    pub radius: f64,
+    /// The output law on this region (first input, or all of z for a raw mpQP).
+    pub law: AffineLaw,
+    /// The full optimiser z(θ), when requested.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z_law: Option<AffineLaw>,
+    pub value: QuadraticValue,
+    /// Indices of the mpQP rows active on the region (original row numbering).
+    pub active_set: Vec<usize>,
+    /// Mode sequence the region came from (PWA problems), empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mode_sequence: Vec<usize>,
+}
+
+impl Region {
+    /// Largest violation max_i (a_i·θ − b_i); ≤ 0 inside.
+    pub fn violation(&self, theta: &[f64]) -> f64 {
+        self.a
+            .iter()
+            .zip(&self.b)
+            .map(|(row, b)| dot(row, theta) - b)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverReport {
+    /// Deterministic counters (no wall-clock times: the artifact must be byte-identical).
+    pub stats: SolverStats,
+    /// Every tolerance the solver used, by name.
+    pub tolerances: std::collections::BTreeMap<String, f64>,
+    /// What was done about conditioning, in words and numbers.
+    pub conditioning: Conditioning,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverStats {
+    pub regions: usize,
+    pub facets_explored: usize,
+    pub qp_solves: usize,
+    pub lp_solves: usize,
+    /// Regions visited that turned out lower-dimensional and were dropped.
+    pub lower_dimensional_dropped: usize,
+    /// Degenerate points where more than one candidate active set had to be tried.
+    pub degenerate_resolutions: usize,
+    /// Facet pieces thinner than the coverage tolerance left unexplored (a certificate gap bound).
+    pub slivers_ignored: usize,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conditioning {
+    /// Condition number of the Hessian as given (after eliminating equalities).
+    pub hessian_condition_before: f64,
+    /// After scaling.
+    pub hessian_condition_after: f64,
+    /// Human-readable list of what was done (scalings, eliminated rows, dropped duplicates).
+    pub actions: Vec<String>,
+}
+
+/// Why an artifact could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ArtifactError {
+    #[error("artifact is not valid JSON for schema {SCHEMA_VERSION}: {0} (regenerate it with `tessera synth`)")]
+    Json(#[from] serde_json::Error),
+    #[error("artifact has schema_version {found}, this tessera reads {SCHEMA_VERSION}; regenerate it with `tessera synth`")]
+    SchemaVersion { found: u64 },
+    #[error("artifact field `{field}`: {problem} (the file is corrupt; regenerate it with `tessera synth`)")]
+    Invalid { field: String, problem: String },
+}
+
+impl Artifact {
+    /// Parses and checks an artifact: schema version first (so an old file gets the right
+    /// message), then every dimension and every number.
+    pub fn from_json(text: &str) -> Result<Self, ArtifactError> {
+        let raw: serde_json::Value = serde_json::from_str(text)?;
+        match raw.get("schema_version").and_then(|v| v.as_u64()) {
+            Some(v) if v == u64::from(SCHEMA_VERSION) => {}
+            Some(v) => return Err(ArtifactError::SchemaVersion { found: v }),
+            None => {
+                return Err(ArtifactError::Invalid {
+                    field: "schema_version".into(),
+                    problem: "missing or not an integer".into(),
+                })
+            }
+        }
+        let artifact: Artifact = serde_json::from_value(raw)?;
+        artifact.check()?;
+        Ok(artifact)
+    }
+
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("artifact serialises");
+        s.push('\n');
+        s
+    }
+
+    /// Structural validation: every vector has the length the dimensions promise, every number
+    /// is finite.
+    pub fn check(&self) -> Result<(), ArtifactError> {
+        let bad = |field: String, problem: String| Err(ArtifactError::Invalid { field, problem });
+        let d = &self.dimensions;
+        let len = |field: &str, found: usize, expected: usize| -> Result<(), ArtifactError> {
+            if found != expected {
+                return bad(field.into(), format!("length {found}, expected {expected}"));
+            }
+            Ok(())
+        };
+        len("dimensions.theta_names", d.theta_names.len(), d.ntheta)?;
+        len("dimensions.output_names", d.output_names.len(), d.nout)?;
+        len("domain.min", self.domain.min.len(), d.ntheta)?;
+        len("domain.max", self.domain.max.len(), d.ntheta)?;
+        for (i, (lo, hi)) in self.domain.min.iter().zip(&self.domain.max).enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return bad(
+                    format!("domain[{i}]"),
+                    format!("min {lo}, max {hi}: need finite min ≤ max"),
+                );
+            }
+        }
+        for (r, region) in self.regions.iter().enumerate() {
+            let f = |name: &str| format!("regions[{r}].{name}");
+            len(&f("b"), region.b.len(), region.a.len())?;
+            for (i, row) in region.a.iter().enumerate() {
+                len(&f(&format!("a[{i}]")), row.len(), d.ntheta)?;
+            }
+            len(&f("center"), region.center.len(), d.ntheta)?;
+            len(&f("law.offset"), region.law.offset.len(), d.nout)?;
+            len(&f("law.gain"), region.law.gain.len(), d.nout)?;
+            for (i, row) in region.law.gain.iter().enumerate() {
+                len(&f(&format!("law.gain[{i}]")), row.len(), d.ntheta)?;
+            }
+            if let Some(z) = &region.z_law {
+                len(&f("z_law.offset"), z.offset.len(), d.nz)?;
+                len(&f("z_law.gain"), z.gain.len(), d.nz)?;
+                for (i, row) in z.gain.iter().enumerate() {
+                    len(&f(&format!("z_law.gain[{i}]")), row.len(), d.ntheta)?;
+                }
+            }
+            len(&f("value.linear"), region.value.linear.len(), d.ntheta)?;
+            len(
+                &f("value.quadratic"),
+                region.value.quadratic.len(),
+                d.ntheta,
+            )?;
+            for (i, row) in region.value.quadratic.iter().enumerate() {
+                len(&f(&format!("value.quadratic[{i}]")), row.len(), d.ntheta)?;
+            }
+            let numbers = region
+                .a
+                .iter()
+                .flatten()
+                .chain(&region.b)
+                .chain(&region.center)
+                .chain(std::iter::once(&region.radius))
+                .chain(region.law.gain.iter().flatten())
+                .chain(&region.law.offset)
+                .chain(region.value.quadratic.iter().flatten())
+                .chain(&region.value.linear)
+                .chain(std::iter::once(&region.value.constant));
+            if let Some(x) = numbers.into_iter().find(|x| !x.is_finite()) {
+                return bad(f("*"), format!("non-finite number {x}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}

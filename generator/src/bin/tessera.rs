@@ -1,0 +1,2 @@
+//! The `tessera` command line. Owned by the oracle/verify/CLI work item.
+fn main() {}

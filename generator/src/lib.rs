@@ -1,0 +1,35 @@
+//! Tessera: explicit model predictive control by multi-parametric quadratic programming.
+//!
+//! The pipeline is `problem` (TOML/JSON) → `condense` (CFTOC → mpQP) → `solver` (every critical
+//! region) → `artifact` (versioned JSON) → evaluators, tree and emitters.
+//!
+//! With `default-features = false` only the artifact types, the reference evaluator and the small
+//! self-contained helpers are built; that is what the proc macro depends on.
+
+pub mod artifact;
+pub mod evaluate;
+pub mod hash;
+pub mod rng;
+
+#[cfg(feature = "synthesis")]
+pub mod condense;
+#[cfg(feature = "synthesis")]
+pub mod linalg;
+#[cfg(feature = "synthesis")]
+pub mod lp;
+#[cfg(feature = "synthesis")]
+pub mod mpqp;
+#[cfg(feature = "synthesis")]
+pub mod oracle;
+#[cfg(feature = "synthesis")]
+pub mod polytope;
+#[cfg(feature = "synthesis")]
+pub mod problem;
+#[cfg(feature = "synthesis")]
+pub mod qp;
+#[cfg(feature = "synthesis")]
+pub mod solver;
+#[cfg(feature = "synthesis")]
+pub mod synth;
+#[cfg(feature = "synthesis")]
+pub mod verify;

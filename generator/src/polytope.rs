@@ -1,0 +1,1 @@
+//! H-polytopes {θ : Aθ ≤ b}: normalisation, Chebyshev ball, redundancy removal.

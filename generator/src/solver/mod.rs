@@ -1,0 +1,1 @@
+//! The mpQP solver: every full-dimensional critical region of the feasible parameter set.

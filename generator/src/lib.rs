@@ -28,6 +28,8 @@ pub mod problem;
 #[cfg(feature = "synthesis")]
 pub mod qp;
 #[cfg(feature = "synthesis")]
+pub mod random_mpqp;
+#[cfg(feature = "synthesis")]
 pub mod solver;
 #[cfg(feature = "synthesis")]
 pub mod synth;

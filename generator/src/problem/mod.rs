@@ -116,3 +116,8 @@ impl Cftoc {
         self.modes[0].system.nu()
     }
 }
+
+/// Reads and validates a problem file (`.toml` or `.json`, by extension).
+pub fn load(path: &std::path::Path) -> Result<Problem, ProblemError> {
+    validate::load(path)
+}

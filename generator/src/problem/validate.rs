@@ -6,3 +6,10 @@ pub struct ProblemError {
     pub field: String,
     pub message: String,
 }
+
+pub fn load(path: &std::path::Path) -> Result<super::Problem, ProblemError> {
+    Err(ProblemError {
+        field: path.display().to_string(),
+        message: "problem loading not built yet".into(),
+    })
+}

@@ -1,1 +1,199 @@
-//! H-polytopes {θ : Aθ ≤ b}: normalisation, Chebyshev ball, redundancy removal.
+//! H-polytopes {θ : a_i·θ ≤ b_i}: normalisation, Chebyshev balls (also restricted to one facet's
+//! hyperplane), cut tests and redundancy removal. Rows are stored row-major in one `Vec` so that
+//! they go to the dense LP without copying.
+
+use crate::lp::{self, LpStatus};
+
+/// A row whose normal is shorter than this (after the caller's scaling) is treated as a constant
+/// constraint `0 ≤ b`.
+pub const ZERO_ROW_NORM: f64 = 1e-12;
+
+/// Two unit rows are the same half-space when normals and offsets agree to this.
+pub const SAME_ROW_TOLERANCE: f64 = 1e-10;
+
+/// Outcome of normalising a single row.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NormalisedRow {
+    /// A proper half-space with a unit normal.
+    Row(Vec<f64>, f64),
+    /// `0 ≤ b` with b ≥ −tol: always true.
+    AlwaysTrue,
+    /// `0 ≤ b` with b < −tol: never true.
+    Empty,
+}
+
+/// Scales `g·θ ≤ h` to a unit normal; constant rows are classified with tolerance `tol`.
+pub fn normalise_row(g: &[f64], h: f64, tol: f64) -> NormalisedRow {
+    let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if norm <= ZERO_ROW_NORM {
+        return if h >= -tol {
+            NormalisedRow::AlwaysTrue
+        } else {
+            NormalisedRow::Empty
+        };
+    }
+    NormalisedRow::Row(g.iter().map(|v| v / norm).collect(), h / norm)
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polytope {
+    /// Dimension of θ.
+    pub dim: usize,
+    /// Row-major normals, `b.len()` rows of `dim` entries.
+    pub a: Vec<f64>,
+    pub b: Vec<f64>,
+}
+
+impl Polytope {
+    pub fn new(dim: usize) -> Self {
+        Self {
+            dim,
+            a: Vec::new(),
+            b: Vec::new(),
+        }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.b.len()
+    }
+
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.a[i * self.dim..(i + 1) * self.dim]
+    }
+
+    pub fn push(&mut self, g: &[f64], h: f64) {
+        debug_assert_eq!(g.len(), self.dim);
+        self.a.extend_from_slice(g);
+        self.b.push(h);
+    }
+
+    /// The box lo ≤ θ ≤ hi as 2·dim unit rows (upper bounds first, then lower bounds).
+    pub fn from_box(lo: &[f64], hi: &[f64]) -> Self {
+        let dim = lo.len();
+        let mut p = Self::new(dim);
+        let mut e = vec![0.0; dim];
+        for i in 0..dim {
+            e[i] = 1.0;
+            p.push(&e, hi[i]);
+            e[i] = -1.0;
+            p.push(&e, -lo[i]);
+            e[i] = 0.0;
+        }
+        p
+    }
+
+    /// max_i (a_i·θ − b_i).
+    pub fn violation(&self, theta: &[f64]) -> f64 {
+        (0..self.rows())
+            .map(|i| dot(self.row(i), theta) - self.b[i])
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Index of a row equal to (g, h) within [`SAME_ROW_TOLERANCE`] (unit rows assumed).
+    pub fn find_row(&self, g: &[f64], h: f64) -> Option<usize> {
+        (0..self.rows()).find(|&i| {
+            (self.b[i] - h).abs() <= SAME_ROW_TOLERANCE * (1.0 + h.abs())
+                && self
+                    .row(i)
+                    .iter()
+                    .zip(g)
+                    .all(|(x, y)| (x - y).abs() <= SAME_ROW_TOLERANCE)
+        })
+    }
+
+    /// Largest inscribed ball (centre, radius) of the polytope, or of its intersection with the
+    /// hyperplane `hyperplane.0 · θ = hyperplane.1` (unit normal), measured within that
+    /// hyperplane. Rows must be unit-normalised. `None` when the LP is infeasible (empty set);
+    /// a negative radius is never returned.
+    pub fn chebyshev(
+        &self,
+        hyperplane: Option<(&[f64], f64)>,
+        skip_row: Option<usize>,
+    ) -> Option<(Vec<f64>, f64)> {
+        self.chebyshev_with(hyperplane, skip_row, &[])
+    }
+
+    /// As [`Polytope::chebyshev`], with extra unit rows (g, h) appended.
+    pub fn chebyshev_with(
+        &self,
+        hyperplane: Option<(&[f64], f64)>,
+        skip_row: Option<usize>,
+        extra: &[(&[f64], f64)],
+    ) -> Option<(Vec<f64>, f64)> {
+        let d = self.dim;
+        let n = d + 1;
+        let mut a = Vec::with_capacity((self.rows() + extra.len() + 2) * n);
+        let mut b = Vec::with_capacity(self.rows() + extra.len() + 2);
+        let mut meq = 0;
+        if let Some((normal, offset)) = hyperplane {
+            a.extend_from_slice(normal);
+            a.push(0.0);
+            b.push(offset);
+            meq = 1;
+        }
+        let mut add = |g: &[f64], h: f64| {
+            // Ball radius measured inside the hyperplane: use the in-plane part of the normal.
+            let weight = match hyperplane {
+                Some((normal, _)) => {
+                    let s = dot(g, normal);
+                    (g.iter().map(|v| v * v).sum::<f64>() - s * s)
+                        .max(0.0)
+                        .sqrt()
+                }
+                None => 1.0,
+            };
+            a.extend_from_slice(g);
+            a.push(weight);
+            b.push(h);
+        };
+        for i in 0..self.rows() {
+            if Some(i) != skip_row {
+                add(self.row(i), self.b[i]);
+            }
+        }
+        for (g, h) in extra {
+            add(g, *h);
+        }
+        // Keep the LP bounded when every row is parallel to the hyperplane: r ≤ 1e6.
+        let mut cap = vec![0.0; n];
+        cap[d] = 1.0;
+        a.extend_from_slice(&cap);
+        b.push(1e6);
+        let mut c = vec![0.0; n];
+        c[d] = 1.0;
+        let sol = lp::maximize(&c, &a, &b, meq);
+        match sol.status {
+            LpStatus::Optimal => {
+                let r = sol.x[d];
+                let mut x = sol.x;
+                x.truncate(d);
+                Some((x, r.max(0.0)))
+            }
+            _ => None,
+        }
+    }
+
+    /// max (g·θ) over the polytope, optionally within a hyperplane. `None` if empty.
+    pub fn support(&self, g: &[f64], hyperplane: Option<(&[f64], f64)>) -> Option<f64> {
+        let mut a = Vec::with_capacity((self.rows() + 1) * self.dim);
+        let mut b = Vec::with_capacity(self.rows() + 1);
+        let mut meq = 0;
+        if let Some((normal, offset)) = hyperplane {
+            a.extend_from_slice(normal);
+            b.push(offset);
+            meq = 1;
+        }
+        a.extend_from_slice(&self.a);
+        b.extend_from_slice(&self.b);
+        let sol = lp::maximize(g, &a, &b, meq);
+        match sol.status {
+            LpStatus::Optimal => Some(sol.objective),
+            LpStatus::Unbounded => Some(f64::INFINITY),
+            _ => None,
+        }
+    }
+}
+
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}

@@ -1,9 +1,15 @@
 //! From a validated problem to an artifact: condense, solve, package.
 
-use crate::artifact::Artifact;
-use crate::problem::Problem;
+use nalgebra::{DMatrix, DVector};
 
-/// Options of one synthesis run. Defaults: progress bar on a terminal, no limits.
+use crate::artifact::{
+    AffineLaw, Artifact, ArtifactKind, BoxDomain, Dimensions, QuadraticValue, Region, SolverReport,
+    SolverStats, SCHEMA_VERSION,
+};
+use crate::problem::{Problem, ProblemKind};
+use crate::solver::{self, SolverOptions, Tolerances};
+
+/// Options of one synthesis run. Defaults: no progress bar, no limits, first input only.
 #[derive(Clone, Debug, Default)]
 pub struct SynthOptions {
     /// Show a progress bar when the run takes longer than a second.
@@ -14,6 +20,8 @@ pub struct SynthOptions {
     pub region_limit: Option<usize>,
     /// Keep the full optimiser z(θ) per region, not only the first input.
     pub keep_full_sequence: bool,
+    /// Solver tolerances (defaults documented on [`Tolerances`]).
+    pub tolerances: Option<Tolerances>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -21,10 +29,109 @@ pub enum SynthError {
     #[error("{0}")]
     Problem(#[from] crate::problem::ProblemError),
     #[error("{0}")]
-    Solver(String),
+    Solver(#[from] solver::SolverError),
+}
+
+/// Canonical JSON of the problem specification and its hash.
+pub fn problem_identity(problem: &Problem) -> (serde_json::Value, String) {
+    let value = serde_json::to_value(&problem.spec).unwrap_or(serde_json::Value::Null);
+    let text = serde_json::to_string(&value).unwrap_or_default();
+    (value, crate::hash::fnv1a64(text.as_bytes()))
 }
 
 pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    let _ = (problem, options);
-    Err(SynthError::Solver("synthesis not built yet".into()))
+    let mpqp = crate::condense::condense_problem(problem);
+    let solver_options = SolverOptions {
+        tolerances: options.tolerances.clone().unwrap_or_default(),
+        time_limit_seconds: options.time_limit_seconds,
+        region_limit: options.region_limit,
+        progress: options.progress,
+    };
+    let solution = solver::solve(&mpqp, &solver_options)?;
+    let (kind, theta_names, output_names, nout) = match &problem.kind {
+        ProblemKind::Cftoc(c) => (
+            ArtifactKind::Cftoc,
+            (1..=c.nx()).map(|i| format!("x{i}")).collect::<Vec<_>>(),
+            (1..=c.nu()).map(|i| format!("u{i}")).collect::<Vec<_>>(),
+            c.nu(),
+        ),
+        ProblemKind::MpQp(m) => (
+            ArtifactKind::Mpqp,
+            (1..=m.p()).map(|i| format!("theta{i}")).collect(),
+            (1..=m.n()).map(|i| format!("z{i}")).collect(),
+            m.n(),
+        ),
+    };
+    let regions = solution
+        .regions
+        .iter()
+        .map(|r| Region {
+            a: rows(&r.a),
+            b: r.b.iter().copied().collect(),
+            center: r.center.iter().copied().collect(),
+            radius: r.radius,
+            law: law(&r.z_gain, &r.z_offset, nout),
+            z_law: options
+                .keep_full_sequence
+                .then(|| law(&r.z_gain, &r.z_offset, r.z_gain.nrows())),
+            value: QuadraticValue {
+                quadratic: rows(&r.value_quadratic),
+                linear: r.value_linear.iter().copied().collect(),
+                constant: r.value_constant,
+            },
+            active_set: r.active_set.clone(),
+            mode_sequence: Vec::new(),
+        })
+        .collect::<Vec<_>>();
+    let (problem_json, problem_hash) = problem_identity(problem);
+    let c = &solution.counters;
+    Ok(Artifact {
+        schema_version: SCHEMA_VERSION,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        problem_hash,
+        name: problem.name.clone(),
+        kind,
+        problem: problem_json,
+        dimensions: Dimensions {
+            ntheta: mpqp.p(),
+            nout,
+            nz: mpqp.n(),
+            theta_names,
+            output_names,
+        },
+        domain: BoxDomain {
+            min: mpqp.theta_min.iter().copied().collect(),
+            max: mpqp.theta_max.iter().copied().collect(),
+        },
+        overlapping: false,
+        solver: SolverReport {
+            stats: SolverStats {
+                regions: regions.len(),
+                facets_explored: c.facets,
+                qp_solves: c.qps,
+                lp_solves: c.lps,
+                lower_dimensional_dropped: c.lower_dimensional,
+                degenerate_resolutions: c.degenerate,
+                slivers_ignored: c.slivers,
+            },
+            tolerances: solution.tolerances.as_map(),
+            conditioning: solution.conditioning.clone(),
+        },
+        regions,
+    })
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+fn law(gain: &DMatrix<f64>, offset: &DVector<f64>, n: usize) -> AffineLaw {
+    AffineLaw {
+        gain: (0..n)
+            .map(|i| gain.row(i).iter().copied().collect())
+            .collect(),
+        offset: offset.iter().take(n).copied().collect(),
+    }
 }

@@ -1,1 +1,288 @@
 //! The mpQP solver: every full-dimensional critical region of the feasible parameter set.
+//!
+//! [`solve`] prepares the problem (`prepare`: scaling, equality elimination, row clean-up),
+//! explores it by facet covering (`explore`), and maps every region back to the original
+//! coordinates with its optimiser z(θ) and value function. The algorithm and why it leaves no
+//! holes are described in `docs/algorithms.md`.
+
+mod explore;
+pub mod prepare;
+pub mod region;
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::artifact::Conditioning;
+use crate::mpqp::MpQp;
+use crate::polytope::{normalise_row, NormalisedRow, Polytope};
+
+pub use explore::Counters;
+
+/// Every tolerance the solver uses. Lengths are in the unit-scaled parameter space (the domain
+/// box mapped to [−1, 1]ᵖ), so they mean the same for every problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tolerances {
+    /// A constraint row whose w-part is this small relative to its original norm is a constraint
+    /// on θ alone.
+    pub zero_row: f64,
+    /// Unit rows closer than this are the same row.
+    pub same_row: f64,
+    /// Relative singular-value threshold for the rank of the equality rows.
+    pub rank: f64,
+    /// Constant rows 0 ≤ b hold when b ≥ −feasibility.
+    pub feasibility: f64,
+    /// Relative singular-value threshold for linear independence of active rows (LICQ).
+    pub licq: f64,
+    /// A constraint is active at a QP solution when its slack is below this.
+    pub active: f64,
+    /// Multipliers above −multiplier count as non-negative in the KKT test.
+    pub multiplier: f64,
+    /// Relative residual of the stationarity condition in the KKT test.
+    pub stationarity: f64,
+    /// A region whose Chebyshev radius is below this is lower-dimensional and dropped.
+    pub min_radius: f64,
+    /// A row whose facet has in-plane radius below this is redundant.
+    pub facet_radius: f64,
+    /// A point violating a region's rows by at most this is inside the region.
+    pub contain: f64,
+    /// A region touches a facet piece when the piece's centre violates its rows by at most this.
+    pub touch: f64,
+    /// Uncovered facet pieces with in-plane radius below this are not explored (counted as
+    /// slivers in the statistics).
+    pub sliver: f64,
+    /// First outward step across a facet.
+    pub step: f64,
+    /// Smallest outward step before giving up on a facet.
+    pub step_min: f64,
+    /// Candidate active sets tried at one degenerate point before giving up.
+    pub max_candidates: usize,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            zero_row: 1e-10,
+            same_row: 1e-10,
+            rank: 1e-10,
+            feasibility: 1e-9,
+            licq: 1e-9,
+            active: 1e-8,
+            multiplier: 1e-9,
+            stationarity: 1e-8,
+            min_radius: 1e-7,
+            facet_radius: 1e-9,
+            contain: 1e-9,
+            touch: 1e-7,
+            sliver: 1e-7,
+            step: 1e-5,
+            step_min: 1e-9,
+            max_candidates: 20_000,
+        }
+    }
+}
+
+impl Tolerances {
+    /// By name, for the artifact.
+    pub fn as_map(&self) -> BTreeMap<String, f64> {
+        let mut m = BTreeMap::new();
+        for (k, v) in [
+            ("zero_row", self.zero_row),
+            ("same_row", self.same_row),
+            ("rank", self.rank),
+            ("feasibility", self.feasibility),
+            ("licq", self.licq),
+            ("active", self.active),
+            ("multiplier", self.multiplier),
+            ("stationarity", self.stationarity),
+            ("min_radius", self.min_radius),
+            ("facet_radius", self.facet_radius),
+            ("contain", self.contain),
+            ("touch", self.touch),
+            ("sliver", self.sliver),
+            ("step", self.step),
+            ("step_min", self.step_min),
+            ("max_candidates", self.max_candidates as f64),
+        ] {
+            m.insert(k.to_string(), v);
+        }
+        m
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct SolverOptions {
+    pub tolerances: Tolerances,
+    pub time_limit_seconds: Option<f64>,
+    pub region_limit: Option<usize>,
+    pub progress: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    #[error("invalid mpQP: {0}")]
+    Input(String),
+    #[error("infeasible: {0}")]
+    Infeasible(String),
+    #[error("limit: {0}")]
+    Limit(String),
+    #[error("unresolved degeneracy: {0}")]
+    Degenerate(String),
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}
+
+/// One region in original coordinates.
+#[derive(Clone, Debug)]
+pub struct SolvedRegion {
+    /// Unit rows a_i·θ ≤ b_i.
+    pub a: DMatrix<f64>,
+    pub b: DVector<f64>,
+    pub center: DVector<f64>,
+    pub radius: f64,
+    /// z(θ) = z_gain θ + z_offset.
+    pub z_gain: DMatrix<f64>,
+    pub z_offset: DVector<f64>,
+    /// J(θ) = θᵀ Qv θ + qvᵀθ + cv.
+    pub value_quadratic: DMatrix<f64>,
+    pub value_linear: DVector<f64>,
+    pub value_constant: f64,
+    /// Original row indices active on the region (equalities included).
+    pub active_set: Vec<usize>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub regions: Vec<SolvedRegion>,
+    pub counters: Counters,
+    pub conditioning: Conditioning,
+    pub tolerances: Tolerances,
+}
+
+/// Progress display: a spinner on stderr that appears once the run has taken a second.
+pub struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    pub fn new(enabled: bool) -> Self {
+        let bar = enabled.then(|| {
+            let bar = indicatif::ProgressBar::hidden();
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+            );
+            bar
+        });
+        Self {
+            bar,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    pub fn update(&self, regions: usize) {
+        if let Some(bar) = &self.bar {
+            if bar.is_hidden() && self.start.elapsed().as_secs_f64() > 1.0 {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+            bar.set_message(format!("{regions} regions"));
+            bar.tick();
+        }
+    }
+
+    pub fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Solves the mpQP: all full-dimensional critical regions, in canonical order (by active set).
+pub fn solve(qp: &MpQp, options: &SolverOptions) -> Result<Solution, SolverError> {
+    let tol = &options.tolerances;
+    let prep = prepare::prepare(qp, tol)?;
+    let explorer = explore::Explorer::new(&prep, tol);
+    let progress = Progress::new(options.progress);
+    let result = explorer.run(options, &progress);
+    progress.finish();
+    let (regions, mut counters) = result?;
+    let mut out = Vec::with_capacity(regions.len());
+    for r in &regions {
+        let (solved, lps) = to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol)?;
+        counters.lps += lps;
+        out.push(solved);
+    }
+    out.sort_by(|x, y| {
+        x.active_set
+            .len()
+            .cmp(&y.active_set.len())
+            .then_with(|| x.active_set.cmp(&y.active_set))
+    });
+    Ok(Solution {
+        regions: out,
+        counters,
+        conditioning: prep.conditioning.clone(),
+        tolerances: tol.clone(),
+    })
+}
+
+/// Maps a region from (θ̃, w) back to (θ, z) and computes its value function.
+fn to_original(
+    qp: &MpQp,
+    prep: &prepare::Prepared,
+    r: &region::CriticalRegion,
+    active_set: &[usize],
+    tol: &Tolerances,
+) -> Result<(SolvedRegion, usize), SolverError> {
+    let p = prep.p;
+    let sinv = DVector::from_fn(p, |i, _| 1.0 / prep.theta_scale[i]);
+    let c = &prep.theta_center;
+    // z = z_offset + z_theta θ̃ + z_w (K θ̃ + k).
+    let zt_gain = &prep.z_theta + &prep.z_w * &r.w_gain;
+    let zt_offset = &prep.z_offset + &prep.z_w * &r.w_offset;
+    // θ̃ = S⁻¹(θ − c).
+    let z_gain = DMatrix::from_fn(qp.n(), p, |i, j| zt_gain[(i, j)] * sinv[j]);
+    let z_offset = &zt_offset - &z_gain * c;
+    // Rows g·θ̃ ≤ h  ⇒  (g S⁻¹)·θ ≤ h + g S⁻¹ c.
+    let mut poly = Polytope::new(p);
+    for i in 0..r.poly.rows() {
+        let g: Vec<f64> = (0..p).map(|j| r.poly.row(i)[j] * sinv[j]).collect();
+        let h = r.poly.b[i] + g.iter().zip(c.iter()).map(|(x, y)| x * y).sum::<f64>();
+        match normalise_row(&g, h, tol.feasibility) {
+            NormalisedRow::Row(g, h) => poly.push(&g, h),
+            _ => {
+                return Err(SolverError::Numerical(
+                    "a region row vanished when mapped back to θ".into(),
+                ))
+            }
+        }
+    }
+    let (center, radius) = poly.chebyshev(None, None).ok_or_else(|| {
+        SolverError::Numerical("a region's Chebyshev LP failed in original coordinates".into())
+    })?;
+    // J(θ) with z = Zθ + z0.
+    let (h, f, ft) = (&qp.h, &qp.f, &qp.f_theta);
+    let ftz = ft.transpose() * &z_gain;
+    let quad =
+        z_gain.transpose() * h * &z_gain * 0.5 + (&ftz + ftz.transpose()) * 0.5 + &qp.y * 0.5;
+    let quad = (&quad + quad.transpose()) * 0.5;
+    let lin = z_gain.transpose() * (h * &z_offset + f) + ft.transpose() * &z_offset + &qp.c;
+    let constant = 0.5 * z_offset.dot(&(h * &z_offset)) + f.dot(&z_offset) + qp.c0;
+    let a = DMatrix::from_fn(poly.rows(), p, |i, j| poly.row(i)[j]);
+    Ok((
+        SolvedRegion {
+            a,
+            b: DVector::from_vec(poly.b.clone()),
+            center: DVector::from_vec(center),
+            radius,
+            z_gain,
+            z_offset,
+            value_quadratic: quad,
+            value_linear: lin,
+            value_constant: constant,
+            active_set: active_set.to_vec(),
+        },
+        1,
+    ))
+}

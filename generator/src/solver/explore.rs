@@ -1,0 +1,550 @@
+//! Exploration of the feasible parameter set by facet covering.
+//!
+//! Every facet of every region found is either shown to lie on the boundary of the feasible
+//! parameter set (the QP just beyond it is infeasible, or it is a row of Θ) or is covered, piece
+//! by piece, by regions on its other side: the region containing a point just beyond an
+//! uncovered piece is found, subtracted from the piece within the facet's hyperplane, and the
+//! remainder is explored again. The loop ends only when no piece with in-plane radius above
+//! [`Tolerances::sliver`] is left, so the union of the regions has no boundary inside the
+//! feasible set: no holes, up to that tolerance (the number of slivers is reported).
+//!
+//! The region containing a point is found in the cheap way first (the one-constraint neighbour
+//! rule: add the row of a primal facet, drop the row of a dual facet), and otherwise from the QP
+//! at that point and a search over the linearly independent subsets of its active constraints
+//! that satisfy the KKT conditions there (degenerate points).
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::DVector;
+use rayon::prelude::*;
+
+use crate::polytope::{dot, Polytope};
+use crate::qp::{DenseQp, QpStatus};
+
+use super::prepare::Prepared;
+use super::region::{candidate, finish, CriticalRegion, Kkt, RowKind, Work};
+use super::{Progress, SolverError, SolverOptions, Tolerances};
+
+/// Counters, summed over the run (deterministic: they do not depend on thread timing).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Counters {
+    pub facets: usize,
+    pub qps: usize,
+    pub lps: usize,
+    pub lower_dimensional: usize,
+    pub degenerate: usize,
+    pub slivers: usize,
+}
+
+impl Counters {
+    fn add(&mut self, o: &Counters) {
+        self.facets += o.facets;
+        self.qps += o.qps;
+        self.lps += o.lps;
+        self.lower_dimensional += o.lower_dimensional;
+        self.degenerate += o.degenerate;
+        self.slivers += o.slivers;
+    }
+}
+
+pub struct Explorer<'a> {
+    prep: &'a Prepared,
+    kkt: Kkt,
+    qp: Option<DenseQp>,
+    tol: &'a Tolerances,
+}
+
+/// What the region search found at one point.
+enum Located {
+    Region(Arc<CriticalRegion>),
+    Infeasible,
+    Unresolved(String),
+}
+
+/// A part of one facet not yet known to be covered: the facet's region rows (minus the facet
+/// row) plus `extra` rows, inside the facet hyperplane.
+struct Piece {
+    extra: Vec<(Vec<f64>, f64)>,
+    center: Vec<f64>,
+    radius: f64,
+}
+
+impl<'a> Explorer<'a> {
+    pub fn new(prep: &'a Prepared, tol: &'a Tolerances) -> Self {
+        let qp = if prep.nw > 0 {
+            DenseQp::new(prep.h.clone())
+        } else {
+            None
+        };
+        Self {
+            prep,
+            kkt: Kkt::new(prep),
+            qp,
+            tol,
+        }
+    }
+
+    /// All regions, in discovery order (the caller sorts them canonically).
+    pub fn run(
+        &self,
+        options: &SolverOptions,
+        progress: &Progress,
+    ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
+        let start = Instant::now();
+        let mut counters = Counters::default();
+        let first = self.initial_region(&mut counters)?;
+        let mut regions: Vec<Arc<CriticalRegion>> = vec![first];
+        let mut index: HashMap<Vec<usize>, usize> = HashMap::new();
+        index.insert(regions[0].active.clone(), 0);
+        let mut wave: Vec<usize> = vec![0];
+        while !wave.is_empty() {
+            let snapshot: &HashMap<Vec<usize>, usize> = &index;
+            let known: &[Arc<CriticalRegion>] = &regions;
+            let results: Vec<Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError>> = wave
+                .par_iter()
+                .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start))
+                .collect();
+            let mut next = Vec::new();
+            for result in results {
+                let (found, c) = result?;
+                counters.add(&c);
+                for region in found {
+                    if !index.contains_key(&region.active) {
+                        index.insert(region.active.clone(), regions.len());
+                        next.push(regions.len());
+                        regions.push(region);
+                    }
+                }
+            }
+            progress.update(regions.len());
+            if let Some(limit) = options.region_limit {
+                if regions.len() > limit {
+                    return Err(SolverError::Limit(format!(
+                        "region limit {limit} reached ({} regions found so far); raise it with --region-limit",
+                        regions.len()
+                    )));
+                }
+            }
+            wave = next;
+        }
+        Ok((regions, counters))
+    }
+
+    fn check_time(&self, options: &SolverOptions, start: Instant) -> Result<(), SolverError> {
+        if let Some(limit) = options.time_limit_seconds {
+            if start.elapsed().as_secs_f64() > limit {
+                return Err(SolverError::Limit(format!(
+                    "time limit of {limit} s reached; raise it with --time-limit"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The region containing an interior point of the feasible set (its Chebyshev centre in the
+    /// lifted (w, θ̃) space), perturbed deterministically if that point is degenerate.
+    fn initial_region(&self, counters: &mut Counters) -> Result<Arc<CriticalRegion>, SolverError> {
+        let prep = self.prep;
+        let (nw, p) = (prep.nw, prep.p);
+        let nv = nw + p + 1;
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for i in 0..prep.m() {
+            for c in 0..nw {
+                a.push(prep.a[(i, c)]);
+            }
+            let mut bt_norm = 0.0;
+            for c in 0..p {
+                a.push(-prep.b_theta[(i, c)]);
+                bt_norm += prep.b_theta[(i, c)].powi(2);
+            }
+            a.push((1.0 + bt_norm).sqrt());
+            b.push(prep.b[i]);
+        }
+        for i in 0..prep.theta_set.rows() {
+            a.extend(std::iter::repeat_n(0.0, nw));
+            a.extend_from_slice(prep.theta_set.row(i));
+            a.push(1.0);
+            b.push(prep.theta_set.b[i]);
+        }
+        let mut cap = vec![0.0; nv];
+        cap[nv - 1] = 1.0;
+        a.extend_from_slice(&cap);
+        b.push(1.0);
+        counters.lps += 1;
+        let sol = crate::lp::maximize(&cap, &a, &b, 0);
+        let theta0 = match sol.status {
+            crate::lp::LpStatus::Optimal if sol.x[nv - 1] > self.tol.min_radius => sol.x[nw..nw + p].to_vec(),
+            crate::lp::LpStatus::Optimal => {
+                return Err(SolverError::Infeasible(format!(
+                    "the feasible parameter set has no interior (largest inscribed ball radius {:.3e} in the unit-scaled domain): the constraints pin some parameter down; check the domain and the constraints",
+                    sol.x[nv - 1]
+                )))
+            }
+            crate::lp::LpStatus::Infeasible => {
+                return Err(SolverError::Infeasible(
+                    "no parameter in the domain admits a feasible input: the problem is infeasible (check the bounds, the terminal constraint and the domain)".into(),
+                ))
+            }
+            s => return Err(SolverError::Numerical(format!("the LP for an interior starting point failed ({s:?})"))),
+        };
+        let mut rng = crate::rng::SplitMix64::new(0x7e55e7a);
+        let margin = sol.x[nv - 1];
+        for attempt in 0..20 {
+            let mut t = theta0.clone();
+            if attempt > 0 {
+                for v in &mut t {
+                    *v += 0.5 * margin * rng.range(-1.0, 1.0) / (p as f64).sqrt();
+                }
+            }
+            let mut c = Counters::default();
+            let found = self.locate(&t, None, &mut c);
+            counters.add(&c);
+            if let Located::Region(r) = found {
+                return Ok(r);
+            }
+        }
+        Err(SolverError::Numerical(
+            "no full-dimensional critical region found around the interior starting point".into(),
+        ))
+    }
+
+    /// The region containing θ̃ (`hint`: active sets to try before solving the QP).
+    fn locate(
+        &self,
+        theta: &[f64],
+        hint: Option<&[Vec<usize>]>,
+        counters: &mut Counters,
+    ) -> Located {
+        let tol = self.tol;
+        if let Some(hints) = hint {
+            for active in hints {
+                if let Some(region) = self.region_containing(active, theta, -tol.contain, counters)
+                {
+                    return Located::Region(region);
+                }
+            }
+        }
+        let Some(qp) = &self.qp else {
+            // No free variables: a single region, the parameter set itself.
+            return match self.region_containing(&[], theta, tol.contain, counters) {
+                Some(r) => Located::Region(r),
+                None => Located::Infeasible,
+            };
+        };
+        let prep = self.prep;
+        let th = DVector::from_column_slice(theta);
+        let g = &prep.f + &prep.f_theta * &th;
+        let rhs = &prep.b + &prep.b_theta * &th;
+        counters.qps += 1;
+        let sol = qp.solve(&g, &prep.a, &rhs, 0);
+        match sol.status {
+            QpStatus::Optimal => {}
+            QpStatus::Infeasible => return Located::Infeasible,
+            QpStatus::NumericalFailure => {
+                return Located::Unresolved(format!("the QP at θ̃ = {theta:?} failed numerically"))
+            }
+        }
+        let slack = &rhs - &prep.a * &sol.x;
+        let weakly: Vec<usize> = (0..prep.m()).filter(|&i| slack[i] <= tol.active).collect();
+        // Stationarity residual H w + g, to be matched by −A_Sᵀλ_S with λ_S ≥ 0.
+        let grad = &prep.h * &sol.x + &g;
+        let mut tried = 0usize;
+        let max_size = weakly.len().min(prep.nw);
+        for size in (0..=max_size).rev() {
+            let mut found = None;
+            let mut degenerate_here = false;
+            for_each_subset(&weakly, size, &mut |subset| {
+                if found.is_some() || tried >= tol.max_candidates {
+                    return;
+                }
+                tried += 1;
+                if !kkt_holds(prep, subset, &grad, tol) {
+                    return;
+                }
+                if let Some(r) = self.region_containing(subset, theta, tol.contain, counters) {
+                    found = Some(r);
+                } else {
+                    degenerate_here = true;
+                }
+            });
+            if degenerate_here || size < weakly.len() {
+                counters.degenerate += usize::from(found.is_some() && size < weakly.len());
+            }
+            if let Some(r) = found {
+                return Located::Region(r);
+            }
+        }
+        Located::Unresolved(format!(
+            "no full-dimensional critical region contains θ̃ = {theta:?} ({} weakly active constraints, {tried} candidate active sets tried)",
+            weakly.len()
+        ))
+    }
+
+    /// CR_S if it is full-dimensional and θ̃ violates none of its rows by more than `slack`.
+    fn region_containing(
+        &self,
+        active: &[usize],
+        theta: &[f64],
+        slack: f64,
+        counters: &mut Counters,
+    ) -> Option<Arc<CriticalRegion>> {
+        let mut sorted = active.to_vec();
+        sorted.sort_unstable();
+        let cand = candidate(self.prep, &self.kkt, &sorted, self.tol)?;
+        if cand.poly.violation(theta) > slack {
+            return None;
+        }
+        let mut work = Work::default();
+        let region = finish(cand, self.tol, &mut work);
+        counters.lps += work.lps;
+        match region {
+            Some(r) => Some(Arc::new(r)),
+            None => {
+                counters.lower_dimensional += 1;
+                None
+            }
+        }
+    }
+
+    /// Covers every facet of `region`; returns the regions met on the other sides.
+    fn cover_facets(
+        &self,
+        region: &CriticalRegion,
+        index: &HashMap<Vec<usize>, usize>,
+        known: &[Arc<CriticalRegion>],
+        options: &SolverOptions,
+        start: Instant,
+    ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
+        let tol = self.tol;
+        let mut counters = Counters::default();
+        let mut found: Vec<Arc<CriticalRegion>> = Vec::new();
+        for (j, kind) in region.kinds.iter().enumerate() {
+            if *kind == RowKind::Theta {
+                continue;
+            }
+            self.check_time(options, start)?;
+            counters.facets += 1;
+            let normal = region.poly.row(j).to_vec();
+            let offset = region.poly.b[j];
+            let hint: Vec<usize> = match *kind {
+                RowKind::Primal(i) => {
+                    let mut s = region.active.clone();
+                    s.push(i);
+                    s.sort_unstable();
+                    s
+                }
+                RowKind::Dual(i) => region.active.iter().copied().filter(|&a| a != i).collect(),
+                RowKind::Theta => unreachable!("skipped above"),
+            };
+            let (fc, fr) = region.facets[j].clone();
+            let mut pieces = vec![Piece {
+                extra: Vec::new(),
+                center: fc,
+                radius: fr,
+            }];
+            // Regions already met across this facet: subtracted without a new search.
+            let mut met: Vec<Arc<CriticalRegion>> = Vec::new();
+            while let Some(piece) = pieces.pop() {
+                if piece.radius < tol.sliver {
+                    counters.slivers += 1;
+                    continue;
+                }
+                let mut step = tol.step.min(0.5 * piece.radius);
+                let neighbour = loop {
+                    let point: Vec<f64> = piece
+                        .center
+                        .iter()
+                        .zip(&normal)
+                        .map(|(c, n)| c + step * n)
+                        .collect();
+                    let mut hints: Vec<Vec<usize>> = vec![hint.clone()];
+                    hints.extend(met.iter().map(|r| r.active.clone()));
+                    let located = match met
+                        .iter()
+                        .find(|r| r.poly.violation(&point) <= -tol.contain)
+                    {
+                        Some(r) => Located::Region(r.clone()),
+                        None => self.locate(&point, Some(&hints), &mut counters),
+                    };
+                    match located {
+                        Located::Infeasible => break None,
+                        Located::Unresolved(msg) => {
+                            return Err(SolverError::Degenerate(format!(
+                                "{msg}, beyond a facet of the region with active set {:?}",
+                                self.original_rows(&region.active)
+                            )))
+                        }
+                        Located::Region(r) => {
+                            // The region must touch the piece where we stepped from; otherwise the
+                            // step jumped over a thinner region.
+                            if r.poly.violation(&piece.center) <= tol.touch {
+                                break Some(r);
+                            }
+                            step *= 0.1;
+                            if step < tol.step_min {
+                                return Err(SolverError::Degenerate(format!(
+                                    "could not step into the neighbour of a facet of the region with active set {:?} (neighbour thinner than {:.1e})",
+                                    self.original_rows(&region.active),
+                                    tol.step_min
+                                )));
+                            }
+                        }
+                    }
+                };
+                let Some(neighbour) = neighbour else { continue };
+                let (rest, lps, progress) = self.subtract(region, j, &piece, &neighbour);
+                counters.lps += lps;
+                if !progress {
+                    return Err(SolverError::Degenerate(format!(
+                        "the region with active set {:?} touches a facet of the region with active set {:?} only in a lower-dimensional set",
+                        self.original_rows(&neighbour.active),
+                        self.original_rows(&region.active)
+                    )));
+                }
+                pieces.extend(rest);
+                if !met.iter().any(|r| r.active == neighbour.active) {
+                    met.push(neighbour.clone());
+                }
+                if !index.contains_key(&neighbour.active)
+                    && !found.iter().any(|r| r.active == neighbour.active)
+                {
+                    found.push(neighbour);
+                }
+            }
+            let _ = known;
+        }
+        Ok((found, counters))
+    }
+
+    /// piece \ neighbour within the facet hyperplane of row `j` of `region`, as disjoint pieces.
+    /// `progress` is false when the neighbour does not overlap the piece in positive in-plane
+    /// radius (nothing was removed).
+    fn subtract(
+        &self,
+        region: &CriticalRegion,
+        j: usize,
+        piece: &Piece,
+        neighbour: &CriticalRegion,
+    ) -> (Vec<Piece>, usize, bool) {
+        let tol = self.tol;
+        let p = region.poly.dim;
+        let normal = region.poly.row(j);
+        let offset = region.poly.b[j];
+        // The piece as a polytope: region rows except j, plus its extra rows.
+        let mut base = Polytope::new(p);
+        for r in 0..region.poly.rows() {
+            if r != j {
+                base.push(region.poly.row(r), region.poly.b[r]);
+            }
+        }
+        for (g, h) in &piece.extra {
+            base.push(g, *h);
+        }
+        let plane = Some((normal, offset));
+        let mut lps = 0;
+        let mut rest = Vec::new();
+        let mut inside: Vec<(Vec<f64>, f64)> = Vec::new();
+        for r in 0..neighbour.poly.rows() {
+            let g = neighbour.poly.row(r);
+            let h = neighbour.poly.b[r];
+            let along = dot(g, normal);
+            if (along.abs() - 1.0).abs() <= tol.same_row.sqrt() {
+                continue; // parallel to the facet: constant on it
+            }
+            if base.find_row(g, h).is_some() {
+                continue; // the piece already lies inside this half-space
+            }
+            lps += 1;
+            let max = base.support(g, plane);
+            match max {
+                Some(v) if v <= h + tol.contain => continue,
+                None => return (Vec::new(), lps, true),
+                _ => {}
+            }
+            // Piece part outside row r but inside the earlier cutting rows.
+            let neg: Vec<f64> = g.iter().map(|v| -v).collect();
+            let mut extra: Vec<(&[f64], f64)> =
+                inside.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
+            extra.push((neg.as_slice(), -h));
+            lps += 1;
+            if let Some((c, rad)) = base.chebyshev_with(plane, None, &extra) {
+                if rad > 0.0 {
+                    let mut ex = piece.extra.clone();
+                    ex.extend(inside.iter().cloned());
+                    ex.push((neg, -h));
+                    rest.push(Piece {
+                        extra: ex,
+                        center: c,
+                        radius: rad,
+                    });
+                }
+            }
+            inside.push((g.to_vec(), h));
+        }
+        // Progress: the intersection piece ∩ neighbour must have positive in-plane radius.
+        let progress = if inside.is_empty() {
+            true
+        } else {
+            let extra: Vec<(&[f64], f64)> =
+                inside.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
+            lps += 1;
+            matches!(base.chebyshev_with(plane, None, &extra), Some((_, rad)) if rad > tol.sliver * 1e-3)
+        };
+        (rest, lps, progress)
+    }
+
+    /// Original mpQP row numbers of prepared rows (representatives), for messages and artifacts.
+    pub fn original_rows(&self, active: &[usize]) -> Vec<usize> {
+        let mut v: Vec<usize> = self.prep.equalities.clone();
+        v.extend(active.iter().map(|&i| self.prep.row_origin[i][0]));
+        v.sort_unstable();
+        v
+    }
+}
+
+/// Whether λ ≥ 0 on S solves A_Sᵀλ = −(Hw + g) (the KKT point w of the QP also solves the
+/// equality-constrained problem of S).
+fn kkt_holds(prep: &Prepared, subset: &[usize], grad: &DVector<f64>, tol: &Tolerances) -> bool {
+    if subset.is_empty() {
+        return grad.norm() <= tol.stationarity * (1.0 + grad.norm());
+    }
+    let a_s = nalgebra::DMatrix::from_fn(prep.nw, subset.len(), |r, c| prep.a[(subset[c], r)]);
+    let rhs = -grad;
+    let svd = a_s.clone().svd(true, true);
+    let lam = match svd.solve(&rhs, 1e-12) {
+        Ok(l) => l,
+        Err(_) => return false,
+    };
+    let resid = (&a_s * &lam - &rhs).norm();
+    resid <= tol.stationarity * (1.0 + rhs.norm()) && lam.iter().all(|&l| l >= -tol.multiplier)
+}
+
+/// Calls `f` with every subset of `items` of the given size, in lexicographic order.
+fn for_each_subset(items: &[usize], size: usize, f: &mut dyn FnMut(&[usize])) {
+    fn rec(
+        items: &[usize],
+        size: usize,
+        start: usize,
+        cur: &mut Vec<usize>,
+        f: &mut dyn FnMut(&[usize]),
+    ) {
+        if cur.len() == size {
+            f(cur);
+            return;
+        }
+        let need = size - cur.len();
+        for i in start..=items.len().saturating_sub(need) {
+            if items.len() < need {
+                return;
+            }
+            cur.push(items[i]);
+            rec(items, size, i + 1, cur, f);
+            cur.pop();
+        }
+    }
+    let mut cur = Vec::with_capacity(size);
+    rec(items, size, 0, &mut cur, f);
+}

@@ -56,6 +56,25 @@ pub struct Explorer<'a> {
     tol: &'a Tolerances,
 }
 
+/// Regions known at the start of a wave (read-only, shared) and those met by one task: an
+/// active set's region is computed at most once per task, and the outcome does not depend on
+/// which thread ran first.
+struct Cache<'k> {
+    index: &'k HashMap<Vec<usize>, usize>,
+    known: &'k [Arc<CriticalRegion>],
+    local: HashMap<Vec<usize>, Option<Arc<CriticalRegion>>>,
+}
+
+impl<'k> Cache<'k> {
+    fn empty(index: &'k HashMap<Vec<usize>, usize>) -> Self {
+        Self {
+            index,
+            known: &[],
+            local: HashMap::new(),
+        }
+    }
+}
+
 /// What the region search found at one point.
 enum Located {
     Region(Arc<CriticalRegion>),
@@ -200,7 +219,9 @@ impl<'a> Explorer<'a> {
                 }
             }
             let mut c = Counters::default();
-            let found = self.locate(&t, None, &mut c);
+            let index = HashMap::new();
+            let mut cache = Cache::empty(&index);
+            let found = self.locate(&t, None, &mut c, &mut cache);
             counters.add(&c);
             if let Located::Region(r) = found {
                 return Ok(r);
@@ -217,11 +238,13 @@ impl<'a> Explorer<'a> {
         theta: &[f64],
         hint: Option<&[Vec<usize>]>,
         counters: &mut Counters,
+        cache: &mut Cache,
     ) -> Located {
         let tol = self.tol;
         if let Some(hints) = hint {
             for active in hints {
-                if let Some(region) = self.region_containing(active, theta, -tol.contain, counters)
+                if let Some(region) =
+                    self.region_containing(active, theta, -tol.contain, counters, cache)
                 {
                     return Located::Region(region);
                 }
@@ -229,7 +252,7 @@ impl<'a> Explorer<'a> {
         }
         let Some(qp) = &self.qp else {
             // No free variables: a single region, the parameter set itself.
-            return match self.region_containing(&[], theta, tol.contain, counters) {
+            return match self.region_containing(&[], theta, tol.contain, counters, cache) {
                 Some(r) => Located::Region(r),
                 None => Located::Infeasible,
             };
@@ -264,7 +287,8 @@ impl<'a> Explorer<'a> {
                 if !kkt_holds(prep, subset, &grad, tol) {
                     return;
                 }
-                if let Some(r) = self.region_containing(subset, theta, tol.contain, counters) {
+                if let Some(r) = self.region_containing(subset, theta, tol.contain, counters, cache)
+                {
                     found = Some(r);
                 } else {
                     degenerate_here = true;
@@ -290,23 +314,32 @@ impl<'a> Explorer<'a> {
         theta: &[f64],
         slack: f64,
         counters: &mut Counters,
+        cache: &mut Cache,
     ) -> Option<Arc<CriticalRegion>> {
         let mut sorted = active.to_vec();
         sorted.sort_unstable();
+        if let Some(&i) = cache.index.get(&sorted) {
+            let r = &cache.known[i];
+            return (r.poly.violation(theta) <= slack).then(|| r.clone());
+        }
+        if let Some(entry) = cache.local.get(&sorted) {
+            return entry
+                .as_ref()
+                .filter(|r| r.poly.violation(theta) <= slack)
+                .cloned();
+        }
         let cand = candidate(self.prep, &self.kkt, &sorted, self.tol)?;
         if cand.poly.violation(theta) > slack {
             return None;
         }
         let mut work = Work::default();
-        let region = finish(cand, self.tol, &mut work);
+        let region = finish(cand, self.tol, &mut work).map(Arc::new);
         counters.lps += work.lps;
-        match region {
-            Some(r) => Some(Arc::new(r)),
-            None => {
-                counters.lower_dimensional += 1;
-                None
-            }
+        if region.is_none() {
+            counters.lower_dimensional += 1;
         }
+        cache.local.insert(sorted, region.clone());
+        region
     }
 
     /// Covers every facet of `region`; returns the regions met on the other sides.
@@ -321,6 +354,11 @@ impl<'a> Explorer<'a> {
         let tol = self.tol;
         let mut counters = Counters::default();
         let mut found: Vec<Arc<CriticalRegion>> = Vec::new();
+        let mut cache = Cache {
+            index,
+            known,
+            local: HashMap::new(),
+        };
         for (j, kind) in region.kinds.iter().enumerate() {
             if *kind == RowKind::Theta {
                 continue;
@@ -328,7 +366,6 @@ impl<'a> Explorer<'a> {
             self.check_time(options, start)?;
             counters.facets += 1;
             let normal = region.poly.row(j).to_vec();
-            let offset = region.poly.b[j];
             let hint: Vec<usize> = match *kind {
                 RowKind::Primal(i) => {
                     let mut s = region.active.clone();
@@ -367,7 +404,7 @@ impl<'a> Explorer<'a> {
                         .find(|r| r.poly.violation(&point) <= -tol.contain)
                     {
                         Some(r) => Located::Region(r.clone()),
-                        None => self.locate(&point, Some(&hints), &mut counters),
+                        None => self.locate(&point, Some(&hints), &mut counters, &mut cache),
                     };
                     match located {
                         Located::Infeasible => break None,
@@ -414,7 +451,6 @@ impl<'a> Explorer<'a> {
                     found.push(neighbour);
                 }
             }
-            let _ = known;
         }
         Ok((found, counters))
     }

@@ -286,3 +286,119 @@ fn to_original(
         1,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// min ½z² + θz s.t. −1 ≤ z ≤ 1 (optionally with extra rows), θ ∈ [−2, 2].
+    fn one_d(extra: &[(f64, f64, f64)]) -> MpQp {
+        let mut rows = vec![(1.0, 1.0, 0.0), (-1.0, 1.0, 0.0)];
+        rows.extend_from_slice(extra);
+        let m = rows.len();
+        MpQp {
+            h: DMatrix::from_element(1, 1, 1.0),
+            f: DVector::zeros(1),
+            f_theta: DMatrix::from_element(1, 1, 1.0),
+            a: DMatrix::from_fn(m, 1, |i, _| rows[i].0),
+            b: DVector::from_fn(m, |i, _| rows[i].1),
+            b_theta: DMatrix::from_fn(m, 1, |i, _| rows[i].2),
+            equalities: vec![],
+            theta_min: DVector::from_element(1, -2.0),
+            theta_max: DVector::from_element(1, 2.0),
+            y: DMatrix::zeros(1, 1),
+            c: DVector::zeros(1),
+            c0: 0.0,
+        }
+    }
+
+    fn law_at(sol: &Solution, theta: f64) -> Vec<f64> {
+        let r = sol
+            .regions
+            .iter()
+            .find(|r| (0..r.a.nrows()).all(|i| r.a[(i, 0)] * theta <= r.b[i] + 1e-9))
+            .expect("a region contains θ");
+        (&r.z_gain * DVector::from_element(1, theta) + &r.z_offset)
+            .iter()
+            .copied()
+            .collect()
+    }
+
+    #[test]
+    fn saturated_one_dimensional_law() {
+        let sol = solve(&one_d(&[]), &SolverOptions::default()).unwrap();
+        assert_eq!(sol.regions.len(), 3);
+        for (theta, z) in [(-1.5, 1.0), (-0.3, 0.3), (0.7, -0.7), (1.9, -1.0)] {
+            let got = law_at(&sol, theta)[0];
+            assert!((got - z).abs() < 1e-9, "z({theta}) = {got}, expected {z}");
+        }
+        // Value function: ½z² + θz = −½θ² in the middle.
+        let mid = sol
+            .regions
+            .iter()
+            .find(|r| r.active_set.is_empty())
+            .unwrap();
+        assert!((mid.value_quadratic[(0, 0)] + 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn duplicate_and_weakly_redundant_rows_do_not_change_the_partition() {
+        // z ≤ 1 twice, and z ≤ 1 + 0·θ written with a scaled row 2z ≤ 2.
+        let sol = solve(
+            &one_d(&[(1.0, 1.0, 0.0), (2.0, 2.0, 0.0)]),
+            &SolverOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(sol.regions.len(), 3);
+        assert!(sol
+            .conditioning
+            .actions
+            .iter()
+            .any(|a| a.contains("merged")));
+    }
+
+    #[test]
+    fn infeasible_problem_is_an_error_not_a_panic() {
+        // z ≤ −3 and z ≥ −1: empty for every θ.
+        let err = solve(&one_d(&[(1.0, -3.0, 0.0)]), &SolverOptions::default()).unwrap_err();
+        assert!(matches!(err, SolverError::Infeasible(_)), "{err}");
+    }
+
+    #[test]
+    fn equalities_are_eliminated() {
+        // Two variables with z1 = z2 (an equality row); reduces to the one-dimensional problem
+        // min z1² + 2θ z1 (scaled), |z1| ≤ 1.
+        let qp = MpQp {
+            h: DMatrix::identity(2, 2),
+            f: DVector::zeros(2),
+            f_theta: DMatrix::from_element(2, 1, 1.0),
+            a: DMatrix::from_row_slice(3, 2, &[1.0, 0.0, -1.0, 0.0, 1.0, -1.0]),
+            b: DVector::from_vec(vec![1.0, 1.0, 0.0]),
+            b_theta: DMatrix::zeros(3, 1),
+            equalities: vec![2],
+            theta_min: DVector::from_element(1, -2.0),
+            theta_max: DVector::from_element(1, 2.0),
+            y: DMatrix::zeros(1, 1),
+            c: DVector::zeros(1),
+            c0: 0.0,
+        };
+        let sol = solve(&qp, &SolverOptions::default()).unwrap();
+        assert_eq!(sol.regions.len(), 3);
+        let z = law_at(&sol, 0.5);
+        assert!(
+            (z[0] + 0.5).abs() < 1e-9 && (z[1] + 0.5).abs() < 1e-9,
+            "{z:?}"
+        );
+        assert!(sol.regions.iter().all(|r| r.active_set.contains(&2)));
+    }
+
+    #[test]
+    fn limits_are_errors_with_the_option_named() {
+        let opts = SolverOptions {
+            region_limit: Some(1),
+            ..Default::default()
+        };
+        let err = solve(&one_d(&[]), &opts).unwrap_err();
+        assert!(err.to_string().contains("--region-limit"), "{err}");
+    }
+}

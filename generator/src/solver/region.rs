@@ -210,6 +210,40 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     if radius < tol.min_radius {
         return None;
     }
+    // Second filter, when it pays: rows implied by the region's bounding box (2p LPs).
+    if poly.rows() > 4 * p {
+        let mut lo = vec![0.0; p];
+        let mut hi = vec![0.0; p];
+        let mut e = vec![0.0; p];
+        for d in 0..p {
+            e[d] = 1.0;
+            work.lps += 2;
+            hi[d] = poly.support(&e, None).unwrap_or(1.0).min(1.0);
+            e[d] = -1.0;
+            lo[d] = -poly.support(&e, None).unwrap_or(1.0).max(-1.0);
+            e[d] = 0.0;
+        }
+        let mut i = 0;
+        while i < poly.rows() {
+            let g = poly.row(i);
+            let reach: f64 = (0..p)
+                .map(|d| {
+                    if g[d] > 0.0 {
+                        g[d] * hi[d]
+                    } else {
+                        g[d] * lo[d]
+                    }
+                })
+                .sum();
+            if reach < poly.b[i] - tol.facet_radius {
+                poly.a.drain(i * p..(i + 1) * p);
+                poly.b.remove(i);
+                kinds.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+    }
     // A row is a facet iff its hyperplane meets the polytope in a set of positive in-plane
     // radius; the others are redundant. Remove redundant rows one at a time so that two rows
     // through the same facet cannot both be dropped.

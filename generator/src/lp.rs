@@ -1,5 +1,37 @@
 //! Dense linear programming for the solver's inner loop (Chebyshev balls, redundancy, feasibility).
-//! Owned by the LP/QP work item; this is the agreed interface.
+//!
+//! # Problem
+//! maximise cᵀx subject to a·x ≤ b, `a` m×n row-major, the first `meq` rows equalities, x free.
+//!
+//! # Algorithm
+//! A dense *active-set (vertex) simplex* working directly on the inequality form, which is the
+//! dual simplex method applied to the standard-form dual `min bᵀy, Aᵀy = c, y ≥ 0`:
+//!
+//! * Rows are normalised to unit 2-norm internally (zero rows are checked `0 ≤ b_i` and dropped,
+//!   rows with `b_i = +∞` are dropped).
+//! * A *basis* is n slots; each slot holds either a constraint row (tight at the current point)
+//!   or a *pseudo row* `e_k` that just pins the free coordinate `x_k` at its current value. The
+//!   explicit inverse of the n×n basis matrix is kept (its columns are the edge directions) with
+//!   rank-one (product-form) updates and a fresh Gauss–Jordan refactorisation every
+//!   [`LP_REFACTOR_EVERY`] pivots and before any final verdict.
+//! * The current point is always (primal) feasible. Pricing computes the multipliers
+//!   `u = B⁻ᵀ c`; a pseudo slot with `u ≠ 0` or an inequality slot with `u < 0` gives an improving
+//!   edge (pseudo slots first, then steepest edge `u_p/‖d_p‖`). A Harris two-pass ratio test with
+//!   tolerance [`LP_FEAS_TOL`] picks, among the nearly-blocking rows, the one with the largest
+//!   pivot (> [`LP_PIVOT_TOL`]·‖d‖). No blocking row ⇒ unbounded ray.
+//! * Anti-cycling: after [`LP_BLAND_AFTER`] consecutive degenerate pivots the method switches to
+//!   Bland's rule (smallest index leaves / enters) for the rest of the phase.
+//! * Phase 1 (only if x = 0 is infeasible) solves `max −s` s.t. `a_i x − s ≤ b_i`,
+//!   `±(a_e x − b_e) − s ≤ 0`, `s ≥ 0` from `(0, s₀)`, which is feasible by construction; it stops as
+//!   soon as the row `s ≥ 0` enters the basis and hands the remaining n tight rows to phase 2
+//!   as its starting basis. `s* > LP_FEAS_TOL` ⇒ infeasible.
+//! * Equality rows are pivoted into the basis at the start of phase 2 (a degenerate exchange) and
+//!   never leave; an equality row that is a combination of basic equalities is redundant.
+//!
+//! If the dense path cannot certify its answer (iteration limit, singular basis, failed final
+//! check) it falls back to clarabel; [`fallback_count`] counts those calls (process-wide).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Outcome of an LP.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -14,18 +46,1179 @@ pub enum LpStatus {
 #[derive(Clone, Debug)]
 pub struct LpSolution {
     pub status: LpStatus,
-    /// Optimal point (length n) when `status == Optimal`.
+    /// Optimal point (length n) when `status == Optimal`; a feasible point when `Unbounded`;
+    /// empty otherwise.
     pub x: Vec<f64>,
+    /// cᵀx when `Optimal`, +∞ when `Unbounded`, −∞ when `Infeasible`, NaN on failure.
     pub objective: f64,
+}
+
+/// Primal feasibility tolerance, in units of distance (rows are normalised), multiplied by
+/// `1 + max_i |b_i|/‖a_i‖`. Also the Harris ratio-test window and the phase-1 infeasibility
+/// threshold.
+pub const LP_FEAS_TOL: f64 = 1e-9;
+/// Dual (optimality) tolerance on the multipliers of the normalised rows, relative to ‖c‖₂.
+pub const LP_DUAL_TOL: f64 = 1e-10;
+/// Minimum pivot |a_j·d| relative to ‖d‖∞ in the ratio test (rows are unit norm).
+pub const LP_PIVOT_TOL: f64 = 1e-9;
+/// A row with ‖a_i‖₂ ≤ LP_ZERO_ROW_TOL · maxₖ‖a_k‖₂ is treated as the zero row.
+pub const LP_ZERO_ROW_TOL: f64 = 1e-12;
+/// Smallest acceptable pivot in the Gauss–Jordan refactorisation of the (unit-row) basis.
+pub const LP_SINGULAR_TOL: f64 = 1e-12;
+/// Equality row whose coefficients on non-equality basis slots are all below this is redundant.
+pub const LP_EQ_DEP_TOL: f64 = 1e-9;
+/// Consecutive degenerate pivots before switching to Bland's rule.
+pub const LP_BLAND_AFTER: usize = 30;
+/// Pivots between fresh refactorisations of the basis inverse.
+pub const LP_REFACTOR_EVERY: usize = 25;
+
+static FALLBACKS: AtomicUsize = AtomicUsize::new(0);
+
+/// Number of LP (and QP, see `qp`) calls that fell back to clarabel since process start.
+pub fn fallback_count() -> usize {
+    FALLBACKS.load(Ordering::Relaxed)
+}
+
+thread_local! {
+    static LOCAL_FALLBACKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Like [`fallback_count`] but only for calls made on the current thread.
+pub fn thread_fallback_count() -> usize {
+    LOCAL_FALLBACKS.with(|c| c.get())
+}
+
+pub(crate) fn note_fallback() {
+    FALLBACKS.fetch_add(1, Ordering::Relaxed);
+    LOCAL_FALLBACKS.with(|c| c.set(c.get() + 1));
 }
 
 /// maximise cᵀx subject to a·x ≤ b, where `a` is m×n row-major and the first `meq` rows are
 /// equalities. x is free.
 pub fn maximize(c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
-    let _ = (c, a, b, meq);
-    LpSolution {
-        status: LpStatus::NumericalFailure,
-        x: Vec::new(),
-        objective: f64::NAN,
+    LpWorkspace::new().maximize(c, a, b, meq)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CoreStatus {
+    Optimal,
+    Unbounded,
+    /// The stop row entered the basis.
+    Stopped,
+    Failed,
+}
+
+/// Problem seen by the core: rows are unit-norm (phase 2) or near-unit (phase 1).
+struct Prob<'a> {
+    n: usize,
+    m: usize,
+    a: &'a [f64],
+    b: &'a [f64],
+    eq: &'a [bool],
+    c: &'a [f64],
+    ftol: f64,
+    dtol: f64,
+}
+
+/// Dense simplex state and scratch; reused between calls by [`LpWorkspace`].
+#[derive(Default, Clone, Debug)]
+struct Core {
+    x: Vec<f64>,
+    /// `basis[p] < m`: row; otherwise pseudo row `e_{basis[p] - m}`.
+    basis: Vec<usize>,
+    in_basis: Vec<bool>,
+    /// Column p (contiguous, `binv[p*n..]`) is d_p = B⁻¹e_p.
+    binv: Vec<f64>,
+    scratch: Vec<f64>,
+    slack: Vec<f64>,
+    alpha: Vec<f64>,
+    u: Vec<f64>,
+    w: Vec<f64>,
+    d: Vec<f64>,
+    xtmp: Vec<f64>,
+    iterations: usize,
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// In-place Gauss–Jordan inverse of the n×n row-major `m` (using `inv` as output). Returns false
+/// if a pivot falls below `tol`.
+fn invert(n: usize, m: &mut [f64], inv: &mut [f64], tol: f64) -> bool {
+    inv.iter_mut().for_each(|v| *v = 0.0);
+    for i in 0..n {
+        inv[i * n + i] = 1.0;
+    }
+    for col in 0..n {
+        let mut piv = col;
+        let mut best = m[col * n + col].abs();
+        for r in col + 1..n {
+            let v = m[r * n + col].abs();
+            if v > best {
+                best = v;
+                piv = r;
+            }
+        }
+        if !(best > tol) {
+            return false;
+        }
+        if piv != col {
+            for k in 0..n {
+                m.swap(piv * n + k, col * n + k);
+                inv.swap(piv * n + k, col * n + k);
+            }
+        }
+        let p = 1.0 / m[col * n + col];
+        for k in 0..n {
+            m[col * n + k] *= p;
+            inv[col * n + k] *= p;
+        }
+        for r in 0..n {
+            if r == col {
+                continue;
+            }
+            let f = m[r * n + col];
+            if f != 0.0 {
+                for k in 0..n {
+                    m[r * n + k] -= f * m[col * n + k];
+                    inv[r * n + k] -= f * inv[col * n + k];
+                }
+            }
+        }
+    }
+    true
+}
+
+impl Core {
+    fn setup(&mut self, n: usize, m: usize) {
+        self.x.clear();
+        self.x.resize(n, 0.0);
+        self.basis.clear();
+        self.basis.extend((0..n).map(|k| m + k));
+        self.in_basis.clear();
+        self.in_basis.resize(m, false);
+        self.binv.resize(n * n, 0.0);
+        self.scratch.resize(n * n, 0.0);
+        self.slack.resize(m, 0.0);
+        self.alpha.resize(m, 0.0);
+        self.u.resize(n, 0.0);
+        self.w.resize(n, 0.0);
+        self.d.resize(n, 0.0);
+        self.xtmp.resize(n, 0.0);
+    }
+
+    /// Fresh inverse of the basis, x recomputed from it, slacks recomputed.
+    fn refactor(&mut self, p: &Prob) -> bool {
+        let (n, m) = (p.n, p.m);
+        // scratch = Bᵀ row-major, so its inverse row-major is (B⁻¹)ᵀ, i.e. binv's layout.
+        for (slot, &bi) in self.basis.iter().enumerate() {
+            if bi < m {
+                let row = &p.a[bi * n..bi * n + n];
+                for k in 0..n {
+                    self.scratch[k * n + slot] = row[k];
+                }
+            } else {
+                for k in 0..n {
+                    self.scratch[k * n + slot] = if k == bi - m { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        if !invert(n, &mut self.scratch, &mut self.binv, LP_SINGULAR_TOL) {
+            return false;
+        }
+        self.xtmp.iter_mut().for_each(|v| *v = 0.0);
+        for (slot, &bi) in self.basis.iter().enumerate() {
+            let r = if bi < m { p.b[bi] } else { self.x[bi - m] };
+            let col = &self.binv[slot * n..slot * n + n];
+            for k in 0..n {
+                self.xtmp[k] += r * col[k];
+            }
+        }
+        std::mem::swap(&mut self.x, &mut self.xtmp);
+        if !self.x.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        for j in 0..m {
+            self.slack[j] = p.b[j] - dot(&p.a[j * n..j * n + n], &self.x);
+        }
+        true
+    }
+
+    /// Runs simplex iterations from the current (feasible) basis.
+    fn run(&mut self, p: &Prob, stop_row: Option<usize>, max_iter: usize) -> CoreStatus {
+        let (n, m) = (p.n, p.m);
+        if !self.refactor(p) {
+            return CoreStatus::Failed;
+        }
+        let mut fresh = true;
+        let mut since = 0usize;
+        let mut degen = 0usize;
+        let mut bland = false;
+        loop {
+            if self.iterations >= max_iter {
+                return CoreStatus::Failed;
+            }
+            if since >= LP_REFACTOR_EVERY && !fresh {
+                if !self.refactor(p) {
+                    return CoreStatus::Failed;
+                }
+                fresh = true;
+                since = 0;
+            }
+            // Pricing.
+            let mut choice: Option<usize> = None;
+            let mut best = 0.0f64;
+            let mut best_pseudo = false;
+            for slot in 0..n {
+                let col = &self.binv[slot * n..slot * n + n];
+                let u = dot(p.c, col);
+                self.u[slot] = u;
+                let bi = self.basis[slot];
+                let pseudo = bi >= m;
+                let eligible = if pseudo {
+                    u.abs() > p.dtol
+                } else {
+                    !p.eq[bi] && u < -p.dtol
+                };
+                if !eligible {
+                    continue;
+                }
+                if bland {
+                    let idx = |s: usize| {
+                        let b = self.basis[s];
+                        if b >= m {
+                            b - m
+                        } else {
+                            n + b
+                        }
+                    };
+                    if choice.map_or(true, |c| idx(slot) < idx(c)) {
+                        choice = Some(slot);
+                    }
+                    continue;
+                }
+                let score = u.abs() / dot(col, col).sqrt();
+                let better = match choice {
+                    None => true,
+                    Some(_) => (pseudo && !best_pseudo) || (pseudo == best_pseudo && score > best),
+                };
+                if better {
+                    choice = Some(slot);
+                    best = score;
+                    best_pseudo = pseudo;
+                }
+            }
+            let Some(slot) = choice else {
+                if fresh {
+                    return CoreStatus::Optimal;
+                }
+                if !self.refactor(p) {
+                    return CoreStatus::Failed;
+                }
+                fresh = true;
+                since = 0;
+                continue;
+            };
+            let leaving = self.basis[slot];
+            let sigma = if leaving >= m {
+                self.u[slot].signum()
+            } else {
+                -1.0
+            };
+            let mut dn = 0.0f64;
+            for k in 0..n {
+                self.d[k] = sigma * self.binv[slot * n + k];
+                dn = dn.max(self.d[k].abs());
+            }
+            // Ratio test, pass 1 (Harris bound).
+            let ptol = LP_PIVOT_TOL * dn;
+            let mut tmax = f64::INFINITY;
+            let mut any = false;
+            for j in 0..m {
+                if self.in_basis[j] || p.eq[j] {
+                    self.alpha[j] = 0.0;
+                    continue;
+                }
+                let al = dot(&p.a[j * n..j * n + n], &self.d);
+                self.alpha[j] = al;
+                if al > ptol {
+                    any = true;
+                    let t = (self.slack[j] + p.ftol) / al;
+                    if t < tmax {
+                        tmax = t;
+                    }
+                }
+            }
+            if !any {
+                if fresh {
+                    return CoreStatus::Unbounded;
+                }
+                if !self.refactor(p) {
+                    return CoreStatus::Failed;
+                }
+                fresh = true;
+                since = 0;
+                continue;
+            }
+            let tmax = tmax.max(0.0);
+            // Pass 2: largest pivot (or smallest index under Bland) within the Harris bound.
+            let mut enter = usize::MAX;
+            let mut best_al = 0.0;
+            for j in 0..m {
+                let al = self.alpha[j];
+                if al <= ptol || self.slack[j] / al > tmax {
+                    continue;
+                }
+                if Some(j) == stop_row {
+                    enter = j;
+                    break;
+                }
+                if bland {
+                    if enter == usize::MAX {
+                        enter = j;
+                    }
+                } else if al > best_al {
+                    best_al = al;
+                    enter = j;
+                }
+            }
+            if enter == usize::MAX {
+                return CoreStatus::Failed;
+            }
+            let t = (self.slack[enter] / self.alpha[enter]).max(0.0);
+            if !t.is_finite() {
+                return CoreStatus::Failed;
+            }
+            // Move.
+            for k in 0..n {
+                self.x[k] += t * self.d[k];
+            }
+            if t != 0.0 {
+                for j in 0..m {
+                    self.slack[j] -= t * self.alpha[j];
+                }
+            }
+            if leaving < m {
+                self.slack[leaving] = t;
+                self.in_basis[leaving] = false;
+            }
+            self.slack[enter] = 0.0;
+            self.in_basis[enter] = true;
+            self.basis[slot] = enter;
+            self.update_inverse(n, slot, &p.a[enter * n..enter * n + n]);
+            self.iterations += 1;
+            since += 1;
+            fresh = false;
+            if t * dn <= p.ftol {
+                degen += 1;
+                if degen > LP_BLAND_AFTER {
+                    bland = true;
+                }
+            } else {
+                degen = 0;
+            }
+            if Some(enter) == stop_row {
+                if !self.refactor(p) {
+                    return CoreStatus::Failed;
+                }
+                return CoreStatus::Stopped;
+            }
+        }
+    }
+
+    /// Replaces the row in `slot` by `row` in the explicit inverse (rank-one update).
+    fn update_inverse(&mut self, n: usize, slot: usize, row: &[f64]) {
+        for q in 0..n {
+            self.w[q] = dot(row, &self.binv[q * n..q * n + n]);
+        }
+        let inv = 1.0 / self.w[slot];
+        for k in 0..n {
+            self.binv[slot * n + k] *= inv;
+        }
+        for q in 0..n {
+            if q == slot || self.w[q] == 0.0 {
+                continue;
+            }
+            let f = self.w[q];
+            for k in 0..n {
+                self.binv[q * n + k] -= f * self.binv[slot * n + k];
+            }
+        }
+    }
+}
+
+/// Reusable buffers for [`maximize`]; use one per thread to avoid per-call allocation.
+#[derive(Default, Clone, Debug)]
+pub struct LpWorkspace {
+    core: Core,
+    an: Vec<f64>,
+    bn: Vec<f64>,
+    eq: Vec<bool>,
+    rows: Vec<usize>,
+    a1: Vec<f64>,
+    b1: Vec<f64>,
+    eq1: Vec<bool>,
+    map1: Vec<usize>,
+    c1: Vec<f64>,
+}
+
+impl LpWorkspace {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Same as [`maximize`], reusing this workspace's buffers.
+    pub fn maximize(&mut self, c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
+        let n = c.len();
+        let m = b.len();
+        let fail = LpSolution {
+            status: LpStatus::NumericalFailure,
+            x: Vec::new(),
+            objective: f64::NAN,
+        };
+        if a.len() != m * n || meq > m {
+            return fail;
+        }
+        if !c.iter().chain(a.iter()).all(|v| v.is_finite()) || b.iter().any(|v| v.is_nan()) {
+            return fail;
+        }
+        match self.dense(c, a, b, meq) {
+            Some(sol) => sol,
+            None => {
+                note_fallback();
+                let sol = clarabel_lp(c, &self.an, &self.bn, &self.eq, n);
+                if sol.status == LpStatus::Optimal {
+                    let objective = dot(c, &sol.x);
+                    LpSolution { objective, ..sol }
+                } else {
+                    sol
+                }
+            }
+        }
+    }
+
+    /// Dense path. `None` means "could not certify": the caller falls back. On `None` the
+    /// normalised problem is left in `an`, `bn`, `eq`.
+    fn dense(&mut self, c: &[f64], a: &[f64], b: &[f64], meq: usize) -> Option<LpSolution> {
+        let n = c.len();
+        let m = b.len();
+        let infeasible = LpSolution {
+            status: LpStatus::Infeasible,
+            x: Vec::new(),
+            objective: f64::NEG_INFINITY,
+        };
+        // Normalise rows, drop zero rows and +∞ right-hand sides.
+        let maxnorm = (0..m)
+            .map(|i| dot(&a[i * n..i * n + n], &a[i * n..i * n + n]).sqrt())
+            .fold(0.0, f64::max);
+        self.an.clear();
+        self.bn.clear();
+        self.eq.clear();
+        self.rows.clear();
+        let mut zero_rows: Vec<(f64, bool)> = Vec::new();
+        for i in 0..m {
+            let row = &a[i * n..i * n + n];
+            let nrm = dot(row, row).sqrt();
+            let is_eq = i < meq;
+            if b[i] == f64::INFINITY && !is_eq {
+                continue;
+            }
+            if !b[i].is_finite() {
+                // −∞ (or +∞ on an equality) can never be met.
+                return Some(infeasible);
+            }
+            if nrm <= LP_ZERO_ROW_TOL * maxnorm || nrm == 0.0 {
+                zero_rows.push((b[i], is_eq));
+                continue;
+            }
+            self.an.extend(row.iter().map(|v| v / nrm));
+            self.bn.push(b[i] / nrm);
+            self.eq.push(is_eq);
+            self.rows.push(i);
+        }
+        let mr = self.bn.len();
+        let bscale = 1.0 + self.bn.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        let ftol = LP_FEAS_TOL * bscale;
+        for &(bi, is_eq) in &zero_rows {
+            let bad = if is_eq { bi.abs() > ftol } else { bi < -ftol };
+            if bad {
+                return Some(infeasible);
+            }
+        }
+        let cn = dot(c, c).sqrt();
+        let dtol = LP_DUAL_TOL * cn.max(f64::MIN_POSITIVE);
+        let max_iter = 100 + 10 * (mr + n);
+
+        // Phase 1 if x = 0 is infeasible.
+        let viol0 = (0..mr)
+            .map(|i| {
+                if self.eq[i] {
+                    self.bn[i].abs()
+                } else {
+                    (-self.bn[i]).max(0.0)
+                }
+            })
+            .fold(0.0, f64::max);
+        self.core.iterations = 0;
+        let mut start_basis: Option<Vec<usize>> = None;
+        let mut x0 = vec![0.0; n];
+        if viol0 > ftol {
+            let n1 = n + 1;
+            self.a1.clear();
+            self.b1.clear();
+            self.map1.clear();
+            for i in 0..mr {
+                let row = &self.an[i * n..i * n + n];
+                self.a1.extend_from_slice(row);
+                self.a1.push(-1.0);
+                self.b1.push(self.bn[i]);
+                self.map1.push(i);
+                if self.eq[i] {
+                    self.a1.extend(row.iter().map(|v| -v));
+                    self.a1.push(-1.0);
+                    self.b1.push(-self.bn[i]);
+                    self.map1.push(i);
+                }
+            }
+            let srow = self.b1.len();
+            self.a1.extend(std::iter::repeat(0.0).take(n));
+            self.a1.push(-1.0);
+            self.b1.push(0.0);
+            let m1 = self.b1.len();
+            self.eq1.clear();
+            self.eq1.resize(m1, false);
+            self.c1.clear();
+            self.c1.resize(n1, 0.0);
+            self.c1[n] = -1.0;
+            let p1 = Prob {
+                n: n1,
+                m: m1,
+                a: &self.a1,
+                b: &self.b1,
+                eq: &self.eq1,
+                c: &self.c1,
+                ftol,
+                dtol: LP_DUAL_TOL,
+            };
+            self.core.setup(n1, m1);
+            self.core.x[n] = viol0;
+            let st = self.core.run(&p1, Some(srow), max_iter);
+            match st {
+                CoreStatus::Failed | CoreStatus::Unbounded => return None,
+                CoreStatus::Optimal => {
+                    if self.core.x[n] > ftol {
+                        return Some(infeasible);
+                    }
+                }
+                CoreStatus::Stopped => {
+                    let mut bs = Vec::with_capacity(n);
+                    for &bi in &self.core.basis {
+                        if bi == srow {
+                            continue;
+                        }
+                        if bi < m1 {
+                            bs.push(self.map1[bi]);
+                        } else if bi - m1 < n {
+                            bs.push(mr + (bi - m1));
+                        } else {
+                            // The s pseudo row cannot coexist with the s ≥ 0 row.
+                            return None;
+                        }
+                    }
+                    // An equality appearing twice (both signs) would make B singular.
+                    start_basis = Some(bs);
+                }
+            }
+            x0.copy_from_slice(&self.core.x[..n]);
+        }
+
+        // Phase 2.
+        let p2 = Prob {
+            n,
+            m: mr,
+            a: &self.an,
+            b: &self.bn,
+            eq: &self.eq,
+            c,
+            ftol,
+            dtol,
+        };
+        self.core.setup(n, mr);
+        self.core.x.copy_from_slice(&x0);
+        if let Some(bs) = start_basis {
+            for (slot, &bi) in bs.iter().enumerate() {
+                self.core.basis[slot] = bi;
+                if bi < mr {
+                    if self.core.in_basis[bi] {
+                        return None;
+                    }
+                    self.core.in_basis[bi] = true;
+                }
+            }
+        }
+        if !self.core.refactor(&p2) {
+            return None;
+        }
+        // Pivot equality rows into the basis.
+        for e in 0..mr {
+            if !self.eq[e] || self.core.in_basis[e] {
+                continue;
+            }
+            let row = &self.an[e * n..e * n + n];
+            let mut best = 0.0;
+            let mut bslot = usize::MAX;
+            for slot in 0..n {
+                let bi = self.core.basis[slot];
+                if bi < mr && self.eq[bi] {
+                    continue;
+                }
+                let w = dot(row, &self.core.binv[slot * n..slot * n + n]).abs();
+                if w > best {
+                    best = w;
+                    bslot = slot;
+                }
+            }
+            if best <= LP_EQ_DEP_TOL {
+                // Redundant (a combination of basic equalities); must be consistent.
+                if self.core.slack[e].abs() > 10.0 * ftol {
+                    return Some(infeasible);
+                }
+                continue;
+            }
+            let old = self.core.basis[bslot];
+            if old < mr {
+                self.core.in_basis[old] = false;
+            }
+            self.core.basis[bslot] = e;
+            self.core.in_basis[e] = true;
+            if !self.core.refactor(&p2) {
+                return None;
+            }
+        }
+        // Equality insertion may move x slightly; it must stay feasible.
+        if (0..mr).any(|j| self.core.slack[j] < -10.0 * ftol) {
+            return None;
+        }
+        let st = self.core.run(&p2, None, max_iter);
+        match st {
+            CoreStatus::Failed | CoreStatus::Stopped => None,
+            CoreStatus::Unbounded => Some(LpSolution {
+                status: LpStatus::Unbounded,
+                x: self.core.x.clone(),
+                objective: f64::INFINITY,
+            }),
+            CoreStatus::Optimal => {
+                // Final check on the freshly refactorised point.
+                for j in 0..mr {
+                    let s = self.core.slack[j];
+                    let bad = if self.eq[j] {
+                        s.abs() > 10.0 * ftol
+                    } else {
+                        s < -10.0 * ftol
+                    };
+                    if bad {
+                        return None;
+                    }
+                }
+                let x = self.core.x.clone();
+                Some(LpSolution {
+                    status: LpStatus::Optimal,
+                    objective: dot(c, &x),
+                    x,
+                })
+            }
+        }
+    }
+}
+
+/// clarabel on the normalised rows (`eq` flags mark equalities; they must come first).
+fn clarabel_lp(c: &[f64], a: &[f64], b: &[f64], eq: &[bool], n: usize) -> LpSolution {
+    let q: Vec<f64> = c.iter().map(|v| -v).collect();
+    let meq = eq.iter().filter(|&&e| e).count();
+    match clarabel_solve(n, None, &q, a, b, meq) {
+        Some((status, x, _z)) => match status {
+            ClarabelOutcome::Solved => LpSolution {
+                status: LpStatus::Optimal,
+                objective: dot(c, &x),
+                x,
+            },
+            ClarabelOutcome::PrimalInfeasible => LpSolution {
+                status: LpStatus::Infeasible,
+                x: Vec::new(),
+                objective: f64::NEG_INFINITY,
+            },
+            ClarabelOutcome::DualInfeasible => LpSolution {
+                status: LpStatus::Unbounded,
+                x: Vec::new(),
+                objective: f64::INFINITY,
+            },
+            ClarabelOutcome::Failed => LpSolution {
+                status: LpStatus::NumericalFailure,
+                x: Vec::new(),
+                objective: f64::NAN,
+            },
+        },
+        None => LpSolution {
+            status: LpStatus::NumericalFailure,
+            x: Vec::new(),
+            objective: f64::NAN,
+        },
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ClarabelOutcome {
+    Solved,
+    PrimalInfeasible,
+    DualInfeasible,
+    Failed,
+}
+
+/// min ½xᵀPx + qᵀx s.t. a x ≤ b (a m×n row-major, first `meq` rows equalities) with clarabel.
+/// `p` is the dense n×n column-major P (only its upper triangle is read), `None` for an LP.
+/// Returns (outcome, x, z) with z the multipliers (Px + q + aᵀz = 0).
+pub(crate) fn clarabel_solve(
+    n: usize,
+    p: Option<&[f64]>,
+    q: &[f64],
+    a: &[f64],
+    b: &[f64],
+    meq: usize,
+) -> Option<(ClarabelOutcome, Vec<f64>, Vec<f64>)> {
+    clarabel_solve_tol(n, p, q, a, b, meq, None)
+}
+
+pub(crate) fn clarabel_solve_tol(
+    n: usize,
+    p: Option<&[f64]>,
+    q: &[f64],
+    a: &[f64],
+    b: &[f64],
+    meq: usize,
+    tol: Option<f64>,
+) -> Option<(ClarabelOutcome, Vec<f64>, Vec<f64>)> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    };
+    let m = b.len();
+    // P upper triangle, CSC.
+    let pm = match p {
+        Some(p) => {
+            let mut colptr = vec![0usize];
+            let mut rowval = Vec::new();
+            let mut nzval = Vec::new();
+            for j in 0..n {
+                for i in 0..=j {
+                    let v = p[j * n + i];
+                    if v != 0.0 {
+                        rowval.push(i);
+                        nzval.push(v);
+                    }
+                }
+                colptr.push(rowval.len());
+            }
+            CscMatrix::new(n, n, colptr, rowval, nzval)
+        }
+        None => CscMatrix::zeros((n, n)),
+    };
+    let mut colptr = vec![0usize];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for j in 0..n {
+        for i in 0..m {
+            let v = a[i * n + j];
+            if v != 0.0 {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    let am = CscMatrix::new(m, n, colptr, rowval, nzval);
+    let mut cones = Vec::new();
+    if meq > 0 {
+        cones.push(SupportedConeT::ZeroConeT(meq));
+    }
+    if m > meq {
+        cones.push(SupportedConeT::NonnegativeConeT(m - meq));
+    }
+    let mut builder = DefaultSettingsBuilder::default();
+    builder.verbose(false).max_iter(200);
+    if let Some(t) = tol {
+        builder
+            .tol_gap_abs(t)
+            .tol_gap_rel(t)
+            .tol_feas(t)
+            .tol_ktratio(t.max(1e-12));
+    }
+    let settings = builder.build().ok()?;
+    let mut solver = DefaultSolver::new(&pm, q, &am, b, &cones, settings).ok()?;
+    solver.solve();
+    let sol = &solver.solution;
+    let out = match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => ClarabelOutcome::Solved,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            ClarabelOutcome::PrimalInfeasible
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            ClarabelOutcome::DualInfeasible
+        }
+        _ => ClarabelOutcome::Failed,
+    };
+    if out == ClarabelOutcome::Solved && !sol.x.iter().all(|v| v.is_finite()) {
+        return Some((ClarabelOutcome::Failed, Vec::new(), Vec::new()));
+    }
+    Some((out, sol.x.clone(), sol.z.clone()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Reference: clarabel with tight tolerances on the raw data.
+    fn reference(c: &[f64], a: &[f64], b: &[f64], meq: usize) -> (ClarabelOutcome, Vec<f64>) {
+        let q: Vec<f64> = c.iter().map(|v| -v).collect();
+        let (st, x, _) = clarabel_solve_tol(c.len(), None, &q, a, b, meq, Some(1e-11)).unwrap();
+        (st, x)
+    }
+
+    fn max_violation(a: &[f64], b: &[f64], meq: usize, x: &[f64]) -> f64 {
+        let n = x.len();
+        (0..b.len())
+            .map(|i| {
+                let r = dot(&a[i * n..i * n + n], x) - b[i];
+                if i < meq {
+                    r.abs()
+                } else {
+                    r.max(0.0)
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn random_row(rng: &mut SplitMix64, n: usize) -> Vec<f64> {
+        (0..n).map(|_| rng.normal()).collect()
+    }
+
+    /// Random LP with an interior point, a box |x_k| ≤ 10 and random extra rows.
+    fn random_box_lp(
+        rng: &mut SplitMix64,
+        n: usize,
+        m: usize,
+        meq: usize,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let xc: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for _ in 0..meq {
+            let r = random_row(rng, n);
+            b.push(dot(&r, &xc));
+            a.extend(r);
+        }
+        for _ in 0..m {
+            let scale = 10f64.powf(rng.range(-2.0, 2.0)); // unnormalised rows
+            let r: Vec<f64> = random_row(rng, n).iter().map(|v| v * scale).collect();
+            b.push(dot(&r, &xc) + scale * rng.range(0.1, 3.0));
+            a.extend(r);
+        }
+        for k in 0..n {
+            for s in [1.0, -1.0] {
+                let mut r = vec![0.0; n];
+                r[k] = s;
+                b.push(10.0);
+                a.extend(r);
+            }
+        }
+        let c = random_row(rng, n);
+        (c, a, b)
+    }
+
+    fn check_against_reference(c: &[f64], a: &[f64], b: &[f64], meq: usize, check_x: bool) {
+        let sol = maximize(c, a, b, meq);
+        let (rst, rx) = reference(c, a, b, meq);
+        assert_eq!(rst, ClarabelOutcome::Solved, "reference failed");
+        assert_eq!(sol.status, LpStatus::Optimal, "dense status");
+        let robj = dot(c, &rx);
+        let scale = 1.0 + robj.abs();
+        assert!(
+            (sol.objective - robj).abs() <= 1e-8 * scale,
+            "objective {} vs {}",
+            sol.objective,
+            robj
+        );
+        assert!(
+            max_violation(a, b, meq, &sol.x)
+                <= 1e-8 * (1.0 + b.iter().fold(0.0f64, |s, v| s.max(v.abs())))
+        );
+        if check_x {
+            let xs = 1.0 + rx.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            for (u, v) in sol.x.iter().zip(&rx) {
+                assert!((u - v).abs() <= 1e-6 * xs, "x {:?} vs {:?}", sol.x, rx);
+            }
+        }
+    }
+
+    #[test]
+    fn random_feasible_box_lps_match_clarabel() {
+        let mut rng = SplitMix64::new(1);
+        let before = thread_fallback_count();
+        for _ in 0..300 {
+            let n = 2 + rng.below(11);
+            let m = 5 + rng.below(200);
+            let (c, a, b) = random_box_lp(&mut rng, n, m, 0);
+            check_against_reference(&c, &a, &b, 0, true);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+    }
+
+    #[test]
+    fn equality_rows_match_clarabel() {
+        let mut rng = SplitMix64::new(2);
+        let before = thread_fallback_count();
+        for it in 0..200 {
+            let n = 3 + rng.below(10);
+            let meq = 1 + it % 2;
+            let m = 5 + rng.below(100);
+            let (c, a, b) = random_box_lp(&mut rng, n, m, meq);
+            check_against_reference(&c, &a, &b, meq, true);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+    }
+
+    /// Many rows through the optimal vertex, duplicates and scaled duplicates, a few parallel
+    /// rows; c is a strictly positive combination of n independent tight rows so x* is unique.
+    #[test]
+    fn degenerate_vertices_and_duplicates() {
+        let mut rng = SplitMix64::new(3);
+        let before = thread_fallback_count();
+        for it in 0..300 {
+            let n = 2 + rng.below(12);
+            let xs: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+            let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
+            let ntight = n + rng.below(3 * n + 5);
+            for _ in 0..ntight {
+                let r = random_row(&mut rng, n);
+                let bi = dot(&r, &xs);
+                rows.push((r, bi));
+            }
+            let mut c = vec![0.0; n];
+            for (r, _) in rows.iter().take(n) {
+                let mu = rng.range(0.1, 1.0);
+                for k in 0..n {
+                    c[k] += mu * r[k];
+                }
+            }
+            // Other tight rows must not cut off the optimum direction: they are tight at x*
+            // anyway, so x* stays feasible; optimality holds since c is in the cone of the first n.
+            let ndup = rng.below(ntight + 1);
+            for _ in 0..ndup {
+                let k = rng.below(rows.len());
+                let s = if it % 3 == 0 {
+                    1.0
+                } else {
+                    rng.range(0.01, 100.0)
+                };
+                let (r, bi) = rows[k].clone();
+                rows.push((r.iter().map(|v| v * s).collect(), bi * s));
+            }
+            for _ in 0..rng.below(50) {
+                let r = random_row(&mut rng, n);
+                let bi = dot(&r, &xs) + rng.range(0.0, 2.0);
+                rows.push((r, bi));
+            }
+            // Shuffle.
+            for i in (1..rows.len()).rev() {
+                let j = rng.below(i + 1);
+                rows.swap(i, j);
+            }
+            let mut a = Vec::new();
+            let mut b = Vec::new();
+            for (r, bi) in rows {
+                a.extend(r);
+                b.push(bi);
+            }
+            let sol = maximize(&c, &a, &b, 0);
+            assert_eq!(sol.status, LpStatus::Optimal, "it {it}");
+            let obj = dot(&c, &xs);
+            assert!(
+                (sol.objective - obj).abs() <= 1e-9 * (1.0 + obj.abs()),
+                "it {it}: {} vs {obj}",
+                sol.objective
+            );
+            for k in 0..n {
+                assert!(
+                    (sol.x[k] - xs[k]).abs() <= 1e-7 * (1.0 + xs[k].abs()),
+                    "it {it}: x {:?} vs {:?}",
+                    sol.x,
+                    xs
+                );
+            }
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+    }
+
+    /// Degenerate LPs from the box generator with duplicated rows and rows through the
+    /// reference optimum; compared by objective only (x may be non-unique).
+    #[test]
+    fn degenerate_random_against_clarabel() {
+        let mut rng = SplitMix64::new(4);
+        let before = thread_fallback_count();
+        for _ in 0..200 {
+            let n = 2 + rng.below(8);
+            let m = 5 + rng.below(60);
+            let (c, mut a, mut b) = random_box_lp(&mut rng, n, m, 0);
+            let (_, rx) = reference(&c, &a, &b, 0);
+            // Rows through the optimum and duplicates.
+            let extra = rng.below(3 * n);
+            for _ in 0..extra {
+                let r = random_row(&mut rng, n);
+                // Keep the optimum optimal: row must not exclude it; it passes through it.
+                let bi = dot(&r, &rx);
+                // Only add if it does not cut the box centre off (keeps problem nondegenerate in size).
+                a.extend(&r);
+                b.push(bi);
+            }
+            let mm = b.len();
+            for _ in 0..rng.below(mm) {
+                let k = rng.below(mm);
+                let row: Vec<f64> = a[k * n..k * n + n].to_vec();
+                a.extend(row);
+                b.push(b[k]);
+            }
+            check_against_reference(&c, &a, &b, 0, false);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+    }
+
+    #[test]
+    fn infeasible_lps() {
+        let mut rng = SplitMix64::new(5);
+        let before = thread_fallback_count();
+        for it in 0..200 {
+            let n = 2 + rng.below(10);
+            let m = 5 + rng.below(80);
+            let (c, mut a, mut b) = random_box_lp(&mut rng, n, m, 0);
+            // A contradicting pair: r·x ≤ β and −r·x ≤ −β − gap.
+            let r = random_row(&mut rng, n);
+            let beta = rng.range(-5.0, 5.0);
+            let gap = if it % 2 == 0 {
+                rng.range(1e-4, 1.0)
+            } else {
+                rng.range(1.0, 50.0)
+            };
+            a.extend(&r);
+            b.push(beta);
+            a.extend(r.iter().map(|v| -v * 3.0));
+            b.push(-(beta + gap) * 3.0);
+            let sol = maximize(&c, &a, &b, 0);
+            assert_eq!(sol.status, LpStatus::Infeasible, "it {it}");
+            let (rst, _) = reference(&c, &a, &b, 0);
+            assert_eq!(rst, ClarabelOutcome::PrimalInfeasible);
+        }
+        // Infeasible through an equality row outside the box.
+        for _ in 0..50 {
+            let n = 2 + rng.below(6);
+            let (c, a0, b0) = random_box_lp(&mut rng, n, 10, 0);
+            let mut a = vec![1.0; n];
+            a.extend(a0);
+            let mut b = vec![11.0 * n as f64];
+            b.extend(b0);
+            assert_eq!(maximize(&c, &a, &b, 1).status, LpStatus::Infeasible);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+        // Zero rows.
+        assert_eq!(
+            maximize(&[1.0, 0.0], &[0.0, 0.0, 1.0, 0.0], &[-1.0, 1.0], 0).status,
+            LpStatus::Infeasible
+        );
+        let s = maximize(&[1.0, 0.0], &[0.0, 0.0, 1.0, 0.0], &[0.0, 1.0], 0);
+        assert_eq!(s.status, LpStatus::Optimal);
+        assert!((s.objective - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unbounded_lps() {
+        let mut rng = SplitMix64::new(6);
+        let before = thread_fallback_count();
+        for it in 0..200 {
+            let n = 2 + rng.below(10);
+            let m = 3 + rng.below(100);
+            let ray = random_row(&mut rng, n);
+            let rr = dot(&ray, &ray);
+            let x0: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+            let mut a = Vec::new();
+            let mut b = Vec::new();
+            for _ in 0..m {
+                let mut r = random_row(&mut rng, n);
+                let p = dot(&r, &ray);
+                if p > 0.0 {
+                    // reflect so r·ray ≤ 0
+                    for k in 0..n {
+                        r[k] -= 2.0 * p / rr * ray[k];
+                    }
+                }
+                b.push(dot(&r, &x0) + rng.range(0.0, 1.0));
+                a.extend(r);
+            }
+            let c: Vec<f64> = ray.iter().map(|v| v + 0.1 * rng.normal()).collect();
+            if dot(&c, &ray) <= 0.1 {
+                continue;
+            }
+            let sol = maximize(&c, &a, &b, 0);
+            assert_eq!(sol.status, LpStatus::Unbounded, "it {it}");
+            assert!(max_violation(&a, &b, 0, &sol.x) < 1e-8);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
+        // No rows at all.
+        assert_eq!(
+            maximize(&[1.0, 2.0], &[], &[], 0).status,
+            LpStatus::Unbounded
+        );
+        assert_eq!(maximize(&[0.0, 0.0], &[], &[], 0).status, LpStatus::Optimal);
+    }
+
+    /// Lineality: c orthogonal to a direction no row constrains → finite optimum without a vertex.
+    #[test]
+    fn free_directions_and_chebyshev() {
+        // max x0 s.t. x0 ≤ 1, x1 free.
+        let s = maximize(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0], &[1.0], 0);
+        assert_eq!(s.status, LpStatus::Optimal);
+        assert!((s.objective - 1.0).abs() < 1e-12);
+        // Chebyshev ball of random polytopes vs clarabel.
+        let mut rng = SplitMix64::new(7);
+        for _ in 0..200 {
+            let n = 2 + rng.below(10);
+            let m = 5 + rng.below(100);
+            let (_, a0, b0) = random_box_lp(&mut rng, n, m, 0);
+            let mm = b0.len();
+            let mut a = Vec::new();
+            for i in 0..mm {
+                let row = &a0[i * n..i * n + n];
+                a.extend_from_slice(row);
+                a.push(dot(row, row).sqrt());
+            }
+            let mut c = vec![0.0; n + 1];
+            c[n] = 1.0;
+            check_against_reference(&c, &a, &b0, 0, false);
+        }
+    }
+
+    #[test]
+    fn bad_input_is_a_status() {
+        assert_eq!(
+            maximize(&[1.0], &[f64::NAN], &[1.0], 0).status,
+            LpStatus::NumericalFailure
+        );
+        assert_eq!(
+            maximize(&[1.0], &[1.0, 2.0], &[1.0], 0).status,
+            LpStatus::NumericalFailure
+        );
+        let s = maximize(&[1.0], &[1.0, 1.0], &[f64::INFINITY, 2.0], 0);
+        assert_eq!(s.status, LpStatus::Optimal);
+        assert!((s.x[0] - 2.0).abs() < 1e-12);
     }
 }

@@ -139,9 +139,24 @@ struct Core {
     iterations: usize,
 }
 
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// Dot product with four independent accumulators (short vectors: latency-bound otherwise).
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        t += x * y;
+    }
+    t
 }
 
 /// In-place Gauss–Jordan inverse of the n×n row-major `m` (using `inv` as output). Returns false
@@ -247,11 +262,9 @@ impl Core {
     }
 
     /// Runs simplex iterations from the current (feasible) basis.
+    /// The caller must have called [`Core::refactor`] on the current basis.
     fn run(&mut self, p: &Prob, stop_row: Option<usize>, max_iter: usize) -> CoreStatus {
         let (n, m) = (p.n, p.m);
-        if !self.refactor(p) {
-            return CoreStatus::Failed;
-        }
         let mut fresh = true;
         let mut since = 0usize;
         let mut degen = 0usize;
@@ -420,9 +433,6 @@ impl Core {
                 degen = 0;
             }
             if Some(enter) == stop_row {
-                if !self.refactor(p) {
-                    return CoreStatus::Failed;
-                }
                 return CoreStatus::Stopped;
             }
         }
@@ -462,6 +472,7 @@ pub struct LpWorkspace {
     eq1: Vec<bool>,
     map1: Vec<usize>,
     c1: Vec<f64>,
+    p1_iters: usize,
 }
 
 impl LpWorkspace {
@@ -562,6 +573,7 @@ impl LpWorkspace {
             })
             .fold(0.0, f64::max);
         self.core.iterations = 0;
+        self.p1_iters = 0;
         let mut start_basis: Option<Vec<usize>> = None;
         let mut x0 = vec![0.0; n];
         if viol0 > ftol {
@@ -604,6 +616,9 @@ impl LpWorkspace {
             };
             self.core.setup(n1, m1);
             self.core.x[n] = viol0;
+            if !self.core.refactor(&p1) {
+                return None;
+            }
             let st = self.core.run(&p1, Some(srow), max_iter);
             match st {
                 CoreStatus::Failed | CoreStatus::Unbounded => return None,
@@ -632,6 +647,7 @@ impl LpWorkspace {
                 }
             }
             x0.copy_from_slice(&self.core.x[..n]);
+            self.p1_iters = self.core.iterations;
         }
 
         // Phase 2.

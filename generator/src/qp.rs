@@ -23,7 +23,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::lp::{clarabel_solve, note_fallback, ClarabelOutcome};
+use crate::lp::{clarabel_solve, dot, note_fallback, ClarabelOutcome};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum QpStatus {
@@ -385,11 +385,6 @@ impl DenseQp {
             objective,
         })
     }
-}
-
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Goldfarb–Idnani state. Constraints are `a_i x ≤ b_i`; in G–I's `nᵀx ≥ β` form `n_i = −a_i`.

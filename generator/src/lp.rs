@@ -381,7 +381,7 @@ impl Core {
             let mut best_al = 0.0;
             for j in 0..m {
                 let al = self.alpha[j];
-                if al <= ptol || self.slack[j] / al > tmax {
+                if al <= ptol || self.slack[j] > tmax * al {
                     continue;
                 }
                 if Some(j) == stop_row {
@@ -478,6 +478,11 @@ pub struct LpWorkspace {
 impl LpWorkspace {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Simplex pivots of the last dense solve: (phase 1, total). Diagnostics only.
+    pub fn last_iterations(&self) -> (usize, usize) {
+        (self.p1_iters, self.core.iterations)
     }
 
     /// Same as [`maximize`], reusing this workspace's buffers.

@@ -493,7 +493,7 @@ impl GoldfarbIdnani {
         let q = self.q;
         for jc in (q + 1..n).rev() {
             let (cc, ss) = (self.d[jc - 1], self.d[jc]);
-            let h = cc.hypot(ss);
+            let h = (cc * cc + ss * ss).sqrt();
             if h == 0.0 {
                 continue;
             }
@@ -537,7 +537,7 @@ impl GoldfarbIdnani {
         // R is now upper Hessenberg from column l: rotate rows (c, c+1).
         for c in l..q {
             let (a, bb) = (self.rm[c * n + c], self.rm[c * n + c + 1]);
-            let h = a.hypot(bb);
+            let h = (a * a + bb * bb).sqrt();
             if h == 0.0 {
                 continue;
             }

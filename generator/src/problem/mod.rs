@@ -10,6 +10,9 @@ use nalgebra::{DMatrix, DVector};
 pub use crate::mpqp::MpQp;
 pub use spec::ProblemSpec;
 pub use validate::ProblemError;
+pub use validate::{
+    mpqp_to_json, mpqp_to_json_named, mpqp_to_spec, parse_json, parse_toml, validate,
+};
 
 /// A validated problem, ready for condensing or for the solver.
 #[derive(Clone, Debug)]
@@ -114,6 +117,18 @@ impl Cftoc {
     }
     pub fn nu(&self) -> usize {
         self.modes[0].system.nu()
+    }
+    /// True if the problem has a single mode without guard (a linear/affine CFTOC).
+    pub fn is_linear(&self) -> bool {
+        self.modes.len() == 1 && self.modes[0].guard.is_none()
+    }
+}
+
+impl Problem {
+    /// The specification (defaults filled in) as deterministic compact JSON: what artifacts
+    /// embed and hash. Non-finite numbers are written as "inf"/"-inf".
+    pub fn spec_json(&self) -> String {
+        self.spec.to_json()
     }
 }
 

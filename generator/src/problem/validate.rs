@@ -1,15 +1,1317 @@
 //! From `ProblemSpec` to a validated `Problem`. Owned by the problem-format work item.
+//!
+//! Every error names the field path (`cost.Q`, `constraints.x_max[1]`, `modes[0].guard.k`),
+//! what was expected, what was found, and how to fix it. Nothing here panics on bad input.
 
-#[derive(Debug, thiserror::Error)]
+use nalgebra::{DMatrix, DVector};
+
+use super::spec::{
+    ConstraintsSpec, CostSpec, DomainSpec, GuardSpec, KindSpec, Matrix, ProblemSpec, SystemSpec,
+    TerminalCostSpec, TerminalSpec, Vector,
+};
+use super::{
+    AffineSystem, Cftoc, Constraints, Cost, Domain, Guard, Mode, Problem, ProblemKind,
+    TerminalConstraint,
+};
+use crate::linalg::{self, DEFINITENESS_TOL, SYMMETRY_TOL};
+use crate::mpqp::MpQp;
+
+/// A problem file could not be read, parsed or validated. `field` is the path of the offending
+/// key (or the file path for I/O errors); `message` says what was expected, what was found and
+/// how to fix it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
 pub struct ProblemError {
     pub field: String,
     pub message: String,
 }
 
-pub fn load(path: &std::path::Path) -> Result<super::Problem, ProblemError> {
-    Err(ProblemError {
-        field: path.display().to_string(),
-        message: "problem loading not built yet".into(),
+impl ProblemError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        ProblemError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Largest accepted horizon (a guard against absurd allocations).
+pub const MAX_HORIZON: i64 = 1000;
+
+type Res<T> = Result<T, ProblemError>;
+
+fn fail<T>(field: impl Into<String>, message: impl Into<String>) -> Res<T> {
+    Err(ProblemError::new(field, message))
+}
+
+fn missing<T>(field: &str, fix: &str) -> Res<T> {
+    fail(field, format!("missing required key; fix: {fix}"))
+}
+
+// ------------------------------------------------------------------------------------------
+// Reading files and text
+// ------------------------------------------------------------------------------------------
+
+/// Reads and validates a problem file: `.json` files as JSON, `.toml` files as TOML.
+pub fn load(path: &std::path::Path) -> Result<Problem, ProblemError> {
+    let shown = path.display().to_string();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    let is_json = match ext.as_deref() {
+        Some("json") => true,
+        Some("toml") => false,
+        other => {
+            return fail(
+                shown,
+                format!(
+                    "expected a file ending in .toml or .json, found {}; fix: rename the file \
+                     (the extension selects the format)",
+                    match other {
+                        Some(e) => format!("extension .{e}"),
+                        None => "no extension".into(),
+                    }
+                ),
+            )
+        }
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ProblemError::new(
+            shown.clone(),
+            format!("cannot read the problem file: {e}; fix: check the path and permissions"),
+        )
+    })?;
+    let parsed = if is_json {
+        parse_json(&text)
+    } else {
+        parse_toml(&text)
+    };
+    parsed.map_err(|mut e| {
+        e.message = format!("{} (in {shown})", e.message);
+        e
     })
+}
+
+/// Parses and validates a TOML problem description.
+pub fn parse_toml(text: &str) -> Result<Problem, ProblemError> {
+    validate(spec_from_toml(text)?)
+}
+
+/// Parses and validates a JSON problem description (the same keys as TOML).
+pub fn parse_json(text: &str) -> Result<Problem, ProblemError> {
+    validate(spec_from_json(text)?)
+}
+
+/// Parses TOML into the (unvalidated) spec; syntax and type errors carry line and column.
+pub fn spec_from_toml(text: &str) -> Result<ProblemSpec, ProblemError> {
+    toml::from_str::<ProblemSpec>(text).map_err(|e| {
+        let msg = e.message().trim().to_string();
+        let (line, col, offset) = match e.span() {
+            Some(s) => {
+                let (l, c) = line_col(text, s.start);
+                (l, c, s.start)
+            }
+            None => (0, 0, 0),
+        };
+        let tree = toml::from_str::<serde_json::Value>(text).ok();
+        let field = unknown_field_path(&msg, tree.as_ref())
+            .or_else(|| toml_context_path(text, offset))
+            .unwrap_or_else(|| "(file)".into());
+        let at = if line > 0 {
+            format!(" at line {line}, column {col}")
+        } else {
+            String::new()
+        };
+        ProblemError::new(field, format!("TOML error{at}: {msg}{}", fix_for(&msg)))
+    })
+}
+
+/// Parses JSON into the (unvalidated) spec; syntax and type errors carry line and column.
+pub fn spec_from_json(text: &str) -> Result<ProblemSpec, ProblemError> {
+    serde_json::from_str::<ProblemSpec>(text).map_err(|e| {
+        let full = e.to_string();
+        // serde_json appends " at line L column C"; keep only the message part.
+        let msg = match full.rfind(" at line ") {
+            Some(i) => full[..i].to_string(),
+            None => full.clone(),
+        };
+        let tree = serde_json::from_str::<serde_json::Value>(text).ok();
+        let offset = offset_of(text, e.line(), e.column());
+        let field = unknown_field_path(&msg, tree.as_ref())
+            .or_else(|| json_context_key(text, offset))
+            .unwrap_or_else(|| "(file)".into());
+        ProblemError::new(
+            field,
+            format!(
+                "JSON error at line {}, column {}: {msg}{}",
+                e.line(),
+                e.column(),
+                fix_for(&msg)
+            ),
+        )
+    })
+}
+
+fn fix_for(msg: &str) -> &'static str {
+    if msg.starts_with("unknown field") {
+        "; fix: remove the key or correct its spelling (key names are case-sensitive)"
+    } else if msg.starts_with("unknown variant") {
+        "; fix: use one of the listed values"
+    } else if msg.starts_with("invalid type") || msg.starts_with("invalid value") {
+        "; fix: numbers as numbers (or \"inf\"/\"-inf\"), matrices as arrays of rows"
+    } else {
+        ""
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = text.get(..offset).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+fn offset_of(text: &str, line: usize, col: usize) -> usize {
+    let mut off = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i + 1 == line {
+            let byte = l
+                .char_indices()
+                .nth(col.saturating_sub(1))
+                .map_or(l.len(), |(b, _)| b);
+            return off + byte;
+        }
+        off += l.len();
+    }
+    text.len()
+}
+
+/// For "unknown field `x`, expected one of `a`, `b`": the path of `x` in the parsed tree whose
+/// sibling keys are all allowed.
+fn unknown_field_path(msg: &str, tree: Option<&serde_json::Value>) -> Option<String> {
+    let rest = msg.strip_prefix("unknown field `")?;
+    let name = &rest[..rest.find('`')?];
+    let allowed: Vec<&str> = msg.split('`').skip(3).step_by(2).collect();
+    let mut found = Vec::new();
+    if let Some(t) = tree {
+        collect_key_paths(t, name, "", &mut found);
+    }
+    let pick = found
+        .iter()
+        .find(|(_, siblings)| {
+            siblings
+                .iter()
+                .all(|s| s == name || allowed.contains(&s.as_str()))
+        })
+        .or(found.first())
+        .map(|(p, _)| p.clone());
+    Some(pick.unwrap_or_else(|| name.to_string()))
+}
+
+fn collect_key_paths(
+    v: &serde_json::Value,
+    name: &str,
+    prefix: &str,
+    out: &mut Vec<(String, Vec<String>)>,
+) {
+    match v {
+        serde_json::Value::Object(map) => {
+            for (k, child) in map {
+                let path = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                if k == name {
+                    out.push((path.clone(), map.keys().cloned().collect()));
+                }
+                collect_key_paths(child, name, &path, out);
+            }
+        }
+        serde_json::Value::Array(items) => {
+            for (i, child) in items.iter().enumerate() {
+                collect_key_paths(child, name, &format!("{prefix}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The `[section].key` in force at `offset` of a TOML text (a best-effort path for type errors).
+fn toml_context_path(text: &str, offset: usize) -> Option<String> {
+    let before = text.get(..offset.min(text.len())).unwrap_or(text);
+    let upto_line_end = match text[before.len()..].find('\n') {
+        Some(i) => &text[..before.len() + i],
+        None => text,
+    };
+    let mut key: Option<String> = None;
+    let mut header: Option<String> = None;
+    for line in upto_line_end.lines().rev() {
+        let t = line.trim();
+        if t.starts_with('[') {
+            let h = t.trim_start_matches('[');
+            let h = h.split(']').next().unwrap_or("").trim();
+            header = Some(h.to_string());
+            break;
+        }
+        if key.is_none() {
+            if let Some(eq) = t.find('=') {
+                let k = t[..eq].trim().trim_matches('"');
+                if !k.is_empty()
+                    && k.chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
+                {
+                    key = Some(k.to_string());
+                }
+            }
+        }
+    }
+    match (header, key) {
+        (Some(h), Some(k)) => Some(format!("{h}.{k}")),
+        (Some(h), None) => Some(h),
+        (None, Some(k)) => Some(k),
+        (None, None) => None,
+    }
+}
+
+/// The nearest `"key":` at or before `offset` of a JSON text.
+fn json_context_key(text: &str, offset: usize) -> Option<String> {
+    let before = text.get(..offset.min(text.len()))?;
+    let mut search = before;
+    while let Some(colon) = search.rfind(':') {
+        let head = search[..colon].trim_end();
+        if let Some(stripped) = head.strip_suffix('"') {
+            if let Some(open) = stripped.rfind('"') {
+                return Some(stripped[open + 1..].to_string());
+            }
+        }
+        search = &search[..colon];
+    }
+    None
+}
+
+// ------------------------------------------------------------------------------------------
+// Conversion helpers
+// ------------------------------------------------------------------------------------------
+
+fn describe(v: f64) -> String {
+    if v.is_nan() {
+        "NaN".into()
+    } else if v == f64::INFINITY {
+        "inf".into()
+    } else if v == f64::NEG_INFINITY {
+        "-inf".into()
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A matrix given as rows: rectangular, finite. `cols_if_empty` is the column count of `[]`.
+fn matrix(field: &str, rows: &Matrix, cols_if_empty: usize) -> Res<DMatrix<f64>> {
+    if rows.is_empty() {
+        return Ok(DMatrix::zeros(0, cols_if_empty));
+    }
+    let nc = rows[0].len();
+    for (i, row) in rows.iter().enumerate() {
+        if row.len() != nc {
+            return fail(
+                field,
+                format!(
+                    "ragged rows: expected every row to have {nc} entries (as row 0 does), found \
+                     {} in row {i}; fix: write the matrix as an array of equally long rows",
+                    row.len()
+                ),
+            );
+        }
+    }
+    for (i, row) in rows.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            if !v.is_finite() {
+                return fail(
+                    format!("{field}[{i}][{j}]"),
+                    format!(
+                        "expected a finite number, found {}; fix: replace it by a finite value",
+                        describe(v)
+                    ),
+                );
+            }
+        }
+    }
+    Ok(DMatrix::from_fn(rows.len(), nc, |i, j| rows[i][j]))
+}
+
+fn shape_check(field: &str, m: &DMatrix<f64>, rows: usize, cols: usize, what: &str) -> Res<()> {
+    if m.shape() != (rows, cols) {
+        return fail(
+            field,
+            format!(
+                "wrong shape: expected {rows}×{cols} ({what}), found {}×{}; fix: give {rows} \
+                 row(s) of {cols} entr{}",
+                m.nrows(),
+                m.ncols(),
+                if cols == 1 { "y" } else { "ies" }
+            ),
+        );
+    }
+    Ok(())
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Allow {
+    Finite,
+    /// Lower bounds: −∞ means unbounded.
+    MinusInf,
+    /// Upper bounds: +∞ means unbounded.
+    PlusInf,
+}
+
+fn vector(field: &str, v: &Vector, len: usize, what: &str, allow: Allow) -> Res<DVector<f64>> {
+    if v.len() != len {
+        return fail(
+            field,
+            format!(
+                "wrong length: expected {len} entries ({what}), found {}; fix: give one entry \
+                 per {}",
+                v.len(),
+                what.split(',').next().unwrap_or(what)
+            ),
+        );
+    }
+    for (i, &x) in v.iter().enumerate() {
+        let ok = x.is_finite()
+            || (allow == Allow::MinusInf && x == f64::NEG_INFINITY)
+            || (allow == Allow::PlusInf && x == f64::INFINITY);
+        if !ok {
+            let expected = match allow {
+                Allow::Finite => "a finite number",
+                Allow::MinusInf => "a finite number or -inf (unbounded below)",
+                Allow::PlusInf => "a finite number or inf (unbounded above)",
+            };
+            return fail(
+                format!("{field}[{i}]"),
+                format!(
+                    "expected {expected}, found {}; fix: replace it by a valid value",
+                    describe(x)
+                ),
+            );
+        }
+    }
+    Ok(DVector::from_column_slice(v))
+}
+
+fn to_rows(m: &DMatrix<f64>) -> Matrix {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+fn to_vec(v: &DVector<f64>) -> Vector {
+    v.iter().copied().collect()
+}
+
+fn symmetric_check(field: &str, m: &DMatrix<f64>) -> Res<()> {
+    if !m.is_square() {
+        return fail(
+            field,
+            format!(
+                "expected a square matrix, found {}×{}; fix: give as many rows as columns",
+                m.nrows(),
+                m.ncols()
+            ),
+        );
+    }
+    if linalg::is_symmetric(m, SYMMETRY_TOL) {
+        return Ok(());
+    }
+    let n = m.nrows();
+    let (mut wi, mut wj, mut worst) = (0, 0, -1.0);
+    for i in 0..n {
+        for j in (i + 1)..n {
+            let d = (m[(i, j)] - m[(j, i)]).abs();
+            if d > worst {
+                (wi, wj, worst) = (i, j, d);
+            }
+        }
+    }
+    fail(
+        field,
+        format!(
+            "expected a symmetric matrix (|M[i][j] − M[j][i]| ≤ {SYMMETRY_TOL:e}·max(1, max|M|)), \
+             found {field}[{wi}][{wj}] = {} but {field}[{wj}][{wi}] = {}; fix: make it symmetric, \
+             e.g. use ½(M + Mᵀ)",
+            m[(wi, wj)],
+            m[(wj, wi)]
+        ),
+    )
+}
+
+/// Positive (semi)definiteness by the smallest eigenvalue of a symmetric matrix.
+fn definiteness_check(field: &str, m: &DMatrix<f64>, strict: bool) -> Res<()> {
+    let ev = linalg::symmetric_eigenvalues(m).ok_or_else(|| {
+        ProblemError::new(
+            field,
+            "eigenvalues could not be computed (the matrix is not finite)",
+        )
+    })?;
+    if ev.is_empty() {
+        return Ok(());
+    }
+    let lmin = ev[0];
+    let scale = ev.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+    let thr = DEFINITENESS_TOL * scale;
+    let ok = if strict { lmin > thr } else { lmin >= -thr };
+    if ok {
+        return Ok(());
+    }
+    let (kind, cond) = if strict {
+        ("positive definite", format!("> {thr:.3e}"))
+    } else {
+        ("positive semidefinite", format!("≥ {:.3e}", -thr))
+    };
+    fail(
+        field,
+        format!(
+            "expected a {kind} matrix (smallest eigenvalue {cond}), found smallest eigenvalue \
+             {lmin:.6e}; fix: {}",
+            if strict {
+                "make every eigenvalue positive (e.g. add a multiple of the identity)"
+            } else {
+                "make every eigenvalue non-negative"
+            }
+        ),
+    )
+}
+
+// ------------------------------------------------------------------------------------------
+// Validation
+// ------------------------------------------------------------------------------------------
+
+/// Validates a parsed spec; on success `Problem.spec` is the spec with defaults filled in.
+pub fn validate(spec: ProblemSpec) -> Result<Problem, ProblemError> {
+    let name = match &spec.name {
+        None => return missing("name", "add `name = \"my_problem\"` at the top of the file"),
+        Some(n) if n.trim().is_empty() => {
+            return fail(
+                "name",
+                "expected a non-empty string, found \"\"; fix: give the problem a name",
+            )
+        }
+        Some(n) => n.clone(),
+    };
+    match spec.kind.unwrap_or_default() {
+        KindSpec::Cftoc => validate_cftoc(spec, name),
+        KindSpec::Mpqp => validate_mpqp(spec, name),
+    }
+}
+
+fn not_allowed(present: &[(&str, bool)], kind: &str, fix: &str) -> Res<()> {
+    for (key, is) in present {
+        if *is {
+            return fail(
+                *key,
+                format!("this key is not allowed when kind = \"{kind}\"; fix: {fix}"),
+            );
+        }
+    }
+    Ok(())
+}
+
+struct SystemFields<'a> {
+    a: &'a Option<Matrix>,
+    b: &'a Option<Matrix>,
+    c: &'a Option<Vector>,
+    continuous: Option<bool>,
+    ts: Option<f64>,
+}
+
+/// Validates one set of dynamics; returns the discrete system and the filled-in `c`.
+fn system_from(prefix: &str, s: SystemFields<'_>) -> Res<(AffineSystem, Vector)> {
+    let fa = format!("{prefix}.A");
+    let fb = format!("{prefix}.B");
+    let fc = format!("{prefix}.c");
+    let fts = format!("{prefix}.ts");
+    let Some(a) = s.a else {
+        return missing(&fa, "give the state matrix A (nx×nx) as an array of rows");
+    };
+    let a = matrix(&fa, a, 0)?;
+    if a.nrows() == 0 {
+        return fail(
+            &fa,
+            "expected at least one state (a 1×1 matrix or larger), found an empty matrix",
+        );
+    }
+    if !a.is_square() {
+        return fail(
+            &fa,
+            format!(
+                "not square: expected nx×nx, found {}×{}; fix: A needs one row and one column per \
+                 state",
+                a.nrows(),
+                a.ncols()
+            ),
+        );
+    }
+    let nx = a.nrows();
+    let Some(b) = s.b else {
+        return missing(&fb, "give the input matrix B (nx×nu) as an array of rows");
+    };
+    let b = matrix(&fb, b, 0)?;
+    if b.nrows() != nx {
+        return fail(
+            &fb,
+            format!(
+                "wrong shape: expected {nx}×nu (nx = {nx} rows, from {fa}), found {}×{}; fix: B \
+                 needs one row per state",
+                b.nrows(),
+                b.ncols()
+            ),
+        );
+    }
+    if b.ncols() == 0 {
+        return fail(
+            &fb,
+            format!("expected at least one input column, found {nx}×0"),
+        );
+    }
+    let c = match s.c {
+        Some(c) => vector(&fc, c, nx, &format!("nx = {nx}, from {fa}"), Allow::Finite)?,
+        None => DVector::zeros(nx),
+    };
+    if let Some(ts) = s.ts {
+        if !(ts.is_finite() && ts > 0.0) {
+            return fail(
+                &fts,
+                format!(
+                    "expected a sampling time > 0 (seconds), found {}; fix: give a positive ts",
+                    describe(ts)
+                ),
+            );
+        }
+    }
+    let filled_c = to_vec(&c);
+    if s.continuous.unwrap_or(false) {
+        let Some(ts) = s.ts else {
+            return fail(
+                &fts,
+                "missing required key: continuous = true needs the sampling time ts (seconds) \
+                 for the zero-order hold; fix: add e.g. `ts = 0.1`",
+            );
+        };
+        let (ad, bd, cd) = linalg::discretize_zoh(&a, &b, &c, ts)
+            .map_err(|e| ProblemError::new(prefix, format!("zero-order hold failed: {e}")))?;
+        Ok((
+            AffineSystem {
+                a: ad,
+                b: bd,
+                c: cd,
+            },
+            filled_c,
+        ))
+    } else {
+        Ok((AffineSystem { a, b, c }, filled_c))
+    }
+}
+
+/// Hx x + Hu u ≤ k rows; at least one of Hx, Hu with k.
+fn rows_from(
+    prefix: &str,
+    hx: &Option<Matrix>,
+    hu: &Option<Matrix>,
+    k: &Option<Vector>,
+    nx: usize,
+    nu: usize,
+) -> Res<(DMatrix<f64>, DMatrix<f64>, DVector<f64>)> {
+    let Some(kv) = k else {
+        if hx.is_some() || hu.is_some() {
+            return missing(
+                &format!("{prefix}.k"),
+                "rows Hx x + Hu u ≤ k need the right-hand side k (one entry per row)",
+            );
+        }
+        return Ok((
+            DMatrix::zeros(0, nx),
+            DMatrix::zeros(0, nu),
+            DVector::zeros(0),
+        ));
+    };
+    if hx.is_none() && hu.is_none() {
+        return fail(
+            format!("{prefix}.k"),
+            "given without Hx or Hu; fix: add Hx (rows×nx) and/or Hu (rows×nu), or remove k",
+        );
+    }
+    let m = kv.len();
+    let kvec = vector(&format!("{prefix}.k"), kv, m, "one per row", Allow::Finite)?;
+    let fx = format!("{prefix}.Hx");
+    let fu = format!("{prefix}.Hu");
+    let hxm = match hx {
+        Some(h) => {
+            let h = matrix(&fx, h, nx)?;
+            shape_check(&fx, &h, m, nx, &format!("rows of k = {m}, nx = {nx}"))?;
+            h
+        }
+        None => DMatrix::zeros(m, nx),
+    };
+    let hum = match hu {
+        Some(h) => {
+            let h = matrix(&fu, h, nu)?;
+            shape_check(&fu, &h, m, nu, &format!("rows of k = {m}, nu = {nu}"))?;
+            h
+        }
+        None => DMatrix::zeros(m, nu),
+    };
+    Ok((hxm, hum, kvec))
+}
+
+fn bounds(
+    prefix: &str,
+    lo_key: &str,
+    hi_key: &str,
+    lo: &Option<Vector>,
+    hi: &Option<Vector>,
+    n: usize,
+    what: &str,
+) -> Res<(DVector<f64>, DVector<f64>)> {
+    let flo = format!("{prefix}.{lo_key}");
+    let fhi = format!("{prefix}.{hi_key}");
+    let lo = match lo {
+        Some(v) => vector(&flo, v, n, what, Allow::MinusInf)?,
+        None => DVector::from_element(n, f64::NEG_INFINITY),
+    };
+    let hi = match hi {
+        Some(v) => vector(&fhi, v, n, what, Allow::PlusInf)?,
+        None => DVector::from_element(n, f64::INFINITY),
+    };
+    for i in 0..n {
+        if lo[i] > hi[i] {
+            return fail(
+                format!("{flo}[{i}]"),
+                format!(
+                    "inverted bounds: expected {lo_key}[{i}] ≤ {hi_key}[{i}], found {lo_key}[{i}] \
+                     = {} > {hi_key}[{i}] = {}; fix: swap or correct them",
+                    describe(lo[i]),
+                    describe(hi[i])
+                ),
+            );
+        }
+    }
+    Ok((lo, hi))
+}
+
+fn validate_cftoc(spec: ProblemSpec, name: String) -> Res<Problem> {
+    let mut filled = spec.clone();
+    not_allowed(
+        &[
+            ("H", spec.h.is_some()),
+            ("f", spec.f.is_some()),
+            ("F", spec.f_theta.is_some()),
+            ("A", spec.a.is_some()),
+            ("b", spec.b.is_some()),
+            ("B", spec.b_theta.is_some()),
+            ("theta_min", spec.theta_min.is_some()),
+            ("theta_max", spec.theta_max.is_some()),
+            ("equalities", spec.equalities.is_some()),
+            ("Y", spec.y.is_some()),
+            ("c", spec.c.is_some()),
+            ("c0", spec.c0.is_some()),
+        ],
+        "cftoc",
+        "raw-mpQP keys need `kind = \"mpqp\"`; system matrices belong in [system]",
+    )?;
+    filled.kind = Some(KindSpec::Cftoc);
+
+    // Horizon.
+    let horizon = match spec.horizon {
+        None => {
+            return missing(
+                "horizon",
+                "add the prediction horizon N, an integer ≥ 1, e.g. `horizon = 5`",
+            )
+        }
+        Some(n) if n < 1 => {
+            return fail(
+                "horizon",
+                format!("expected an integer ≥ 1, found {n}; fix: give a positive horizon"),
+            )
+        }
+        Some(n) if n > MAX_HORIZON => {
+            return fail(
+                "horizon",
+                format!("expected an integer ≤ {MAX_HORIZON}, found {n}"),
+            )
+        }
+        Some(n) => n as usize,
+    };
+
+    // Dynamics.
+    let modes: Vec<Mode> = match (&spec.system, &spec.modes) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "modes",
+                "both [system] and [[modes]] given; fix: use [system] for a linear problem or \
+                 [[modes]] for a piecewise-affine one, not both",
+            )
+        }
+        (None, None) => {
+            return missing(
+                "system",
+                "add a [system] section with A and B (or [[modes]] for a PWA problem)",
+            )
+        }
+        (Some(s), None) => {
+            let (sys, c) = system_from(
+                "system",
+                SystemFields {
+                    a: &s.a,
+                    b: &s.b,
+                    c: &s.c,
+                    continuous: s.continuous,
+                    ts: s.ts,
+                },
+            )?;
+            filled.system = Some(SystemSpec {
+                c: Some(c),
+                continuous: Some(s.continuous.unwrap_or(false)),
+                ..s.clone()
+            });
+            vec![Mode {
+                system: sys,
+                guard: None,
+            }]
+        }
+        (None, Some(ms)) => {
+            if ms.is_empty() {
+                return fail("modes", "expected at least one [[modes]] entry, found none");
+            }
+            let mut out = Vec::new();
+            let mut filled_modes = Vec::new();
+            for (i, m) in ms.iter().enumerate() {
+                let prefix = format!("modes[{i}]");
+                let (sys, c) = system_from(
+                    &prefix,
+                    SystemFields {
+                        a: &m.a,
+                        b: &m.b,
+                        c: &m.c,
+                        continuous: m.continuous,
+                        ts: m.ts,
+                    },
+                )?;
+                if let Some(first) = out.first() {
+                    let first: &Mode = first;
+                    if sys.nx() != first.system.nx() || sys.nu() != first.system.nu() {
+                        return fail(
+                            format!("{prefix}.B"),
+                            format!(
+                                "expected the same sizes as modes[0] (nx = {}, nu = {}), found \
+                                 nx = {}, nu = {}",
+                                first.system.nx(),
+                                first.system.nu(),
+                                sys.nx(),
+                                sys.nu()
+                            ),
+                        );
+                    }
+                }
+                let guard = match &m.guard {
+                    None => None,
+                    Some(g) => {
+                        let gp = format!("{prefix}.guard");
+                        if g.k.is_none() && g.hx.is_none() && g.hu.is_none() {
+                            return missing(&format!("{gp}.k"), "a guard needs Hx and/or Hu and k");
+                        }
+                        let (hx, hu, k) = rows_from(&gp, &g.hx, &g.hu, &g.k, sys.nx(), sys.nu())?;
+                        Some(Guard { hx, hu, k })
+                    }
+                };
+                let mut fm = m.clone();
+                fm.c = Some(c);
+                fm.continuous = Some(m.continuous.unwrap_or(false));
+                fm.guard = m.guard.as_ref().map(|g: &GuardSpec| g.clone());
+                filled_modes.push(fm);
+                out.push(Mode { system: sys, guard });
+            }
+            filled.modes = Some(filled_modes);
+            out
+        }
+    };
+    let nx = modes[0].system.nx();
+    let nu = modes[0].system.nu();
+    let (a_name, b_name) = if spec.system.is_some() {
+        ("system.A", "system.B")
+    } else {
+        ("modes[0].A", "modes[0].B")
+    };
+
+    // Cost.
+    let Some(cs) = &spec.cost else {
+        return missing(
+            "cost",
+            "add a [cost] section with Q (or its diagonal q) and R (or its diagonal r)",
+        );
+    };
+    let q = weight(
+        "cost",
+        ("Q", &cs.q_matrix),
+        ("q", &cs.q),
+        nx,
+        &format!("nx = {nx}, from {a_name}"),
+        false,
+    )?;
+    let r = weight(
+        "cost",
+        ("R", &cs.r_matrix),
+        ("r", &cs.r),
+        nu,
+        &format!("nu = {nu}, from {b_name}"),
+        true,
+    )?;
+    let mut filled_cost: CostSpec = cs.clone();
+    let p = match (&cs.p, cs.terminal_cost) {
+        (Some(_), Some(_)) => {
+            return fail(
+                "cost.terminal_cost",
+                "both P and terminal_cost given; fix: give the matrix P or terminal_cost = \
+                 \"dare\" | \"Q\" | \"zero\", not both",
+            )
+        }
+        (Some(pm), None) => {
+            let p = matrix("cost.P", pm, 0)?;
+            shape_check(
+                "cost.P",
+                &p,
+                nx,
+                nx,
+                &format!("nx × nx, nx = {nx}, from {a_name}"),
+            )?;
+            symmetric_check("cost.P", &p)?;
+            definiteness_check("cost.P", &p, false)?;
+            p
+        }
+        (None, tc) => {
+            let tc = tc.unwrap_or(TerminalCostSpec::Q);
+            filled_cost.terminal_cost = Some(tc);
+            match tc {
+                TerminalCostSpec::Q => q.clone(),
+                TerminalCostSpec::Zero => DMatrix::zeros(nx, nx),
+                TerminalCostSpec::Dare => {
+                    let s = &modes[0].system;
+                    linalg::dare(&s.a, &s.b, &q, &r).map_err(|e| {
+                        ProblemError::new(
+                            "cost.terminal_cost",
+                            format!("\"dare\" (on the discrete-time {a_name}, {b_name}): {e}"),
+                        )
+                    })?
+                }
+            }
+        }
+    };
+    filled.cost = Some(filled_cost);
+
+    // Constraints.
+    let cons = spec.constraints.clone().unwrap_or_default();
+    let (x_min, x_max) = bounds(
+        "constraints",
+        "x_min",
+        "x_max",
+        &cons.x_min,
+        &cons.x_max,
+        nx,
+        &format!("nx = {nx}, from {a_name}"),
+    )?;
+    let (u_min, u_max) = bounds(
+        "constraints",
+        "u_min",
+        "u_max",
+        &cons.u_min,
+        &cons.u_max,
+        nu,
+        &format!("nu = {nu}, from {b_name}"),
+    )?;
+    let (hx, hu, k) = rows_from("constraints", &cons.hx, &cons.hu, &cons.k, nx, nu)?;
+    let terminal = match cons.terminal.unwrap_or_default() {
+        TerminalSpec::None => TerminalConstraint::None,
+        TerminalSpec::Origin => TerminalConstraint::Origin,
+    };
+    filled.constraints = Some(ConstraintsSpec {
+        x_min: Some(to_vec(&x_min)),
+        x_max: Some(to_vec(&x_max)),
+        u_min: Some(to_vec(&u_min)),
+        u_max: Some(to_vec(&u_max)),
+        terminal: Some(cons.terminal.unwrap_or_default()),
+        ..cons.clone()
+    });
+
+    // Domain.
+    let ds = spec.domain.clone().unwrap_or_default();
+    let dom_side = |key: &str, given: &Option<Vector>, state: &DVector<f64>| -> Res<DVector<f64>> {
+        let field = format!("domain.{key}");
+        match given {
+            Some(v) => vector(
+                &field,
+                v,
+                nx,
+                &format!("nx = {nx}, from {a_name}; the parameter box must be finite"),
+                Allow::Finite,
+            ),
+            None => {
+                if let Some(i) = state.iter().position(|v| !v.is_finite()) {
+                    return fail(
+                        field,
+                        format!(
+                            "not given, and its default, the state box constraints.{key}, has \
+                             the infinite entry [{i}] = {}; the domain must be finite; fix: add \
+                             `[domain]` with `{key} = [...]` ({nx} finite entries) or bound \
+                             constraints.{key}[{i}]",
+                            describe(state[i])
+                        ),
+                    );
+                }
+                Ok(state.clone())
+            }
+        }
+    };
+    let dmin = dom_side("x_min", &ds.x_min, &x_min)?;
+    let dmax = dom_side("x_max", &ds.x_max, &x_max)?;
+    for i in 0..nx {
+        if dmin[i] >= dmax[i] {
+            return fail(
+                format!("domain.x_min[{i}]"),
+                format!(
+                    "expected x_min[{i}] < x_max[{i}] (the box must have positive width), found \
+                     x_min[{i}] = {} ≥ x_max[{i}] = {}; fix: correct the domain (it defaults to \
+                     the state box)",
+                    dmin[i], dmax[i]
+                ),
+            );
+        }
+    }
+    filled.domain = Some(DomainSpec {
+        x_min: Some(to_vec(&dmin)),
+        x_max: Some(to_vec(&dmax)),
+    });
+
+    Ok(Problem {
+        name,
+        kind: ProblemKind::Cftoc(Cftoc {
+            horizon,
+            modes,
+            cost: Cost { q, r, p },
+            constraints: Constraints {
+                x_min,
+                x_max,
+                u_min,
+                u_max,
+                hx,
+                hu,
+                k,
+                terminal,
+            },
+            domain: Domain {
+                min: dmin,
+                max: dmax,
+            },
+        }),
+        spec: filled,
+    })
+}
+
+/// A weight given as a full matrix (`Q`) or as its diagonal (`q`): exactly one.
+fn weight(
+    section: &str,
+    full: (&str, &Option<Matrix>),
+    diag: (&str, &Option<Vector>),
+    n: usize,
+    what: &str,
+    strict: bool,
+) -> Res<DMatrix<f64>> {
+    let ff = format!("{section}.{}", full.0);
+    let fd = format!("{section}.{}", diag.0);
+    let m = match (full.1, diag.1) {
+        (Some(_), Some(_)) => {
+            return fail(
+                &fd,
+                format!(
+                    "both {} and {} given; fix: give exactly one (the full matrix or its \
+                     diagonal)",
+                    full.0, diag.0
+                ),
+            )
+        }
+        (None, None) => {
+            return missing(
+                &ff,
+                &format!(
+                    "give {} ({n}×{n} matrix) or {} (its diagonal, {n} entries)",
+                    full.0, diag.0
+                ),
+            )
+        }
+        (Some(m), None) => {
+            let m = matrix(&ff, m, 0)?;
+            if !m.is_square() {
+                return fail(
+                    &ff,
+                    format!(
+                        "not square: expected {n}×{n} ({what}), found {}×{}",
+                        m.nrows(),
+                        m.ncols()
+                    ),
+                );
+            }
+            shape_check(&ff, &m, n, n, what)?;
+            symmetric_check(&ff, &m)?;
+            definiteness_check(&ff, &m, strict)?;
+            m
+        }
+        (None, Some(d)) => {
+            let d = vector(&fd, d, n, what, Allow::Finite)?;
+            let m = DMatrix::from_diagonal(&d);
+            definiteness_check(&fd, &m, strict)?;
+            m
+        }
+    };
+    Ok(m)
+}
+
+fn validate_mpqp(spec: ProblemSpec, name: String) -> Res<Problem> {
+    not_allowed(
+        &[
+            ("horizon", spec.horizon.is_some()),
+            ("system", spec.system.is_some()),
+            ("modes", spec.modes.is_some()),
+            ("cost", spec.cost.is_some()),
+            ("constraints", spec.constraints.is_some()),
+            ("domain", spec.domain.is_some()),
+        ],
+        "mpqp",
+        "a raw mpQP is given by H, f, F, A, b, B, theta_min, theta_max (remove the CFTOC keys \
+         or drop kind = \"mpqp\")",
+    )?;
+    let Some(hs) = &spec.h else {
+        return missing("H", "give the Hessian H (n×n, symmetric positive definite)");
+    };
+    let h = matrix("H", hs, 0)?;
+    if h.nrows() == 0 {
+        return fail(
+            "H",
+            "expected at least one decision variable, found an empty matrix",
+        );
+    }
+    if !h.is_square() {
+        return fail(
+            "H",
+            format!(
+                "not square: expected n×n, found {}×{}; fix: one row and column per decision \
+                 variable",
+                h.nrows(),
+                h.ncols()
+            ),
+        );
+    }
+    symmetric_check("H", &h)?;
+    definiteness_check("H", &h, true)?;
+    let n = h.nrows();
+    let Some(tmin) = &spec.theta_min else {
+        return missing(
+            "theta_min",
+            "give the lower corner of the parameter box (p entries)",
+        );
+    };
+    let Some(tmax) = &spec.theta_max else {
+        return missing(
+            "theta_max",
+            "give the upper corner of the parameter box (p entries)",
+        );
+    };
+    let p = tmin.len();
+    if p == 0 {
+        return fail(
+            "theta_min",
+            "expected at least one parameter, found an empty vector",
+        );
+    }
+    let theta_min = vector(
+        "theta_min",
+        tmin,
+        p,
+        "p, the number of parameters",
+        Allow::Finite,
+    )?;
+    let theta_max = vector(
+        "theta_max",
+        tmax,
+        p,
+        &format!("p = {p}, from theta_min"),
+        Allow::Finite,
+    )?;
+    for i in 0..p {
+        if theta_min[i] >= theta_max[i] {
+            return fail(
+                format!("theta_min[{i}]"),
+                format!(
+                    "inverted bounds: expected theta_min[{i}] < theta_max[{i}], found \
+                     theta_min[{i}] = {} ≥ theta_max[{i}] = {}; fix: swap or correct them",
+                    theta_min[i], theta_max[i]
+                ),
+            );
+        }
+    }
+    let f = match &spec.f {
+        Some(v) => vector("f", v, n, &format!("n = {n}, from H"), Allow::Finite)?,
+        None => DVector::zeros(n),
+    };
+    let f_theta = match &spec.f_theta {
+        Some(m) => {
+            let m = matrix("F", m, p)?;
+            shape_check(
+                "F",
+                &m,
+                n,
+                p,
+                &format!("n × p, n = {n} from H, p = {p} from theta_min"),
+            )?;
+            m
+        }
+        None => DMatrix::zeros(n, p),
+    };
+    let (a, b) = match (&spec.a, &spec.b) {
+        (Some(am), Some(bv)) => {
+            let a = matrix("A", am, n)?;
+            if a.ncols() != n {
+                return fail(
+                    "A",
+                    format!(
+                        "wrong shape: expected m×{n} (n = {n} columns, from H), found {}×{}",
+                        a.nrows(),
+                        a.ncols()
+                    ),
+                );
+            }
+            let m = a.nrows();
+            let b = vector(
+                "b",
+                bv,
+                m,
+                &format!("m = {m}, the rows of A"),
+                Allow::Finite,
+            )?;
+            (a, b)
+        }
+        (Some(_), None) => return missing("b", "A z ≤ b + Bθ needs b (one entry per row of A)"),
+        (None, Some(_)) => {
+            return missing("A", "b is given, so give the constraint matrix A (m×n)")
+        }
+        (None, None) => (DMatrix::zeros(0, n), DVector::zeros(0)),
+    };
+    let m = a.nrows();
+    let b_theta = match &spec.b_theta {
+        Some(bm) => {
+            let bm = matrix("B", bm, p)?;
+            shape_check(
+                "B",
+                &bm,
+                m,
+                p,
+                &format!("m × p, m = {m} rows of A, p = {p}"),
+            )?;
+            bm
+        }
+        None => DMatrix::zeros(m, p),
+    };
+    let mut equalities = Vec::new();
+    for (i, &e) in spec.equalities.iter().flatten().enumerate() {
+        if e < 0 || e as u64 >= m as u64 {
+            return fail(
+                format!("equalities[{i}]"),
+                format!(
+                    "index out of range: expected a row index of A in 0..{m} (A has {m} rows), \
+                     found {e}; fix: list 0-based row indices of A"
+                ),
+            );
+        }
+        equalities.push(e as usize);
+    }
+    equalities.sort_unstable();
+    equalities.dedup();
+    let y = match &spec.y {
+        Some(ym) => {
+            let ym = matrix("Y", ym, 0)?;
+            shape_check("Y", &ym, p, p, &format!("p × p, p = {p}"))?;
+            symmetric_check("Y", &ym)?;
+            ym
+        }
+        None => DMatrix::zeros(p, p),
+    };
+    let c = match &spec.c {
+        Some(v) => vector(
+            "c",
+            v,
+            p,
+            &format!("p = {p}, from theta_min"),
+            Allow::Finite,
+        )?,
+        None => DVector::zeros(p),
+    };
+    let c0 = spec.c0.unwrap_or(0.0);
+    if !c0.is_finite() {
+        return fail(
+            "c0",
+            format!("expected a finite number, found {}", describe(c0)),
+        );
+    }
+    let mpqp = MpQp {
+        h,
+        f,
+        f_theta,
+        a,
+        b,
+        b_theta,
+        equalities,
+        theta_min,
+        theta_max,
+        y,
+        c,
+        c0,
+    };
+    let filled = mpqp_to_spec(&mpqp, &name);
+    Ok(Problem {
+        name,
+        kind: ProblemKind::MpQp(mpqp),
+        spec: filled,
+    })
+}
+
+/// The spec of a raw mpQP (every key written out).
+pub fn mpqp_to_spec(m: &MpQp, name: &str) -> ProblemSpec {
+    ProblemSpec {
+        name: Some(name.to_string()),
+        kind: Some(KindSpec::Mpqp),
+        h: Some(to_rows(&m.h)),
+        f: Some(to_vec(&m.f)),
+        f_theta: Some(to_rows(&m.f_theta)),
+        a: Some(to_rows(&m.a)),
+        b: Some(to_vec(&m.b)),
+        b_theta: Some(to_rows(&m.b_theta)),
+        theta_min: Some(to_vec(&m.theta_min)),
+        theta_max: Some(to_vec(&m.theta_max)),
+        equalities: Some(m.equalities.iter().map(|&i| i as i64).collect()),
+        y: Some(to_rows(&m.y)),
+        c: Some(to_vec(&m.c)),
+        c0: Some(m.c0),
+        ..ProblemSpec::default()
+    }
+}
+
+/// A raw mpQP as JSON in the problem-file format (`kind = "mpqp"`, keys H, f, F, A, b, B,
+/// theta_min, theta_max, equalities, Y, c, c0); `parse_json` reads it back.
+pub fn mpqp_to_json(m: &MpQp) -> String {
+    mpqp_to_spec(m, "mpqp").to_json_pretty()
+}
+
+/// As [`mpqp_to_json`] with a chosen problem name.
+pub fn mpqp_to_json_named(m: &MpQp, name: &str) -> String {
+    mpqp_to_spec(m, name).to_json_pretty()
 }

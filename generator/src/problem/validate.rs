@@ -1315,3 +1315,408 @@ pub fn mpqp_to_json(m: &MpQp) -> String {
 pub fn mpqp_to_json_named(m: &MpQp, name: &str) -> String {
     mpqp_to_spec(m, name).to_json_pretty()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DI: &str = r#"
+name = "di"
+horizon = 3
+[system]
+A = [[1, 1], [0, 1]]
+B = [[0], [1]]
+[cost]
+Q = [[1, 0], [0, 1]]
+R = [[1]]
+[constraints]
+x_min = [-10, -10]
+x_max = [10, 10]
+u_min = [-1]
+u_max = [1]
+"#;
+
+    /// DI with one line replaced (`from` must occur in DI).
+    fn di_with(from: &str, to: &str) -> String {
+        assert!(DI.contains(from), "{from}");
+        DI.replacen(from, to, 1)
+    }
+
+    fn err_of(text: &str) -> ProblemError {
+        match parse_toml(text) {
+            Ok(_) => panic!("expected an error for:\n{text}"),
+            Err(e) => e,
+        }
+    }
+
+    fn assert_msg(e: &ProblemError, field: &str, parts: &[&str]) {
+        assert_eq!(e.field, field, "{e}");
+        let s = e.to_string();
+        for p in parts {
+            assert!(s.contains(p), "message lacks {p:?}: {s}");
+        }
+    }
+
+    fn problems_dir() -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems")
+    }
+
+    fn cftoc(p: &Problem) -> &Cftoc {
+        match &p.kind {
+            ProblemKind::Cftoc(c) => c,
+            ProblemKind::MpQp(_) => panic!("not a CFTOC"),
+        }
+    }
+
+    #[test]
+    fn valid_double_integrator_and_defaults() {
+        let p = parse_toml(DI).unwrap();
+        let c = cftoc(&p);
+        assert_eq!(c.horizon, 3);
+        assert_eq!(c.cost.p, c.cost.q, "default terminal cost is Q");
+        assert_eq!(c.constraints.terminal, TerminalConstraint::None);
+        assert_eq!(c.domain.min.as_slice(), &[-10.0, -10.0]);
+        assert_eq!(c.modes.len(), 1);
+        assert!(c.modes[0].guard.is_none());
+        let s = &p.spec;
+        assert_eq!(s.kind, Some(KindSpec::Cftoc));
+        assert_eq!(
+            s.cost.as_ref().unwrap().terminal_cost,
+            Some(TerminalCostSpec::Q)
+        );
+        assert_eq!(s.system.as_ref().unwrap().c, Some(vec![0.0, 0.0]));
+        assert_eq!(
+            s.constraints.as_ref().unwrap().terminal,
+            Some(TerminalSpec::None)
+        );
+        // Deterministic JSON, re-readable, and it validates to the same problem.
+        let j1 = p.spec_json();
+        let p2 = parse_json(&j1).unwrap();
+        assert_eq!(p2.spec_json(), j1);
+        assert_eq!(cftoc(&p2).cost, c.cost);
+    }
+
+    #[test]
+    fn infinite_bounds_survive_json() {
+        let t = di_with("x_max = [10, 10]", "x_max = [10, inf]")
+            + "[domain]\nx_min = [-1, -1]\nx_max = [1, 1]\n";
+        let p = parse_toml(&t).unwrap();
+        assert_eq!(cftoc(&p).constraints.x_max[1], f64::INFINITY);
+        let j = p.spec_json();
+        assert!(j.contains("\"inf\""), "{j}");
+        let p2 = parse_json(&j).unwrap();
+        assert_eq!(cftoc(&p2).constraints, cftoc(&p).constraints);
+        // Omitted bounds become ±inf in the filled spec.
+        let t = di_with("u_min = [-1]\n", "");
+        let p = parse_toml(&t).unwrap();
+        assert_eq!(cftoc(&p).constraints.u_min[0], f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn error_wrong_dimension_b_rows() {
+        let e = err_of(&di_with("B = [[0], [1]]", "B = [[0], [1], [2]]"));
+        assert_msg(&e, "system.B", &["expected 2×nu", "found 3×1", "fix"]);
+    }
+
+    #[test]
+    fn error_wrong_length_x_max() {
+        let e = err_of(&di_with("x_max = [10, 10]", "x_max = [10, 10, 10]"));
+        assert_msg(
+            &e,
+            "constraints.x_max",
+            &["expected 2 entries", "found 3", "nx = 2"],
+        );
+    }
+
+    #[test]
+    fn error_non_square() {
+        let e = err_of(&di_with(
+            "A = [[1, 1], [0, 1]]",
+            "A = [[1, 1, 0], [0, 1, 0]]",
+        ));
+        assert_msg(&e, "system.A", &["not square", "nx×nx", "found 2×3"]);
+        let e = err_of(&di_with("Q = [[1, 0], [0, 1]]", "Q = [[1, 0]]"));
+        assert_msg(&e, "cost.Q", &["not square", "expected 2×2", "found 1×2"]);
+    }
+
+    #[test]
+    fn error_non_symmetric() {
+        let e = err_of(&di_with("Q = [[1, 0], [0, 1]]", "Q = [[1, 0.5], [0, 1]]"));
+        assert_msg(
+            &e,
+            "cost.Q",
+            &["symmetric", "cost.Q[0][1] = 0.5", "cost.Q[1][0] = 0"],
+        );
+        let e = err_of("name = \"m\"\nkind = \"mpqp\"\nH = [[2, 1], [0, 2]]\ntheta_min = [0]\ntheta_max = [1]\n");
+        assert_msg(&e, "H", &["symmetric"]);
+    }
+
+    #[test]
+    fn error_indefinite() {
+        let e = err_of(&di_with("Q = [[1, 0], [0, 1]]", "Q = [[1, 2], [2, 1]]"));
+        assert_msg(
+            &e,
+            "cost.Q",
+            &["positive semidefinite", "smallest eigenvalue -1.0"],
+        );
+        let e = err_of(&di_with("R = [[1]]", "R = [[0]]"));
+        assert_msg(
+            &e,
+            "cost.R",
+            &["positive definite", "smallest eigenvalue 0.0"],
+        );
+        let e = err_of(&di_with("R = [[1]]", "r = [-2]"));
+        assert_msg(&e, "cost.r", &["positive definite", "-2.0"]);
+        let e = err_of("name = \"m\"\nkind = \"mpqp\"\nH = [[1, 0], [0, -1]]\ntheta_min = [0]\ntheta_max = [1]\n");
+        assert_msg(&e, "H", &["positive definite", "smallest eigenvalue -1.0"]);
+    }
+
+    #[test]
+    fn error_inverted_bounds() {
+        let e = err_of(&di_with("x_min = [-10, -10]", "x_min = [-10, 11]"));
+        assert_msg(
+            &e,
+            "constraints.x_min[1]",
+            &["inverted", "x_min[1] = 11 > x_max[1] = 10"],
+        );
+    }
+
+    #[test]
+    fn error_nan() {
+        let e = err_of(&di_with("A = [[1, 1], [0, 1]]", "A = [[1, nan], [0, 1]]"));
+        assert_msg(&e, "system.A[0][1]", &["finite", "found NaN"]);
+        let e = err_of(&di_with("u_max = [1]", "u_max = [nan]"));
+        assert_msg(&e, "constraints.u_max[0]", &["found NaN"]);
+        let e = err_of(&di_with("x_min = [-10, -10]", "x_min = [-10, inf]"));
+        assert_msg(&e, "constraints.x_min[1]", &["-inf", "found inf"]);
+    }
+
+    #[test]
+    fn error_horizon() {
+        let e = err_of(&di_with("horizon = 3", "horizon = 0"));
+        assert_msg(&e, "horizon", &["≥ 1", "found 0"]);
+        let e = err_of(&di_with("horizon = 3", "horizon = -2"));
+        assert_msg(&e, "horizon", &["found -2"]);
+        let e = err_of(&di_with("horizon = 3", ""));
+        assert_msg(&e, "horizon", &["missing required key"]);
+    }
+
+    #[test]
+    fn error_unknown_key() {
+        let e = err_of(&di_with("u_max = [1]", "u_max = [1]\numax = [2]"));
+        assert_msg(
+            &e,
+            "constraints.umax",
+            &["unknown field `umax`", "line 15", "column 1"],
+        );
+        let e = err_of(&di_with("name = \"di\"", "name = \"di\"\nhorizn = 3"));
+        assert_msg(&e, "horizn", &["unknown field"]);
+        let e = err_of(&di_with("R = [[1]]", "R = [[1]]\nq_diag = [1]"));
+        assert_msg(&e, "cost.q_diag", &["unknown field", "expected one of"]);
+    }
+
+    #[test]
+    fn error_missing_required() {
+        let e = err_of(&di_with("B = [[0], [1]]", ""));
+        assert_msg(&e, "system.B", &["missing required key"]);
+        let e = err_of(&di_with("name = \"di\"", ""));
+        assert_msg(&e, "name", &["missing required key"]);
+        let e = err_of(&di_with("Q = [[1, 0], [0, 1]]", ""));
+        assert_msg(&e, "cost.Q", &["missing required key", "q (its diagonal"]);
+        let e = err_of("name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\ntheta_max = [1]\n");
+        assert_msg(&e, "theta_min", &["missing required key"]);
+    }
+
+    #[test]
+    fn error_ts() {
+        let e = err_of(&di_with(
+            "B = [[0], [1]]",
+            "B = [[0], [1]]\ncontinuous = true\nts = -0.1",
+        ));
+        assert_msg(&e, "system.ts", &["> 0", "found -0.1"]);
+        let e = err_of(&di_with(
+            "B = [[0], [1]]",
+            "B = [[0], [1]]\ncontinuous = true\nts = 0",
+        ));
+        assert_msg(&e, "system.ts", &["found 0"]);
+        let e = err_of(&di_with(
+            "B = [[0], [1]]",
+            "B = [[0], [1]]\ncontinuous = true",
+        ));
+        assert_msg(
+            &e,
+            "system.ts",
+            &["missing", "continuous = true", "ts = 0.1"],
+        );
+    }
+
+    #[test]
+    fn error_equalities_out_of_range() {
+        let t = "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\nA = [[1], [-1]]\nb = [1, 1]\nequalities = [0, 2]\ntheta_min = [0]\ntheta_max = [1]\n";
+        let e = err_of(t);
+        assert_msg(&e, "equalities[1]", &["out of range", "0..2", "found 2"]);
+    }
+
+    #[test]
+    fn error_ragged() {
+        let e = err_of(&di_with("A = [[1, 1], [0, 1]]", "A = [[1, 1], [0]]"));
+        assert_msg(&e, "system.A", &["ragged", "2 entries", "found 1 in row 1"]);
+    }
+
+    #[test]
+    fn error_domain_not_finite() {
+        let t = di_with("x_max = [10, 10]", "x_max = [10, inf]");
+        let e = err_of(&t);
+        assert_msg(
+            &e,
+            "domain.x_max",
+            &["not given", "constraints.x_max", "[1] = inf", "[domain]"],
+        );
+        let t = DI.to_string() + "[domain]\nx_min = [-1, -inf]\nx_max = [1, 1]\n";
+        let e = err_of(&t);
+        assert_msg(&e, "domain.x_min[1]", &["finite", "found -inf"]);
+    }
+
+    #[test]
+    fn error_toml_syntax_has_line_and_column() {
+        let e = err_of("name = \"x\"\nhorizon = [1,\n");
+        assert!(
+            e.message.contains("line 2") || e.message.contains("line 3"),
+            "{e}"
+        );
+        assert!(e.message.contains("column"), "{e}");
+        let e = err_of(&di_with("horizon = 3", "horizon = \"three\""));
+        assert_msg(&e, "horizon", &["invalid type", "line 3"]);
+    }
+
+    #[test]
+    fn error_json() {
+        let e = parse_json("{\"name\": \"x\", \"horizon\": 2, \"bogus\": 1}").unwrap_err();
+        assert_msg(&e, "bogus", &["unknown field", "line 1"]);
+        let e = parse_json("{\"name\": \"x\",\n \"horizon\": }").unwrap_err();
+        assert!(e.message.contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn error_mixed_kinds_and_pairs() {
+        let e = err_of(&(DI.to_string().replace("[system]", "H = [[1]]\n[system]")));
+        assert_msg(&e, "H", &["not allowed", "kind = \"mpqp\""]);
+        let e = err_of(&di_with("R = [[1]]", "R = [[1]]\nr = [1]"));
+        assert_msg(&e, "cost.r", &["exactly one"]);
+        let e = err_of(&di_with(
+            "R = [[1]]",
+            "R = [[1]]\nP = [[1, 0], [0, 1]]\nterminal_cost = \"zero\"",
+        ));
+        assert_msg(&e, "cost.terminal_cost", &["not both"]);
+        let e = err_of(&di_with("R = [[1]]", "R = [[1]]\nterminal_cost = \"lqr\""));
+        assert_msg(&e, "cost.terminal_cost", &["unknown variant", "dare"]);
+    }
+
+    #[test]
+    fn error_dare_not_stabilisable() {
+        let t = di_with("B = [[0], [1]]", "B = [[0], [0]]")
+            .replace("R = [[1]]", "R = [[1]]\nterminal_cost = \"dare\"");
+        let e = err_of(&t);
+        assert_msg(&e, "cost.terminal_cost", &["stabilis", "dare"]);
+    }
+
+    #[test]
+    fn load_errors_name_the_path() {
+        let e = load(std::path::Path::new("/nonexistent/dir/p.toml")).unwrap_err();
+        assert!(e.field.contains("/nonexistent/dir/p.toml"), "{e}");
+        assert!(e.message.contains("cannot read"), "{e}");
+        let e = load(std::path::Path::new("/nonexistent/p.yaml")).unwrap_err();
+        assert!(e.message.contains(".toml or .json"), "{e}");
+    }
+
+    #[test]
+    fn mpqp_json_round_trip() {
+        let p = load(&problems_dir().join("small_mpqp.toml")).unwrap();
+        let ProblemKind::MpQp(m) = &p.kind else {
+            panic!("not an mpQP")
+        };
+        let j = mpqp_to_json(m);
+        let back = parse_json(&j).unwrap();
+        let ProblemKind::MpQp(m2) = &back.kind else {
+            panic!("not an mpQP")
+        };
+        assert_eq!(m, m2);
+        assert_eq!(m.equalities, vec![5]);
+        let pj = load(&problems_dir().join("small_mpqp.json")).unwrap();
+        let ProblemKind::MpQp(m3) = &pj.kind else {
+            panic!("not an mpQP")
+        };
+        assert_eq!(m, m3, "the TOML and JSON files hold the same mpQP");
+        assert_eq!(p.spec_json(), pj.spec_json());
+    }
+
+    #[test]
+    fn every_problem_file_loads() {
+        let mut count = 0;
+        let mut entries: Vec<_> = std::fs::read_dir(problems_dir())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                matches!(
+                    p.extension().and_then(|e| e.to_str()),
+                    Some("toml" | "json")
+                )
+            })
+            .collect();
+        entries.sort();
+        for path in &entries {
+            let p = load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let _ = crate::condense::condense_problem(&p);
+            count += 1;
+        }
+        assert!(count >= 9, "found only {count} problem files");
+    }
+
+    #[test]
+    fn quadrotor_files_check_values() {
+        let dir = problems_dir();
+        for (file, ts01) in [
+            ("quadrotor_m1_torques_ts01_n4.toml", true),
+            ("quadrotor_m1_torques_ts01_n4_xN0.toml", true),
+            ("quadrotor_m1_paper_ts05_n4_xN0.toml", false),
+        ] {
+            let p = load(&dir.join(file)).unwrap();
+            let c = cftoc(&p);
+            let s = &c.modes[0].system;
+            // Column of δU2 and δU4 in this file's input ordering.
+            let (u2, u4) = if s.nu() == 3 { (0, 2) } else { (1, 3) };
+            let (e_phi, e_dphi, e_psi, e_dpsi) = if ts01 {
+                (0.21, 4.2, 0.561798, 11.235955)
+            } else {
+                (5.25, 21.0, 14.0449, 56.1798)
+            };
+            assert!((s.b[(0, u2)] - e_phi).abs() < 1e-9, "{file}: {}", s.b);
+            assert!((s.b[(1, u2)] - e_dphi).abs() < 1e-9, "{file}");
+            assert!((s.b[(4, u4)] - e_psi).abs() < 1e-4, "{file}");
+            assert!((s.b[(5, u4)] - e_dpsi).abs() < 1e-4, "{file}");
+            let ts = if ts01 { 0.1 } else { 0.5 };
+            assert!((s.a[(0, 1)] - ts).abs() < 1e-14 && (s.a[(0, 0)] - 1.0).abs() < 1e-14);
+            assert_eq!(c.horizon, 4);
+            assert_eq!(c.cost.p, c.cost.q);
+            let xn0 = file.contains("xN0");
+            assert_eq!(c.constraints.terminal == TerminalConstraint::Origin, xn0);
+            assert!((c.domain.max[4] - std::f64::consts::PI).abs() < 1e-15);
+            if s.nu() == 5 {
+                assert!(s.b.column(0).norm() == 0.0 && s.b.column(4).norm() == 0.0);
+                assert_eq!(c.constraints.u_max[4], 633.0);
+            }
+        }
+        // The double integrators use the DARE terminal cost.
+        let p = load(&dir.join("double_integrator_n5.toml")).unwrap();
+        let c = cftoc(&p);
+        let res = linalg::dare_residual(
+            &c.modes[0].system.a,
+            &c.modes[0].system.b,
+            &c.cost.q,
+            &c.cost.r,
+            &c.cost.p,
+        )
+        .unwrap();
+        assert!(res.norm() < 1e-9);
+    }
+}

@@ -426,3 +426,27 @@ theta_max = [1]
         assert_eq!(m.m(), 0);
     }
 }
+
+#[cfg(test)]
+mod quadrotor_tests {
+    use super::*;
+    use crate::linalg::condition_number_spd;
+
+    #[test]
+    fn quadrotor_hessian_conditioning_matches_model_notes() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems");
+        let paper = crate::problem::load(&dir.join("quadrotor_m1_paper_ts05_n4_xN0.toml")).unwrap();
+        let m = condense_problem(&paper);
+        assert_eq!(m.n(), 20);
+        assert_eq!(m.equalities.len(), 6);
+        let k = condition_number_spd(&m.h);
+        assert!(k > 1e8 && k < 1e9, "paper inputs: cond(H) = {k:e}");
+        // The same with the three torque inputs at Ts = 0.5: about 4e2.
+        let text = std::fs::read_to_string(dir.join("quadrotor_m1_torques_ts01_n4_xN0.toml"))
+            .unwrap()
+            .replace("ts = 0.1", "ts = 0.5");
+        let torques = crate::problem::parse_toml(&text).unwrap();
+        let k = condition_number_spd(&condense_problem(&torques).h);
+        assert!(k > 1e2 && k < 1e3, "torque inputs: cond(H) = {k:e}");
+    }
+}

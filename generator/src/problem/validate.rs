@@ -296,6 +296,23 @@ fn json_context_key(text: &str, offset: usize) -> Option<String> {
 // Conversion helpers
 // ------------------------------------------------------------------------------------------
 
+/// A number for messages: plain with up to 6 decimals in a moderate range, else scientific.
+fn num(v: f64) -> String {
+    if !v.is_finite() {
+        return describe(v);
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-4..1e6).contains(&a) {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
 fn describe(v: f64) -> String {
     if v.is_nan() {
         "NaN".into()
@@ -372,10 +389,9 @@ fn vector(field: &str, v: &Vector, len: usize, what: &str, allow: Allow) -> Res<
         return fail(
             field,
             format!(
-                "wrong length: expected {len} entries ({what}), found {}; fix: give one entry \
-                 per {}",
-                v.len(),
-                what.split(',').next().unwrap_or(what)
+                "wrong length: expected {len} entries ({what}), found {}; fix: give exactly \
+                 {len} entries",
+                v.len()
             ),
         );
     }
@@ -474,7 +490,8 @@ fn definiteness_check(field: &str, m: &DMatrix<f64>, strict: bool) -> Res<()> {
         field,
         format!(
             "expected a {kind} matrix (smallest eigenvalue {cond}), found smallest eigenvalue \
-             {lmin:.6e}; fix: {}",
+             {}; fix: {}",
+            num(lmin),
             if strict {
                 "make every eigenvalue positive (e.g. add a multiple of the identity)"
             } else {
@@ -1457,18 +1474,22 @@ u_max = [1]
         assert_msg(
             &e,
             "cost.Q",
-            &["positive semidefinite", "smallest eigenvalue -1.0"],
+            &["positive semidefinite", "smallest eigenvalue -1;"],
         );
         let e = err_of(&di_with("R = [[1]]", "R = [[0]]"));
         assert_msg(
             &e,
             "cost.R",
-            &["positive definite", "smallest eigenvalue 0.0"],
+            &["positive definite", "smallest eigenvalue 0;"],
         );
         let e = err_of(&di_with("R = [[1]]", "r = [-2]"));
-        assert_msg(&e, "cost.r", &["positive definite", "-2.0"]);
+        assert_msg(
+            &e,
+            "cost.r",
+            &["positive definite", "smallest eigenvalue -2;"],
+        );
         let e = err_of("name = \"m\"\nkind = \"mpqp\"\nH = [[1, 0], [0, -1]]\ntheta_min = [0]\ntheta_max = [1]\n");
-        assert_msg(&e, "H", &["positive definite", "smallest eigenvalue -1.0"]);
+        assert_msg(&e, "H", &["positive definite", "smallest eigenvalue -1;"]);
     }
 
     #[test]

@@ -303,10 +303,10 @@ u_max = [1]
         let nu = c.nu();
         let mut x = x0.clone();
         let mut j = 0.0;
-        for k in 0..c.horizon {
+        for (k, &mode) in seq.iter().enumerate().take(c.horizon) {
             let u = z.rows(k * nu, nu).into_owned();
             j += x.dot(&(&c.cost.q * &x)) + u.dot(&(&c.cost.r * &u));
-            let s = &c.modes[seq[k]].system;
+            let s = &c.modes[mode].system;
             x = &s.a * &x + &s.b * &u + &s.c;
         }
         j + x.dot(&(&c.cost.p * &x))

@@ -176,6 +176,9 @@ pub fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
     Ok(r)
 }
 
+/// (Ad, Bd, cd) of a discretised affine system.
+pub type Discrete = (DMatrix<f64>, DMatrix<f64>, DVector<f64>);
+
 /// Zero-order-hold discretisation of ẋ = A x + B u + c with sampling time `ts`, through one
 /// augmented exponential expm([[A, B, c], [0, 0, 0]]·ts) = [[Ad, Bd, cd], [0, I, 0]].
 pub fn discretize_zoh(
@@ -183,7 +186,7 @@ pub fn discretize_zoh(
     b: &DMatrix<f64>,
     c: &DVector<f64>,
     ts: f64,
-) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f64>), LinalgError> {
+) -> Result<Discrete, LinalgError> {
     let nx = a.nrows();
     let nu = b.ncols();
     if !a.is_square() || b.nrows() != nx || c.len() != nx {
@@ -392,7 +395,7 @@ pub fn dare(
         )));
     }
     let lmin = symmetric_eigen_min(&p);
-    if !(lmin >= -1e-9 * pn) {
+    if lmin.is_nan() || lmin < -1e-9 * pn {
         return Err(no_solution(&format!(
             "solution not positive semidefinite, smallest eigenvalue {lmin:e}"
         )));

@@ -6,7 +6,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::spec::{
-    ConstraintsSpec, CostSpec, DomainSpec, GuardSpec, KindSpec, Matrix, ProblemSpec, SystemSpec,
+    ConstraintsSpec, CostSpec, DomainSpec, KindSpec, Matrix, ProblemSpec, SystemSpec,
     TerminalCostSpec, TerminalSpec, Vector,
 };
 use super::{
@@ -846,7 +846,6 @@ fn validate_cftoc(spec: ProblemSpec, name: String) -> Res<Problem> {
                 let mut fm = m.clone();
                 fm.c = Some(c);
                 fm.continuous = Some(m.continuous.unwrap_or(false));
-                fm.guard = m.guard.as_ref().map(|g: &GuardSpec| g.clone());
                 filled_modes.push(fm);
                 out.push(Mode { system: sys, guard });
             }
@@ -1691,6 +1690,47 @@ u_max = [1]
             count += 1;
         }
         assert!(count >= 9, "found only {count} problem files");
+    }
+
+    #[test]
+    fn odd_inputs_are_errors_not_panics() {
+        let cases = [
+            String::new(),
+            "name = 3".into(),
+            "[system]".into(),
+            di_with("A = [[1, 1], [0, 1]]", "A = []"),
+            di_with("A = [[1, 1], [0, 1]]", "A = [[]]"),
+            di_with("B = [[0], [1]]", "B = [[], []]"),
+            di_with("Q = [[1, 0], [0, 1]]", "Q = []"),
+            di_with("R = [[1]]", "R = [[1e308]]\nP = [[inf, 0], [0, 1]]"),
+            di_with("horizon = 3", "horizon = 1.5"),
+            di_with("horizon = 3", "horizon = 100000"),
+            di_with("B = [[0], [1]]", "B = [[0], [1]]\ncontinuous = true\nts = 1e300"),
+            di_with("A = [[1, 1], [0, 1]]", "A = [[1e300, 1], [0, 1]]")
+                .replace("R = [[1]]", "R = [[1]]\nterminal_cost = \"dare\""),
+            di_with("u_max = [1]", "u_max = [1]\nk = [1]"),
+            di_with("u_max = [1]", "u_max = [1]\nHx = [[1, 0]]\nk = [1, 2]"),
+            di_with("u_max = [1]", "u_max = [1]\nterminal = \"somewhere\""),
+            DI.to_string() + "[domain]\nx_min = [1, 1]\nx_max = [1, 2]\n",
+            DI.to_string() + "[[modes]]\nA = [[1]]\nB = [[1]]\n",
+            "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\nA = [[1]]\ntheta_min = [0]\ntheta_max = [1]\n".into(),
+            "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\ntheta_min = []\ntheta_max = []\n".into(),
+            "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\nb = [inf]\nA = [[1]]\ntheta_min = [0]\ntheta_max = [1]\n".into(),
+            "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\nequalities = [-1]\ntheta_min = [0]\ntheta_max = [1]\n".into(),
+        ];
+        for t in &cases {
+            let e = parse_toml(t).expect_err(t);
+            assert!(!e.field.is_empty() && !e.message.is_empty(), "{t}: {e}");
+        }
+        for j in [
+            "",
+            "[]",
+            "{",
+            "{\"name\": null}",
+            "{\"name\": \"x\", \"horizon\": 1e999}",
+        ] {
+            assert!(parse_json(j).is_err(), "{j}");
+        }
     }
 
     #[test]

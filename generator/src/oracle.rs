@@ -1,3 +1,811 @@
 //! The online oracle: solves the CFTOC (or raw mpQP) at one parameter with clarabel, straight from
 //! the validated problem, independent of condensing and of the artifact. Owned by the
 //! oracle/verify/CLI work item.
+//!
+//! A CFTOC is posed in sparse (non-condensed) form over v = (u(0), …, u(N−1), x(1), …, x(N)):
+//!
+//! ```text
+//! min  Σ_{k<N} x(k)ᵀQx(k) + u(k)ᵀRu(k) + x(N)ᵀPx(N)            (x(0) = θ, no ½)
+//! s.t. x(k+1) = A x(k) + B u(k) + c                 k = 0..N−1   (equalities)
+//!      u_min ≤ u(k) ≤ u_max                          k = 0..N−1
+//!      x_min ≤ x(k) ≤ x_max                          k = 1..N
+//!      Hx x(k) + Hu u(k) ≤ k                         k = 0..N−1
+//!      x(N) = 0                                      if the terminal constraint is `Origin`
+//! ```
+//!
+//! Infinite bounds are simply left out. Nothing here uses `crate::condense`: the oracle is the
+//! reference the condensed mpQP and the explicit solution are differentially tested against.
+//!
+//! Internally every problem (CFTOC or raw mpQP) becomes a [`ParametricQp`]: rows
+//! `a·v ≤ rhs + bθ·θ` (some equalities) and a cost `½vᵀHv + (q + Qθ·θ)ᵀv`, the θ-only part of the
+//! cost being added back afterwards so that [`OracleResult::Optimal::cost`] is the true cost.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
+};
+use nalgebra::{DMatrix, DVector};
+
+use crate::mpqp::MpQp;
+use crate::problem::{Cftoc, Problem, ProblemKind, TerminalConstraint};
+
+/// Absolute and relative duality-gap tolerance of the oracle's clarabel solves
+/// (`tol_gap_abs`, `tol_gap_rel`); clarabel's default is 1e-8.
+pub const ORACLE_TOL_GAP: f64 = 1e-10;
+/// Primal and dual feasibility tolerance (`tol_feas`) of the oracle's clarabel solves.
+pub const ORACLE_TOL_FEAS: f64 = 1e-10;
+/// Infeasibility-certificate tolerances (`tol_infeas_abs`, `tol_infeas_rel`).
+pub const ORACLE_TOL_INFEAS: f64 = 1e-10;
+/// Iteration limit of one oracle solve.
+pub const ORACLE_MAX_ITER: u32 = 500;
+/// When the tight solve does not converge (`AlmostSolved`, `InsufficientProgress`, …) it is
+/// repeated once at this looser gap/feasibility tolerance (clarabel's default); if that does not
+/// give a clean answer either, the oracle reports [`OracleError::Numerical`].
+pub const ORACLE_FALLBACK_TOL: f64 = 1e-8;
+/// Feasibility and multiplier-sign tolerance (relative) that a polished active-set solution must
+/// meet to replace clarabel's interior-point solution (see `ParametricQp::polish`).
+pub const POLISH_FEASIBILITY: f64 = 1e-9;
+/// A parameter is inside the domain box when every entry is within
+/// `DOMAIN_TOLERANCE · max(1, largest |domain bound|)` of the box: the same rule (and value) as
+/// [`crate::evaluate::CONTAINMENT_TOLERANCE`], so the oracle and the evaluator agree on the box.
+pub const DOMAIN_TOLERANCE: f64 = crate::evaluate::CONTAINMENT_TOLERANCE;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum OracleResult {
+    Optimal {
+        /// The first input u(0) for a CFTOC; the whole optimiser z for a raw mpQP.
+        u0: Vec<f64>,
+        /// All decision variables: (u(0..N−1), x(1..N)) for a CFTOC, z for a raw mpQP.
+        z: Vec<f64>,
+        /// The true optimal cost at θ, θ-only terms included (for a CFTOC: J with x(0)ᵀQx(0)).
+        cost: f64,
+    },
+    /// No input sequence satisfies the constraints at θ.
+    Infeasible,
+    /// θ lies outside the problem's domain box.
+    OutsideDomain,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OracleError {
+    #[error("parameter θ has {found} entries, the problem has {expected} (one per {what}); pass exactly {expected} numbers")]
+    Dimension {
+        expected: usize,
+        found: usize,
+        what: &'static str,
+    },
+    #[error("parameter θ[{index}] is {value}: every entry must be a finite number")]
+    NonFinite { index: usize, value: f64 },
+    #[error("oracle: clarabel could not solve the QP at θ = {theta:?} (status {status}, also at the fallback tolerance {ORACLE_FALLBACK_TOL:e}); the problem may be badly scaled — rescale states/inputs or check the constraints")]
+    Numerical { theta: Vec<f64>, status: String },
+    #[error("oracle: clarabel rejected the problem data: {0}")]
+    Setup(String),
+    #[error("oracle: {0}")]
+    Unsupported(String),
+    #[error("the feasible parameter set is empty: no θ in the domain admits a feasible input sequence (check the constraints, the horizon and the terminal constraint)")]
+    EmptyFeasibleSet,
+}
+
+/// Solves the problem at θ.
+pub fn solve_at(problem: &Problem, theta: &[f64]) -> Result<OracleResult, OracleError> {
+    let pqp = ParametricQp::from_problem(problem)?;
+    pqp.solve_at(theta)
+}
+
+/// The bounding box of the feasible parameter set {θ in the domain : the QP at θ is feasible},
+/// from 2·nθ LPs over (variables, θ) solved with clarabel. Entries are clamped to the domain.
+pub fn feasible_box(problem: &Problem) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
+    ParametricQp::from_problem(problem)?.feasible_box()
+}
+
+/// One constraint row `a·v ≤ rhs + bθ·θ` (or `=`), `a` sparse.
+#[derive(Clone, Debug)]
+pub(crate) struct Row {
+    pub a: Vec<(usize, f64)>,
+    pub rhs: f64,
+    /// Dense, length p (empty means zero).
+    pub b_theta: Vec<f64>,
+    pub equality: bool,
+}
+
+/// The problem in the oracle's sparse parametric form (see the module docs).
+#[derive(Clone, Debug)]
+pub(crate) struct ParametricQp {
+    pub n: usize,
+    pub p: usize,
+    /// Upper-triangular entries (i ≤ j) of the Hessian H of ½vᵀHv.
+    pub hessian: Vec<(usize, usize, f64)>,
+    pub q: Vec<f64>,
+    /// n×p, the linear cost's θ part (zero for a CFTOC).
+    pub q_theta: DMatrix<f64>,
+    pub rows: Vec<Row>,
+    pub theta_min: Vec<f64>,
+    pub theta_max: Vec<f64>,
+    /// Length of the `u0` output: nu for a CFTOC, n for a raw mpQP.
+    pub nout: usize,
+    /// θ-only cost: θᵀWθ + wᵀθ + w0 (W = Q for a CFTOC, ½Y for a raw mpQP).
+    pub theta_quad: DMatrix<f64>,
+    pub theta_lin: Vec<f64>,
+    pub theta_const: f64,
+    /// For messages: what one entry of θ is.
+    pub theta_what: &'static str,
+}
+
+/// Statuses from one clarabel run, simplified.
+enum Outcome {
+    /// Primal x, slacks s and duals z (rows in clarabel order: equalities, then inequalities).
+    Solved {
+        x: Vec<f64>,
+        s: Vec<f64>,
+        z: Vec<f64>,
+    },
+    Infeasible,
+    Trouble(SolverStatus),
+}
+
+impl ParametricQp {
+    pub fn from_problem(problem: &Problem) -> Result<Self, OracleError> {
+        match &problem.kind {
+            ProblemKind::Cftoc(c) => Self::from_cftoc(c),
+            ProblemKind::MpQp(m) => Ok(Self::from_mpqp(m)),
+        }
+    }
+
+    fn from_cftoc(c: &Cftoc) -> Result<Self, OracleError> {
+        if c.modes.len() != 1 {
+            return Err(OracleError::Unsupported(format!(
+                "the problem has {} dynamics modes; the oracle solves linear (one-mode) problems only",
+                c.modes.len()
+            )));
+        }
+        let sys = &c.modes[0].system;
+        let (nx, nu, n_h) = (sys.nx(), sys.nu(), c.horizon);
+        let cons = &c.constraints;
+        let nv = n_h * (nu + nx);
+        let ui = |k: usize, i: usize| k * nu + i;
+        // x(k) for k = 1..N
+        let xi = |k: usize, i: usize| n_h * nu + (k - 1) * nx + i;
+        let mut hessian = Vec::new();
+        let mut push_block = |m: &DMatrix<f64>, col: &dyn Fn(usize) -> usize| {
+            for i in 0..m.nrows() {
+                for j in i..m.ncols() {
+                    // ½vᵀHv = vᵀMv  ⇒  H = 2M (symmetrised).
+                    let v = m[(i, j)] + m[(j, i)];
+                    if v != 0.0 {
+                        hessian.push((col(i), col(j), v));
+                    }
+                }
+            }
+        };
+        for k in 0..n_h {
+            push_block(&c.cost.r, &|i| ui(k, i));
+        }
+        for k in 1..n_h {
+            push_block(&c.cost.q, &|i| xi(k, i));
+        }
+        if n_h > 0 {
+            push_block(&c.cost.p, &|i| xi(n_h, i));
+        }
+        let mut rows = Vec::new();
+        // Dynamics: x(k+1) − A x(k) − B u(k) = c  (for k = 0: x(1) − B u(0) = c + A θ).
+        for k in 0..n_h {
+            for i in 0..nx {
+                let mut a = vec![(xi(k + 1, i), 1.0)];
+                for j in 0..nu {
+                    if sys.b[(i, j)] != 0.0 {
+                        a.push((ui(k, j), -sys.b[(i, j)]));
+                    }
+                }
+                let mut b_theta = Vec::new();
+                if k == 0 {
+                    b_theta = (0..nx).map(|j| sys.a[(i, j)]).collect();
+                } else {
+                    for j in 0..nx {
+                        if sys.a[(i, j)] != 0.0 {
+                            a.push((xi(k, j), -sys.a[(i, j)]));
+                        }
+                    }
+                }
+                rows.push(Row {
+                    a,
+                    rhs: sys.c[i],
+                    b_theta,
+                    equality: true,
+                });
+            }
+        }
+        if cons.terminal == TerminalConstraint::Origin && n_h > 0 {
+            for i in 0..nx {
+                rows.push(Row {
+                    a: vec![(xi(n_h, i), 1.0)],
+                    rhs: 0.0,
+                    b_theta: Vec::new(),
+                    equality: true,
+                });
+            }
+        }
+        let mut bound = |col: usize, lo: f64, hi: f64, rows: &mut Vec<Row>| {
+            if hi < f64::INFINITY {
+                rows.push(Row {
+                    a: vec![(col, 1.0)],
+                    rhs: hi,
+                    b_theta: Vec::new(),
+                    equality: false,
+                });
+            }
+            if lo > f64::NEG_INFINITY {
+                rows.push(Row {
+                    a: vec![(col, -1.0)],
+                    rhs: -lo,
+                    b_theta: Vec::new(),
+                    equality: false,
+                });
+            }
+        };
+        for k in 0..n_h {
+            for i in 0..nu {
+                bound(ui(k, i), cons.u_min[i], cons.u_max[i], &mut rows);
+            }
+        }
+        for k in 1..=n_h {
+            for i in 0..nx {
+                bound(xi(k, i), cons.x_min[i], cons.x_max[i], &mut rows);
+            }
+        }
+        for k in 0..n_h {
+            for r in 0..cons.k.len() {
+                if cons.k[r] == f64::INFINITY {
+                    continue;
+                }
+                let mut a: Vec<(usize, f64)> = (0..nu)
+                    .filter(|&j| cons.hu[(r, j)] != 0.0)
+                    .map(|j| (ui(k, j), cons.hu[(r, j)]))
+                    .collect();
+                let mut b_theta = Vec::new();
+                if k == 0 {
+                    b_theta = (0..nx).map(|j| -cons.hx[(r, j)]).collect();
+                } else {
+                    a.extend(
+                        (0..nx)
+                            .filter(|&j| cons.hx[(r, j)] != 0.0)
+                            .map(|j| (xi(k, j), cons.hx[(r, j)])),
+                    );
+                }
+                rows.push(Row {
+                    a,
+                    rhs: cons.k[r],
+                    b_theta,
+                    equality: false,
+                });
+            }
+        }
+        Ok(Self {
+            n: nv,
+            p: nx,
+            hessian,
+            q: vec![0.0; nv],
+            q_theta: DMatrix::zeros(nv, nx),
+            rows,
+            theta_min: c.domain.min.iter().copied().collect(),
+            theta_max: c.domain.max.iter().copied().collect(),
+            nout: nu,
+            theta_quad: c.cost.q.clone(),
+            theta_lin: vec![0.0; nx],
+            theta_const: 0.0,
+            theta_what: "state of x(0)",
+        })
+    }
+
+    fn from_mpqp(m: &MpQp) -> Self {
+        let (n, p) = (m.n(), m.p());
+        let mut hessian = Vec::new();
+        for i in 0..n {
+            for j in i..n {
+                let v = 0.5 * (m.h[(i, j)] + m.h[(j, i)]);
+                if v != 0.0 {
+                    hessian.push((i, j, v));
+                }
+            }
+        }
+        let rows = (0..m.m())
+            .filter(|&r| m.is_equality(r) || m.b[r] != f64::INFINITY)
+            .map(|r| Row {
+                a: (0..n)
+                    .filter(|&j| m.a[(r, j)] != 0.0)
+                    .map(|j| (j, m.a[(r, j)]))
+                    .collect(),
+                rhs: m.b[r],
+                b_theta: (0..p).map(|j| m.b_theta[(r, j)]).collect(),
+                equality: m.is_equality(r),
+            })
+            .collect();
+        Self {
+            n,
+            p,
+            hessian,
+            q: m.f.iter().copied().collect(),
+            q_theta: m.f_theta.clone(),
+            rows,
+            theta_min: m.theta_min.iter().copied().collect(),
+            theta_max: m.theta_max.iter().copied().collect(),
+            nout: n,
+            theta_quad: &m.y * 0.5,
+            theta_lin: m.c.iter().copied().collect(),
+            theta_const: m.c0,
+            theta_what: "parameter",
+        }
+    }
+
+    fn domain_tolerance(&self) -> f64 {
+        DOMAIN_TOLERANCE
+            * self
+                .theta_min
+                .iter()
+                .chain(&self.theta_max)
+                .fold(1.0_f64, |m, v| m.max(v.abs()))
+    }
+
+    /// Right-hand side of row `r` at θ.
+    fn rhs_at(&self, row: &Row, theta: &[f64]) -> f64 {
+        row.rhs
+            + row
+                .b_theta
+                .iter()
+                .zip(theta)
+                .map(|(b, t)| b * t)
+                .sum::<f64>()
+    }
+
+    fn check_theta(&self, theta: &[f64]) -> Result<(), OracleError> {
+        if theta.len() != self.p {
+            return Err(OracleError::Dimension {
+                expected: self.p,
+                found: theta.len(),
+                what: self.theta_what,
+            });
+        }
+        if let Some((index, &value)) = theta.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+            return Err(OracleError::NonFinite { index, value });
+        }
+        Ok(())
+    }
+
+    pub fn solve_at(&self, theta: &[f64]) -> Result<OracleResult, OracleError> {
+        self.solve_at_shifted(theta, 0.0)
+    }
+
+    /// Solves at θ with every inequality row's right-hand side moved by
+    /// `shift · max(1, |rhs_i(θ)|)`: shift < 0 tightens, shift > 0 relaxes. Equalities are kept.
+    pub fn solve_at_shifted(&self, theta: &[f64], shift: f64) -> Result<OracleResult, OracleError> {
+        self.check_theta(theta)?;
+        let tol = self.domain_tolerance();
+        let inside = theta
+            .iter()
+            .zip(self.theta_min.iter().zip(&self.theta_max))
+            .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol);
+        if !inside {
+            return Ok(OracleResult::OutsideDomain);
+        }
+        let theta_v = DVector::from_column_slice(theta);
+        let q: Vec<f64> = (DVector::from_column_slice(&self.q) + &self.q_theta * &theta_v)
+            .iter()
+            .copied()
+            .collect();
+        // Rows with no variables are conditions on θ alone: decide them here.
+        let mut eq = Vec::new();
+        let mut ineq = Vec::new();
+        for row in &self.rows {
+            let mut rhs = self.rhs_at(row, theta);
+            if !row.equality {
+                rhs += shift * rhs.abs().max(1.0);
+            }
+            if rhs.is_nan() || (rhs == f64::NEG_INFINITY) {
+                return Ok(OracleResult::Infeasible);
+            }
+            if row.a.iter().all(|(_, v)| *v == 0.0) {
+                let ok = if row.equality { rhs == 0.0 } else { rhs >= 0.0 };
+                if !ok {
+                    return Ok(OracleResult::Infeasible);
+                }
+                continue;
+            }
+            if row.equality {
+                eq.push((row, rhs));
+            } else {
+                ineq.push((row, rhs));
+            }
+        }
+        let (ti, tj, tv) = split_triplets(&self.hessian);
+        let p_mat = CscMatrix::new_from_triplets(self.n, self.n, ti, tj, tv);
+        let (a_mat, b, cones) = assemble(self.n, &eq, &ineq, None);
+        let v = match solve_clarabel(&p_mat, &q, &a_mat, &b, &cones)? {
+            Outcome::Solved { x, s, z } => {
+                let rows: Vec<(&Row, f64)> = eq.iter().chain(&ineq).copied().collect();
+                self.polish(&q, &rows, eq.len(), &s, &z).unwrap_or(x)
+            }
+            Outcome::Infeasible => return Ok(OracleResult::Infeasible),
+            Outcome::Trouble(status) => {
+                return Err(OracleError::Numerical {
+                    theta: theta.to_vec(),
+                    status: format!("{status:?}"),
+                })
+            }
+        };
+        let cost = self.cost(&v, &q, theta);
+        Ok(OracleResult::Optimal {
+            u0: v[..self.nout].to_vec(),
+            z: v,
+            cost,
+        })
+    }
+
+    /// Active-set polishing. An interior-point solution is only about √tol accurate where a
+    /// constraint is weakly active (zero multiplier), which is exactly where the facets of the
+    /// critical regions lie. So: guess the active set from clarabel's slacks and duals
+    /// (inequality i active when s_i < z_i), solve that equality-constrained QP's KKT system
+    /// exactly, and accept the result only if it is a certified optimum: every inequality holds to
+    /// `POLISH_FEASIBILITY · max(1, |rhs_i|)` and every active inequality's multiplier is
+    /// ≥ −`POLISH_FEASIBILITY · max(1, ‖λ‖∞)`. Otherwise `None` (the clarabel point is kept).
+    fn polish(
+        &self,
+        q: &[f64],
+        rows: &[(&Row, f64)],
+        meq: usize,
+        s: &[f64],
+        z: &[f64],
+    ) -> Option<Vec<f64>> {
+        let n = self.n;
+        let active: Vec<usize> = (0..rows.len())
+            .filter(|&i| i < meq || s[i] < z[i])
+            .collect();
+        let na = active.len();
+        let mut kkt = DMatrix::<f64>::zeros(n + na, n + na);
+        for &(i, j, h) in &self.hessian {
+            kkt[(i, j)] += h;
+            if i != j {
+                kkt[(j, i)] += h;
+            }
+        }
+        let mut rhs = DVector::<f64>::zeros(n + na);
+        for i in 0..n {
+            rhs[i] = -q[i];
+        }
+        for (k, &r) in active.iter().enumerate() {
+            for &(j, v) in &rows[r].0.a {
+                kkt[(n + k, j)] += v;
+                kkt[(j, n + k)] += v;
+            }
+            rhs[n + k] = rows[r].1;
+        }
+        let sol = kkt.clone().lu().solve(&rhs).filter(|x| {
+            let res = &kkt * x - &rhs;
+            res.amax() <= 1e-9 * rhs.amax().max(1.0) && x.iter().all(|v| v.is_finite())
+        });
+        let sol = match sol {
+            Some(x) => x,
+            None => kkt.svd(true, true).solve(&rhs, 1e-12).ok()?,
+        };
+        let v: Vec<f64> = sol.iter().take(n).copied().collect();
+        let lambda_scale = sol.rows(n, na).amax().max(1.0);
+        for (k, &r) in active.iter().enumerate() {
+            if r >= meq && sol[n + k] < -POLISH_FEASIBILITY * lambda_scale {
+                return None;
+            }
+        }
+        for (row, b) in rows {
+            let lhs: f64 = row.a.iter().map(|&(j, a)| a * v[j]).sum();
+            let tol = POLISH_FEASIBILITY * b.abs().max(1.0);
+            let ok = if row.equality {
+                (lhs - b).abs() <= tol
+            } else {
+                lhs - b <= tol
+            };
+            if !ok || !lhs.is_finite() {
+                return None;
+            }
+        }
+        Some(v)
+    }
+
+    /// True cost at (v, θ): ½vᵀHv + qᵀv (q already contains Qθ·θ) + θ-only terms.
+    fn cost(&self, v: &[f64], q: &[f64], theta: &[f64]) -> f64 {
+        let mut quad = 0.0;
+        for &(i, j, h) in &self.hessian {
+            let term = h * v[i] * v[j];
+            quad += if i == j { 0.5 * term } else { term };
+        }
+        let lin: f64 = q.iter().zip(v).map(|(a, b)| a * b).sum();
+        let t = DVector::from_column_slice(theta);
+        let tq = t.dot(&(&self.theta_quad * &t));
+        let tl: f64 = self.theta_lin.iter().zip(theta).map(|(a, b)| a * b).sum();
+        quad + lin + tq + tl + self.theta_const
+    }
+
+    pub fn feasible_box(&self) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
+        let (n, p) = (self.n, self.p);
+        // Variables (v, θ); rows a·v − bθ·θ ≤ rhs, plus the domain box on θ.
+        let mut eq = Vec::new();
+        let mut ineq = Vec::new();
+        for row in &self.rows {
+            if row.equality {
+                eq.push((row, row.rhs));
+            } else {
+                ineq.push((row, row.rhs));
+            }
+        }
+        let box_rows: Vec<Row> = (0..p)
+            .flat_map(|i| {
+                [
+                    Row {
+                        a: vec![(n + i, 1.0)],
+                        rhs: self.theta_max[i],
+                        b_theta: Vec::new(),
+                        equality: false,
+                    },
+                    Row {
+                        a: vec![(n + i, -1.0)],
+                        rhs: -self.theta_min[i],
+                        b_theta: Vec::new(),
+                        equality: false,
+                    },
+                ]
+            })
+            .collect();
+        ineq.extend(box_rows.iter().map(|r| (r, r.rhs)));
+        let (a_mat, b, cones) = assemble(n + p, &eq, &ineq, Some(n));
+        let p_zero = CscMatrix::new_from_triplets(n + p, n + p, vec![], vec![], vec![]);
+        let mut lo = self.theta_min.clone();
+        let mut hi = self.theta_max.clone();
+        for i in 0..p {
+            for (sign, out) in [(1.0, &mut lo), (-1.0, &mut hi)] {
+                let mut c = vec![0.0; n + p];
+                c[n + i] = sign; // minimise θ_i (sign +1) or −θ_i (sign −1)
+                match solve_clarabel(&p_zero, &c, &a_mat, &b, &cones)? {
+                    Outcome::Solved { x, .. } => {
+                        out[i] = x[n + i].clamp(self.theta_min[i], self.theta_max[i]);
+                    }
+                    Outcome::Infeasible => return Err(OracleError::EmptyFeasibleSet),
+                    Outcome::Trouble(status) => {
+                        return Err(OracleError::Numerical {
+                            theta: Vec::new(),
+                            status: format!("{status:?} in the feasible-box LP for θ[{i}]"),
+                        })
+                    }
+                }
+            }
+        }
+        for i in 0..p {
+            if lo[i] > hi[i] {
+                let mid = 0.5 * (lo[i] + hi[i]);
+                lo[i] = mid;
+                hi[i] = mid;
+            }
+        }
+        Ok((lo, hi))
+    }
+}
+
+fn split_triplets(t: &[(usize, usize, f64)]) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let mut i = Vec::with_capacity(t.len());
+    let mut j = Vec::with_capacity(t.len());
+    let mut v = Vec::with_capacity(t.len());
+    for &(a, b, c) in t {
+        i.push(a);
+        j.push(b);
+        v.push(c);
+    }
+    (i, j, v)
+}
+
+/// Clarabel's A, b and cones: equalities first (zero cone), then inequalities (non-negative
+/// cone). With `theta_columns = Some(n)`, θ is a variable too, at columns n.., and each row
+/// `a·v ≤ rhs + bθ·θ` becomes `a·v − bθ·θ ≤ rhs` (the feasible-box LP).
+fn assemble(
+    ncols: usize,
+    eq: &[(&Row, f64)],
+    ineq: &[(&Row, f64)],
+    theta_columns: Option<usize>,
+) -> (CscMatrix<f64>, Vec<f64>, Vec<SupportedConeT<f64>>) {
+    let (mut ti, mut tj, mut tv, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (r, (row, rhs)) in eq.iter().chain(ineq).enumerate() {
+        for &(j, v) in &row.a {
+            ti.push(r);
+            tj.push(j);
+            tv.push(v);
+        }
+        if let Some(n) = theta_columns {
+            for (j, &v) in row.b_theta.iter().enumerate() {
+                if v != 0.0 {
+                    ti.push(r);
+                    tj.push(n + j);
+                    tv.push(-v);
+                }
+            }
+        }
+        b.push(*rhs);
+    }
+    let m = eq.len() + ineq.len();
+    let mut cones = Vec::new();
+    if !eq.is_empty() {
+        cones.push(ZeroConeT(eq.len()));
+    }
+    if !ineq.is_empty() {
+        cones.push(NonnegativeConeT(ineq.len()));
+    }
+    (CscMatrix::new_from_triplets(m, ncols, ti, tj, tv), b, cones)
+}
+
+fn settings(tol: f64) -> DefaultSettings<f64> {
+    DefaultSettings {
+        verbose: false,
+        max_iter: ORACLE_MAX_ITER,
+        tol_gap_abs: tol,
+        tol_gap_rel: tol,
+        tol_feas: tol.max(ORACLE_TOL_FEAS),
+        tol_infeas_abs: tol.max(ORACLE_TOL_INFEAS),
+        tol_infeas_rel: tol.max(ORACLE_TOL_INFEAS),
+        equilibrate_enable: true,
+        presolve_enable: false,
+        ..DefaultSettings::default()
+    }
+}
+
+fn solve_clarabel(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+) -> Result<Outcome, OracleError> {
+    let mut last = SolverStatus::Unsolved;
+    for tol in [ORACLE_TOL_GAP, ORACLE_FALLBACK_TOL] {
+        let mut solver = DefaultSolver::new(p, q, a, b, cones, settings(tol))
+            .map_err(|e| OracleError::Setup(format!("{e:?}")))?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved => {
+                let sol = &solver.solution;
+                return Ok(Outcome::Solved {
+                    x: sol.x.clone(),
+                    s: sol.s.clone(),
+                    z: sol.z.clone(),
+                });
+            }
+            SolverStatus::PrimalInfeasible => return Ok(Outcome::Infeasible),
+            s => last = s,
+        }
+    }
+    if last == SolverStatus::AlmostPrimalInfeasible {
+        return Ok(Outcome::Infeasible);
+    }
+    Ok(Outcome::Trouble(last))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::problem::{AffineSystem, Constraints, Cost, Domain, Mode, ProblemSpec};
+
+    /// min ½z² + θz s.t. −1 ≤ z ≤ 1, θ ∈ [−2, 2]: z = clamp(−θ, −1, 1).
+    pub(crate) fn tiny_mpqp_problem() -> Problem {
+        let m = MpQp {
+            h: DMatrix::from_element(1, 1, 1.0),
+            f: DVector::zeros(1),
+            f_theta: DMatrix::from_element(1, 1, 1.0),
+            a: DMatrix::from_row_slice(2, 1, &[1.0, -1.0]),
+            b: DVector::from_column_slice(&[1.0, 1.0]),
+            b_theta: DMatrix::zeros(2, 1),
+            equalities: vec![],
+            theta_min: DVector::from_element(1, -2.0),
+            theta_max: DVector::from_element(1, 2.0),
+            y: DMatrix::zeros(1, 1),
+            c: DVector::zeros(1),
+            c0: 0.0,
+        };
+        Problem {
+            name: "tiny".into(),
+            kind: ProblemKind::MpQp(m),
+            spec: ProblemSpec::default(),
+        }
+    }
+
+    /// Scalar CFTOC x⁺ = x + u, N = 1, |u| ≤ 1, Q = R = P = 1, domain [−3, 3], optional x(1) = 0.
+    pub(crate) fn scalar_cftoc(terminal: TerminalConstraint) -> Problem {
+        let one = |v: f64| DMatrix::from_element(1, 1, v);
+        let c = Cftoc {
+            horizon: 1,
+            modes: vec![Mode {
+                system: AffineSystem {
+                    a: one(1.0),
+                    b: one(1.0),
+                    c: DVector::zeros(1),
+                },
+                guard: None,
+            }],
+            cost: Cost {
+                q: one(1.0),
+                r: one(1.0),
+                p: one(1.0),
+            },
+            constraints: Constraints {
+                x_min: DVector::from_element(1, f64::NEG_INFINITY),
+                x_max: DVector::from_element(1, f64::INFINITY),
+                u_min: DVector::from_element(1, -1.0),
+                u_max: DVector::from_element(1, 1.0),
+                hx: DMatrix::zeros(0, 1),
+                hu: DMatrix::zeros(0, 1),
+                k: DVector::zeros(0),
+                terminal,
+            },
+            domain: Domain {
+                min: DVector::from_element(1, -3.0),
+                max: DVector::from_element(1, 3.0),
+            },
+        };
+        Problem {
+            name: "scalar".into(),
+            kind: ProblemKind::Cftoc(c),
+            spec: ProblemSpec::default(),
+        }
+    }
+
+    fn optimal(r: OracleResult) -> (Vec<f64>, f64) {
+        match r {
+            OracleResult::Optimal { u0, cost, .. } => (u0, cost),
+            other => panic!("expected optimal, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn tiny_mpqp_matches_closed_form() {
+        let p = tiny_mpqp_problem();
+        for &t in &[-2.0, -1.5, -1.0, -0.3, 0.0, 0.7, 1.0, 1.9, 2.0] {
+            let (u, cost) = optimal(solve_at(&p, &[t]).unwrap());
+            let z: f64 = (-t).clamp(-1.0, 1.0);
+            assert!((u[0] - z).abs() < 1e-8, "θ={t}: {} vs {z}", u[0]);
+            assert!((cost - (0.5 * z * z + t * z)).abs() < 1e-8);
+        }
+        assert_eq!(solve_at(&p, &[2.5]).unwrap(), OracleResult::OutsideDomain);
+        assert!(matches!(
+            solve_at(&p, &[0.0, 1.0]),
+            Err(OracleError::Dimension {
+                expected: 1,
+                found: 2,
+                ..
+            })
+        ));
+        assert!(matches!(
+            solve_at(&p, &[f64::NAN]),
+            Err(OracleError::NonFinite { index: 0, .. })
+        ));
+        let (lo, hi) = feasible_box(&p).unwrap();
+        assert!((lo[0] + 2.0).abs() < 1e-7 && (hi[0] - 2.0).abs() < 1e-7);
+    }
+
+    #[test]
+    fn scalar_cftoc_closed_form() {
+        // J = x0² + u² + (x0 + u)²; unconstrained u = −x0/2, clamped to [−1, 1].
+        let p = scalar_cftoc(TerminalConstraint::None);
+        for &x0 in &[-3.0, -2.5, -1.0, 0.0, 0.4, 2.0, 3.0] {
+            let (u, cost) = optimal(solve_at(&p, &[x0]).unwrap());
+            let us = (-x0 / 2.0_f64).clamp(-1.0, 1.0);
+            let j = x0 * x0 + us * us + (x0 + us) * (x0 + us);
+            assert!((u[0] - us).abs() < 1e-7, "x0={x0}: {u:?} vs {us}");
+            assert!(
+                (cost - j).abs() < 1e-7 * j.max(1.0),
+                "x0={x0}: {cost} vs {j}"
+            );
+        }
+        // With x(1) = 0, u = −x0 is needed: feasible iff |x0| ≤ 1.
+        let p = scalar_cftoc(TerminalConstraint::Origin);
+        let (u, cost) = optimal(solve_at(&p, &[0.5]).unwrap());
+        assert!((u[0] + 0.5).abs() < 1e-7 && (cost - 0.5).abs() < 1e-7);
+        assert_eq!(solve_at(&p, &[1.5]).unwrap(), OracleResult::Infeasible);
+        let (lo, hi) = feasible_box(&p).unwrap();
+        assert!(
+            (lo[0] + 1.0).abs() < 1e-6 && (hi[0] - 1.0).abs() < 1e-6,
+            "{lo:?} {hi:?}"
+        );
+    }
+}

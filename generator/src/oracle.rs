@@ -46,6 +46,9 @@ pub const ORACLE_FALLBACK_TOL: f64 = 1e-8;
 /// Feasibility and multiplier-sign tolerance (relative) that a polished active-set solution must
 /// meet to replace clarabel's interior-point solution (see `ParametricQp::polish`).
 pub const POLISH_FEASIBILITY: f64 = 1e-9;
+/// When the QP solve fails, the phase-1 LP decides: the state is infeasible when the smallest
+/// achievable relative violation of the inequalities exceeds this.
+pub const PHASE1_INFEASIBILITY: f64 = 1e-9;
 /// A parameter is inside the domain box when every entry is within
 /// `DOMAIN_TOLERANCE · max(1, largest |domain bound|)` of the box: the same rule (and value) as
 /// [`crate::evaluate::CONTAINMENT_TOLERANCE`], so the oracle and the evaluator agree on the box.
@@ -225,7 +228,7 @@ impl ParametricQp {
                 });
             }
         }
-        let mut bound = |col: usize, lo: f64, hi: f64, rows: &mut Vec<Row>| {
+        let bound = |col: usize, lo: f64, hi: f64, rows: &mut Vec<Row>| {
             if hi < f64::INFINITY {
                 rows.push(Row {
                     a: vec![(col, 1.0)],
@@ -426,10 +429,18 @@ impl ParametricQp {
             }
             Outcome::Infeasible => return Ok(OracleResult::Infeasible),
             Outcome::Trouble(status) => {
-                return Err(OracleError::Numerical {
-                    theta: theta.to_vec(),
-                    status: format!("{status:?}"),
-                })
+                // Interior-point methods struggle right next to infeasibility: decide
+                // feasibility with the phase-1 LP before giving up.
+                return match self.phase1(&eq, &ineq)? {
+                    Some(t) if t > PHASE1_INFEASIBILITY => Ok(OracleResult::Infeasible),
+                    found => Err(OracleError::Numerical {
+                        theta: theta.to_vec(),
+                        status: format!(
+                            "{status:?}; the phase-1 LP gives the smallest constraint violation {}",
+                            found.map_or("(unsolved)".to_string(), |t| format!("{t:e}"))
+                        ),
+                    }),
+                };
             }
         };
         let cost = self.cost(&v, &q, theta);
@@ -506,6 +517,46 @@ impl ParametricQp {
             }
         }
         Some(v)
+    }
+
+    /// Phase-1 LP: min t s.t. the equalities, a_i·v ≤ rhs_i + t·max(1, |rhs_i|), t ≥ −1. Returns
+    /// t*, the smallest relative violation of the inequalities (> 0 ⇔ infeasible), or `None` when
+    /// clarabel cannot solve it; `Some(∞)` when the equalities alone are inconsistent.
+    fn phase1(&self, eq: &[(&Row, f64)], ineq: &[(&Row, f64)]) -> Result<Option<f64>, OracleError> {
+        let n = self.n;
+        let (mut ti, mut tj, mut tv, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (r, (row, rhs)) in eq.iter().chain(ineq).enumerate() {
+            for &(j, v) in &row.a {
+                ti.push(r);
+                tj.push(j);
+                tv.push(v);
+            }
+            if r >= eq.len() {
+                ti.push(r);
+                tj.push(n);
+                tv.push(-rhs.abs().max(1.0));
+            }
+            b.push(*rhs);
+        }
+        let m = eq.len() + ineq.len();
+        ti.push(m);
+        tj.push(n);
+        tv.push(-1.0);
+        b.push(1.0);
+        let a = CscMatrix::new_from_triplets(m + 1, n + 1, ti, tj, tv);
+        let mut cones = Vec::new();
+        if !eq.is_empty() {
+            cones.push(ZeroConeT(eq.len()));
+        }
+        cones.push(NonnegativeConeT(ineq.len() + 1));
+        let p0 = CscMatrix::new_from_triplets(n + 1, n + 1, vec![], vec![], vec![]);
+        let mut c = vec![0.0; n + 1];
+        c[n] = 1.0;
+        Ok(match solve_clarabel(&p0, &c, &a, &b, &cones)? {
+            Outcome::Solved { x, .. } => Some(x[n]),
+            Outcome::Infeasible => Some(f64::INFINITY),
+            Outcome::Trouble(_) => None,
+        })
     }
 
     /// True cost at (v, θ): ½vᵀHv + qᵀv (q already contains Qθ·θ) + θ-only terms.

@@ -1,2 +1,934 @@
 //! `tessera verify`: sampling the artifact against the oracle. Owned by the oracle/verify/CLI
 //! work item.
+//!
+//! Two families of sample states, all drawn deterministically from `VerifyOptions::seed`:
+//!
+//! * **random**: uniform in the bounding box of the feasible parameter set
+//!   ([`crate::oracle::feasible_box`]; the domain box if that fails), until `samples` feasible
+//!   ones are found or `samples · max_tries_factor` have been drawn. Infeasible draws are tested
+//!   too (they must evaluate to `outside`).
+//! * **facet**: for every region and every half-space row, a point on the facet (the Chebyshev
+//!   centre projected onto the facet hyperplane; if that projection leaves the region, the
+//!   Chebyshev centre of the facet itself, from an LP; if that fails, the point where the segment
+//!   from the centre toward the projection leaves the region), then that point stepped by
+//!   ∓δ along the unit normal: one just inside, one just outside. δ = `facet_step · scale`.
+//!
+//! `scale = max(1, largest |domain bound|)`, as in [`crate::evaluate::containment_tolerance`].
+//!
+//! At every sample the explicit law ([`crate::evaluate::evaluate`]) is compared with the online
+//! oracle ([`crate::oracle`]). What counts (β = `boundary_tolerance`):
+//!
+//! * **hole**: the oracle finds an optimum, the explicit law says `outside`, θ is in the domain,
+//!   and neither excuse applies: (1) *near-infeasible*: the oracle with every inequality's
+//!   right-hand side tightened by β·max(1, |rhs_i|) finds no optimum (θ is within β of the
+//!   boundary of the feasible set); (2) *near-region*: some region's largest half-space violation
+//!   at θ is ≤ β·scale (θ is within about β·scale of a region, i.e. in a crack thinner than that).
+//!   Excused states are counted separately (`holes_excused_*`), never silently dropped.
+//! * **false inside**: the explicit law returns an input, the oracle says infeasible, and the
+//!   oracle with every inequality relaxed by β·max(1, |rhs_i|) says infeasible too (excused
+//!   states, within β of feasible, are counted in `false_inside_excused`).
+//! * **overlap** (only for artifacts with `overlapping = false`): θ lies in two or more regions
+//!   (within the evaluator's containment tolerance) whose laws at θ differ by more than
+//!   `max_input_error` in some entry.
+//! * **input error**: max over samples where both answer of ‖u_explicit − u_online‖∞ (absolute,
+//!   in the output's units).
+//! * **value gap**: max over the same samples of |V_explicit(θ) − J_online(θ)| / max(1, |J_online|).
+//!
+//! The report passes when the problem hash matches, there are no holes, no false insides, no
+//! overlaps, no oracle failures, at least one feasible sample (unless the artifact has no
+//! region), input error ≤ `max_input_error` and value gap ≤ `max_value_gap`.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::artifact::{Artifact, ArtifactKind, Region};
+use crate::evaluate::{self, Evaluation};
+use crate::oracle::{self, OracleError, OracleResult, ParametricQp};
+use crate::problem::{Problem, ProblemKind};
+use crate::rng::SplitMix64;
+
+/// Feasible random samples wanted by default.
+pub const DEFAULT_SAMPLES: usize = 1000;
+/// Default seed of the sample generator.
+pub const DEFAULT_SEED: u64 = 0x7e55_e4a5_eed0_0001;
+/// Default bound on ‖u_explicit − u_online‖∞ (absolute).
+pub const DEFAULT_MAX_INPUT_ERROR: f64 = 1e-6;
+/// Default bound on the relative value gap |V − J| / max(1, |J|).
+pub const DEFAULT_MAX_VALUE_GAP: f64 = 1e-6;
+/// Default facet step δ relative to the domain scale.
+pub const DEFAULT_FACET_STEP: f64 = 1e-6;
+/// Default boundary tolerance β (see the module docs); smaller than the facet step so that a
+/// point stepped outside a facet is never excused as "near a region".
+pub const DEFAULT_BOUNDARY_TOLERANCE: f64 = 1e-7;
+/// Random draws allowed per wanted feasible sample.
+pub const DEFAULT_MAX_TRIES_FACTOR: usize = 100;
+/// How many example states of each kind of failure the report keeps.
+pub const EXAMPLES_KEPT: usize = 10;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VerifyOptions {
+    /// Feasible random samples wanted.
+    pub samples: usize,
+    pub seed: u64,
+    /// Threshold on ‖u_explicit − u_online‖∞.
+    pub max_input_error: f64,
+    /// Threshold on |V − J| / max(1, |J|).
+    pub max_value_gap: f64,
+    /// δ / scale for the facet samples.
+    pub facet_step: f64,
+    /// β (see the module docs).
+    pub boundary_tolerance: f64,
+    /// Random draws are capped at `samples · max_tries_factor`.
+    pub max_tries_factor: usize,
+    /// Sample both sides of every facet of every region.
+    pub facet_samples: bool,
+}
+
+impl Default for VerifyOptions {
+    fn default() -> Self {
+        Self {
+            samples: DEFAULT_SAMPLES,
+            seed: DEFAULT_SEED,
+            max_input_error: DEFAULT_MAX_INPUT_ERROR,
+            max_value_gap: DEFAULT_MAX_VALUE_GAP,
+            facet_step: DEFAULT_FACET_STEP,
+            boundary_tolerance: DEFAULT_BOUNDARY_TOLERANCE,
+            max_tries_factor: DEFAULT_MAX_TRIES_FACTOR,
+            facet_samples: true,
+        }
+    }
+}
+
+/// Where a sample came from.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SampleSource {
+    Random { index: usize },
+    FacetInside { region: usize, row: usize },
+    FacetOutside { region: usize, row: usize },
+}
+
+/// One state of interest.
+#[derive(Clone, Debug, Serialize)]
+pub struct SampleReport {
+    pub theta: Vec<f64>,
+    pub source: SampleSource,
+    /// Region the explicit law used, if any.
+    pub region: Option<usize>,
+    /// The measured quantity (error, gap) or 0 for hole/false-inside examples.
+    pub value: f64,
+    /// Extra detail (the oracle's message, the two overlapping regions, …).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub detail: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct HashCheck {
+    pub ok: bool,
+    /// `problem_hash` as stored in the artifact.
+    pub stored: String,
+    /// Recomputed from the artifact's embedded `problem`.
+    pub embedded: String,
+    /// Computed from the problem being verified against (its spec).
+    pub given: String,
+    pub message: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VerifyReport {
+    pub passed: bool,
+    /// Every reason `passed` is false, in words.
+    pub failures: Vec<String>,
+    pub options: VerifyOptions,
+    pub hash: HashCheck,
+    /// The box random samples were drawn from.
+    pub sample_box_min: Vec<f64>,
+    pub sample_box_max: Vec<f64>,
+    /// Why the box is the domain box instead of the feasible bounding box, if it is.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub sample_box_note: String,
+    pub random_tries: usize,
+    pub random_feasible: usize,
+    pub facet_samples: usize,
+    /// All states tested (random tries + facet samples).
+    pub samples_tested: usize,
+    pub explicit_ok: usize,
+    pub explicit_outside: usize,
+    pub oracle_optimal: usize,
+    pub oracle_infeasible: usize,
+    pub outside_domain: usize,
+    /// States where both the explicit law and the oracle answered (compared).
+    pub compared: usize,
+    pub max_input_error: f64,
+    pub max_input_error_at: Option<SampleReport>,
+    pub max_value_gap: f64,
+    pub max_value_gap_at: Option<SampleReport>,
+    pub holes: usize,
+    pub holes_excused_near_infeasible: usize,
+    pub holes_excused_near_region: usize,
+    pub hole_examples: Vec<SampleReport>,
+    pub false_inside: usize,
+    pub false_inside_excused: usize,
+    pub false_inside_examples: Vec<SampleReport>,
+    pub overlaps: usize,
+    pub overlap_examples: Vec<SampleReport>,
+    pub oracle_failures: usize,
+    pub oracle_failure_examples: Vec<SampleReport>,
+}
+
+/// The hash the artifact's `problem_hash` must equal: FNV-1a 64 ([`crate::hash::fnv1a64`]) over
+/// the canonical JSON of the problem spec — compact, object keys sorted (byte order) at every
+/// level, numbers as serde_json writes them.
+pub fn problem_hash(spec: &serde_json::Value) -> String {
+    crate::hash::fnv1a64(canonical_json(spec).as_bytes())
+}
+
+/// Compact JSON with object keys sorted at every level.
+pub fn canonical_json(value: &serde_json::Value) -> String {
+    fn write(v: &serde_json::Value, out: &mut String) {
+        match v {
+            serde_json::Value::Object(map) => {
+                let mut keys: Vec<&String> = map.keys().collect();
+                keys.sort();
+                out.push('{');
+                for (i, k) in keys.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    out.push_str(&serde_json::Value::String((*k).clone()).to_string());
+                    out.push(':');
+                    write(&map[*k], out);
+                }
+                out.push('}');
+            }
+            serde_json::Value::Array(items) => {
+                out.push('[');
+                for (i, item) in items.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    write(item, out);
+                }
+                out.push(']');
+            }
+            scalar => out.push_str(&scalar.to_string()),
+        }
+    }
+    let mut out = String::new();
+    write(value, &mut out);
+    out
+}
+
+/// Rebuilds the validated problem from the spec embedded in an artifact.
+pub fn problem_from_artifact(artifact: &Artifact) -> Result<Problem, String> {
+    let spec: crate::problem::ProblemSpec = serde_json::from_value(artifact.problem.clone())
+        .map_err(|e| {
+            format!(
+                "artifact field `problem` is not a valid problem specification: {e} \
+                 (pass the problem file with --problem, or regenerate the artifact)"
+            )
+        })?;
+    crate::problem::validate::validate(spec).map_err(|e| {
+        format!("the artifact's embedded problem does not validate: {e} (pass --problem)")
+    })
+}
+
+fn check_hash(artifact: &Artifact, problem: &Problem) -> HashCheck {
+    let embedded = problem_hash(&artifact.problem);
+    let given = match serde_json::to_value(&problem.spec) {
+        Ok(v) => problem_hash(&v),
+        Err(e) => format!("(problem spec does not serialise: {e})"),
+    };
+    let stored = artifact.problem_hash.clone();
+    let mut message = Vec::new();
+    if stored != embedded {
+        message.push(format!(
+            "the artifact's problem_hash {stored} does not match its embedded problem ({embedded}): the file was edited or is corrupt; regenerate it with `tessera synth`"
+        ));
+    }
+    if given != embedded {
+        message.push(format!(
+            "the artifact was solved for a different problem (embedded {embedded}, given {given}); regenerate it with `tessera synth` or pass the problem it was built from"
+        ));
+    }
+    HashCheck {
+        ok: message.is_empty(),
+        stored,
+        embedded,
+        given,
+        message: message.join("; "),
+    }
+}
+
+fn scale_of(artifact: &Artifact) -> f64 {
+    artifact
+        .domain
+        .min
+        .iter()
+        .chain(&artifact.domain.max)
+        .fold(1.0_f64, |m, v| m.max(v.abs()))
+}
+
+struct Sample {
+    theta: Vec<f64>,
+    source: SampleSource,
+    oracle: Option<Result<OracleResult, OracleError>>,
+}
+
+#[derive(Default)]
+struct Outcome {
+    explicit_ok: bool,
+    explicit_outside: bool,
+    region: Option<usize>,
+    oracle_optimal: bool,
+    oracle_infeasible: bool,
+    outside_domain: bool,
+    oracle_failure: Option<String>,
+    input_error: Option<f64>,
+    value_gap: Option<f64>,
+    hole: bool,
+    hole_excused_infeasible: bool,
+    hole_excused_region: bool,
+    false_inside: bool,
+    false_inside_excused: bool,
+    overlap: Option<String>,
+}
+
+/// Verifies `artifact` against `problem` by sampling; never panics on inconsistent input (the
+/// inconsistency becomes a failure in the report).
+pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -> VerifyReport {
+    let hash = check_hash(artifact, problem);
+    let mut report = VerifyReport {
+        passed: false,
+        failures: Vec::new(),
+        options: options.clone(),
+        hash,
+        sample_box_min: artifact.domain.min.clone(),
+        sample_box_max: artifact.domain.max.clone(),
+        sample_box_note: String::new(),
+        random_tries: 0,
+        random_feasible: 0,
+        facet_samples: 0,
+        samples_tested: 0,
+        explicit_ok: 0,
+        explicit_outside: 0,
+        oracle_optimal: 0,
+        oracle_infeasible: 0,
+        outside_domain: 0,
+        compared: 0,
+        max_input_error: 0.0,
+        max_input_error_at: None,
+        max_value_gap: 0.0,
+        max_value_gap_at: None,
+        holes: 0,
+        holes_excused_near_infeasible: 0,
+        holes_excused_near_region: 0,
+        hole_examples: Vec::new(),
+        false_inside: 0,
+        false_inside_excused: 0,
+        false_inside_examples: Vec::new(),
+        overlaps: 0,
+        overlap_examples: Vec::new(),
+        oracle_failures: 0,
+        oracle_failure_examples: Vec::new(),
+    };
+    if !report.hash.ok {
+        report.failures.push(report.hash.message.clone());
+    }
+    if let Err(e) = artifact.check() {
+        report.failures.push(e.to_string());
+        return report;
+    }
+    let pqp = match ParametricQp::from_problem(problem) {
+        Ok(p) => p,
+        Err(e) => {
+            report
+                .failures
+                .push(format!("cannot build the oracle: {e}"));
+            return report;
+        }
+    };
+    let d = &artifact.dimensions;
+    let expected_kind = match problem.kind {
+        ProblemKind::Cftoc(_) => ArtifactKind::Cftoc,
+        ProblemKind::MpQp(_) => ArtifactKind::Mpqp,
+    };
+    if d.ntheta != pqp.p || d.nout != pqp.nout || artifact.kind != expected_kind {
+        report.failures.push(format!(
+            "artifact and problem disagree: artifact is {:?} with θ of length {} and {} outputs, the problem is {:?} with θ of length {} and {} outputs",
+            artifact.kind, d.ntheta, d.nout, expected_kind, pqp.p, pqp.nout
+        ));
+        return report;
+    }
+    let scale = scale_of(artifact);
+
+    // (a) Random samples in the feasible bounding box.
+    let (lo, hi) = match oracle::feasible_box(problem) {
+        Ok(b) => b,
+        Err(e) => {
+            report.sample_box_note =
+                format!("feasible bounding box failed ({e}); sampling the domain box");
+            (artifact.domain.min.clone(), artifact.domain.max.clone())
+        }
+    };
+    report.sample_box_min = lo.clone();
+    report.sample_box_max = hi.clone();
+    let mut rng = SplitMix64::new(options.seed);
+    let cap = options
+        .samples
+        .saturating_mul(options.max_tries_factor.max(1));
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut feasible = 0usize;
+    let mut tries = 0usize;
+    while feasible < options.samples && tries < cap {
+        let batch = (2 * (options.samples - feasible))
+            .clamp(64, 4096)
+            .min(cap - tries);
+        let thetas: Vec<Vec<f64>> = (0..batch)
+            .map(|_| lo.iter().zip(&hi).map(|(l, h)| rng.range(*l, *h)).collect())
+            .collect();
+        let results: Vec<_> = thetas.par_iter().map(|t| pqp.solve_at(t)).collect();
+        for (theta, result) in thetas.into_iter().zip(results) {
+            if feasible >= options.samples {
+                break;
+            }
+            if matches!(result, Ok(OracleResult::Optimal { .. })) {
+                feasible += 1;
+            }
+            samples.push(Sample {
+                theta,
+                source: SampleSource::Random { index: tries },
+                oracle: Some(result),
+            });
+            tries += 1;
+        }
+    }
+    report.random_tries = tries;
+    report.random_feasible = feasible;
+
+    // (b) Both sides of every facet.
+    if options.facet_samples {
+        let delta = options.facet_step * scale;
+        for (r, region) in artifact.regions.iter().enumerate() {
+            for j in 0..region.a.len() {
+                let Some(point) =
+                    facet_point(region, j, &artifact.domain.min, &artifact.domain.max)
+                else {
+                    continue;
+                };
+                let norm = region.a[j]
+                    .iter()
+                    .map(|v| v * v)
+                    .sum::<f64>()
+                    .sqrt()
+                    .max(f64::MIN_POSITIVE);
+                for (sign, source) in [
+                    (-1.0, SampleSource::FacetInside { region: r, row: j }),
+                    (1.0, SampleSource::FacetOutside { region: r, row: j }),
+                ] {
+                    let theta = point
+                        .iter()
+                        .zip(&region.a[j])
+                        .map(|(p, a)| p + sign * delta * a / norm)
+                        .collect();
+                    samples.push(Sample {
+                        theta,
+                        source,
+                        oracle: None,
+                    });
+                    report.facet_samples += 1;
+                }
+            }
+        }
+    }
+    report.samples_tested = samples.len();
+
+    let beta = options.boundary_tolerance;
+    let containment = evaluate::containment_tolerance(artifact);
+    let outcomes: Vec<Outcome> = samples
+        .par_iter()
+        .map(|s| {
+            let oracle = match &s.oracle {
+                Some(r) => r.clone(),
+                None => pqp.solve_at(&s.theta),
+            };
+            assess(artifact, &pqp, s, oracle, beta, scale, containment, options)
+        })
+        .collect();
+
+    for (s, o) in samples.iter().zip(&outcomes) {
+        let example = |value: f64, detail: String| SampleReport {
+            theta: s.theta.clone(),
+            source: s.source.clone(),
+            region: o.region,
+            value,
+            detail,
+        };
+        report.explicit_ok += usize::from(o.explicit_ok);
+        report.explicit_outside += usize::from(o.explicit_outside);
+        report.oracle_optimal += usize::from(o.oracle_optimal);
+        report.oracle_infeasible += usize::from(o.oracle_infeasible);
+        report.outside_domain += usize::from(o.outside_domain);
+        if let Some(msg) = &o.oracle_failure {
+            report.oracle_failures += 1;
+            if report.oracle_failure_examples.len() < EXAMPLES_KEPT {
+                report
+                    .oracle_failure_examples
+                    .push(example(0.0, msg.clone()));
+            }
+        }
+        if let Some(e) = o.input_error {
+            report.compared += 1;
+            if e > report.max_input_error || (report.max_input_error_at.is_none() && e.is_finite())
+            {
+                report.max_input_error = e;
+                report.max_input_error_at = Some(example(e, String::new()));
+            }
+        }
+        if let Some(g) = o.value_gap {
+            if g > report.max_value_gap || (report.max_value_gap_at.is_none() && g.is_finite()) {
+                report.max_value_gap = g;
+                report.max_value_gap_at = Some(example(g, String::new()));
+            }
+        }
+        report.holes_excused_near_infeasible += usize::from(o.hole_excused_infeasible);
+        report.holes_excused_near_region += usize::from(o.hole_excused_region);
+        if o.hole {
+            report.holes += 1;
+            if report.hole_examples.len() < EXAMPLES_KEPT {
+                report.hole_examples.push(example(0.0, String::new()));
+            }
+        }
+        report.false_inside_excused += usize::from(o.false_inside_excused);
+        if o.false_inside {
+            report.false_inside += 1;
+            if report.false_inside_examples.len() < EXAMPLES_KEPT {
+                report
+                    .false_inside_examples
+                    .push(example(0.0, String::new()));
+            }
+        }
+        if let Some(detail) = &o.overlap {
+            report.overlaps += 1;
+            if report.overlap_examples.len() < EXAMPLES_KEPT {
+                report.overlap_examples.push(example(0.0, detail.clone()));
+            }
+        }
+    }
+
+    let f = &mut report.failures;
+    if report.holes > 0 {
+        f.push(format!(
+            "{} hole(s): feasible states where the explicit law says outside",
+            report.holes
+        ));
+    }
+    if report.false_inside > 0 {
+        f.push(format!(
+            "{} false inside: infeasible states where the explicit law returns an input",
+            report.false_inside
+        ));
+    }
+    if report.overlaps > 0 {
+        f.push(format!(
+            "{} overlap(s): states in two regions with different laws",
+            report.overlaps
+        ));
+    }
+    if report.oracle_failures > 0 {
+        f.push(format!(
+            "{} oracle failure(s): those states could not be checked",
+            report.oracle_failures
+        ));
+    }
+    if !(report.max_input_error <= options.max_input_error) {
+        f.push(format!(
+            "max input error {:e} exceeds the tolerance {:e}",
+            report.max_input_error, options.max_input_error
+        ));
+    }
+    if !(report.max_value_gap <= options.max_value_gap) {
+        f.push(format!(
+            "max relative value gap {:e} exceeds the tolerance {:e}",
+            report.max_value_gap, options.max_value_gap
+        ));
+    }
+    if report.random_feasible == 0 && !artifact.regions.is_empty() && options.samples > 0 {
+        f.push(format!(
+            "no feasible random sample in {} tries: nothing was compared (raise --samples)",
+            report.random_tries
+        ));
+    }
+    report.passed = report.failures.is_empty();
+    report
+}
+
+#[allow(clippy::too_many_arguments)]
+fn assess(
+    artifact: &Artifact,
+    pqp: &ParametricQp,
+    s: &Sample,
+    oracle: Result<OracleResult, OracleError>,
+    beta: f64,
+    scale: f64,
+    containment: f64,
+    options: &VerifyOptions,
+) -> Outcome {
+    let mut o = Outcome::default();
+    let explicit = match evaluate::evaluate(artifact, &s.theta) {
+        Ok(e) => e,
+        Err(e) => {
+            o.oracle_failure = Some(format!("evaluator: {e}"));
+            return o;
+        }
+    };
+    let oracle = match oracle {
+        Ok(r) => r,
+        Err(e) => {
+            o.oracle_failure = Some(e.to_string());
+            return o;
+        }
+    };
+    match &explicit {
+        Evaluation::Ok { region, .. } => {
+            o.explicit_ok = true;
+            o.region = Some(*region);
+        }
+        Evaluation::Outside => o.explicit_outside = true,
+        Evaluation::NonFinite => {}
+    }
+    match (&explicit, &oracle) {
+        (_, OracleResult::OutsideDomain) => o.outside_domain = true,
+        (Evaluation::Ok { region, output }, OracleResult::Optimal { u0, cost, .. }) => {
+            o.oracle_optimal = true;
+            let err = output
+                .iter()
+                .zip(u0)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            o.input_error = Some(err);
+            let v = artifact.regions[*region].value.at(&s.theta);
+            o.value_gap = Some((v - cost).abs() / cost.abs().max(1.0));
+        }
+        (Evaluation::Outside, OracleResult::Optimal { .. }) => {
+            o.oracle_optimal = true;
+            match pqp.solve_at_shifted(&s.theta, -beta) {
+                Ok(OracleResult::Optimal { .. }) => {
+                    let nearest = artifact
+                        .regions
+                        .iter()
+                        .map(|r| r.violation(&s.theta))
+                        .fold(f64::INFINITY, f64::min);
+                    if nearest <= beta * scale {
+                        o.hole_excused_region = true;
+                    } else {
+                        o.hole = true;
+                    }
+                }
+                Ok(_) => o.hole_excused_infeasible = true,
+                Err(e) => o.oracle_failure = Some(format!("tightened re-check: {e}")),
+            }
+        }
+        (Evaluation::Ok { .. }, OracleResult::Infeasible) => {
+            o.oracle_infeasible = true;
+            match pqp.solve_at_shifted(&s.theta, beta) {
+                Ok(OracleResult::Optimal { .. }) => o.false_inside_excused = true,
+                Ok(_) => o.false_inside = true,
+                Err(e) => o.oracle_failure = Some(format!("relaxed re-check: {e}")),
+            }
+        }
+        (_, OracleResult::Optimal { .. }) => o.oracle_optimal = true,
+        (_, OracleResult::Infeasible) => o.oracle_infeasible = true,
+    }
+    if !artifact.overlapping && o.explicit_ok {
+        let containing: Vec<usize> = artifact
+            .regions
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.violation(&s.theta) <= containment)
+            .map(|(i, _)| i)
+            .collect();
+        if let Some((&first, rest)) = containing.split_first() {
+            let base = artifact.regions[first].law.apply(&s.theta);
+            for &other in rest {
+                let out = artifact.regions[other].law.apply(&s.theta);
+                let diff = base
+                    .iter()
+                    .zip(&out)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                if diff > options.max_input_error {
+                    o.overlap = Some(format!(
+                        "regions {first} and {other} both contain θ; their laws differ by {diff:e}"
+                    ));
+                    break;
+                }
+            }
+        }
+    }
+    o
+}
+
+/// A point on facet `j` of `region` (see the module docs), or `None` when none can be found.
+fn facet_point(region: &Region, j: usize, dmin: &[f64], dmax: &[f64]) -> Option<Vec<f64>> {
+    let a = &region.a[j];
+    let norm2: f64 = a.iter().map(|v| v * v).sum();
+    if norm2 == 0.0 {
+        return None;
+    }
+    let c = &region.center;
+    let dist = (crate::artifact::dot(a, c) - region.b[j]) / norm2;
+    let proj: Vec<f64> = c.iter().zip(a).map(|(ci, ai)| ci - dist * ai).collect();
+    let others_violation = |p: &[f64]| {
+        region
+            .a
+            .iter()
+            .zip(&region.b)
+            .enumerate()
+            .filter(|(i, _)| *i != j)
+            .map(|(_, (row, b))| crate::artifact::dot(row, p) - b)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    if others_violation(&proj) <= 0.0 {
+        return Some(proj);
+    }
+    if let Some(p) = facet_chebyshev(region, j, dmin, dmax) {
+        return Some(p);
+    }
+    // The segment from the centre toward the projection, up to where it leaves the region.
+    let dir: Vec<f64> = proj.iter().zip(c).map(|(p, c)| p - c).collect();
+    let mut t_max: f64 = 1.0;
+    for (row, b) in region.a.iter().zip(&region.b) {
+        let ad = crate::artifact::dot(row, &dir);
+        if ad > 0.0 {
+            t_max = t_max.min((b - crate::artifact::dot(row, c)) / ad);
+        }
+    }
+    Some(
+        c.iter()
+            .zip(&dir)
+            .map(|(c, d)| c + t_max.max(0.0) * d)
+            .collect(),
+    )
+}
+
+/// The Chebyshev centre of facet `j` within the facet's hyperplane (an LP over (θ, r) with
+/// clarabel): maximise r s.t. a_j·θ = b_j, a_i·θ + r‖P a_i‖ ≤ b_i (i ≠ j, P the projection
+/// onto the hyperplane), θ in the domain box, r ≤ the region's radius.
+fn facet_chebyshev(region: &Region, j: usize, dmin: &[f64], dmax: &[f64]) -> Option<Vec<f64>> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+    };
+    let p = region.center.len();
+    let aj = &region.a[j];
+    let nj2: f64 = aj.iter().map(|v| v * v).sum();
+    let (mut ti, mut tj, mut tv, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut row = 0;
+    let mut push = |coeffs: &[(usize, f64)], rhs: f64, b: &mut Vec<f64>| {
+        for &(c, v) in coeffs {
+            if v != 0.0 {
+                ti.push(row);
+                tj.push(c);
+                tv.push(v);
+            }
+        }
+        b.push(rhs);
+        row += 1;
+    };
+    let coeffs: Vec<(usize, f64)> = aj.iter().copied().enumerate().collect();
+    push(&coeffs, region.b[j], &mut b);
+    for (i, (ai, bi)) in region.a.iter().zip(&region.b).enumerate() {
+        if i == j {
+            continue;
+        }
+        let along = crate::artifact::dot(ai, aj) / nj2;
+        let pn: f64 = ai
+            .iter()
+            .zip(aj)
+            .map(|(x, y)| (x - along * y).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let mut coeffs: Vec<(usize, f64)> = ai.iter().copied().enumerate().collect();
+        coeffs.push((p, pn));
+        push(&coeffs, *bi, &mut b);
+    }
+    for k in 0..p {
+        push(&[(k, 1.0)], dmax[k], &mut b);
+        push(&[(k, -1.0)], -dmin[k], &mut b);
+    }
+    push(&[(p, 1.0)], region.radius.max(0.0), &mut b);
+    let m = b.len();
+    let a = CscMatrix::new_from_triplets(m, p + 1, ti, tj, tv);
+    let pm = CscMatrix::new_from_triplets(p + 1, p + 1, vec![], vec![], vec![]);
+    let mut q = vec![0.0; p + 1];
+    q[p] = -1.0;
+    let cones = [ZeroConeT(1), NonnegativeConeT(m - 1)];
+    let settings = DefaultSettings {
+        verbose: false,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    let x = &solver.solution.x;
+    (solver.solution.status == SolverStatus::Solved && x[p] > 0.0).then(|| x[..p].to_vec())
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::artifact::*;
+    use crate::oracle::tests::tiny_mpqp_problem;
+
+    fn region(
+        a: Vec<f64>,
+        b: Vec<f64>,
+        center: f64,
+        radius: f64,
+        gain: f64,
+        offset: f64,
+    ) -> Region {
+        // Value of min ½z² + θz at z = gain·θ + offset: ½(gθ+o)² + θ(gθ+o).
+        let (g, o) = (gain, offset);
+        Region {
+            a: a.into_iter().map(|v| vec![v]).collect(),
+            b,
+            center: vec![center],
+            radius,
+            law: AffineLaw {
+                gain: vec![vec![g]],
+                offset: vec![o],
+            },
+            z_law: None,
+            value: QuadraticValue {
+                quadratic: vec![vec![0.5 * g * g + g]],
+                linear: vec![g * o + o],
+                constant: 0.5 * o * o,
+            },
+            active_set: vec![],
+            mode_sequence: vec![],
+        }
+    }
+
+    /// The explicit solution of the tiny mpQP of `oracle::tests`.
+    pub(crate) fn tiny_artifact() -> Artifact {
+        let spec = serde_json::to_value(crate::problem::ProblemSpec::default()).unwrap();
+        Artifact {
+            schema_version: SCHEMA_VERSION,
+            tool_version: "test".into(),
+            problem_hash: problem_hash(&spec),
+            name: "tiny".into(),
+            kind: ArtifactKind::Mpqp,
+            problem: spec,
+            dimensions: Dimensions {
+                ntheta: 1,
+                nout: 1,
+                nz: 1,
+                theta_names: vec!["t1".into()],
+                output_names: vec!["z1".into()],
+            },
+            domain: BoxDomain {
+                min: vec![-2.0],
+                max: vec![2.0],
+            },
+            regions: vec![
+                region(vec![1.0, -1.0], vec![-1.0, 2.0], -1.5, 0.5, 0.0, 1.0),
+                region(vec![1.0, -1.0], vec![1.0, 1.0], 0.0, 1.0, -1.0, 0.0),
+                region(vec![1.0, -1.0], vec![2.0, -1.0], 1.5, 0.5, 0.0, -1.0),
+            ],
+            overlapping: false,
+            solver: SolverReport::default(),
+        }
+    }
+
+    fn quick() -> VerifyOptions {
+        VerifyOptions {
+            samples: 200,
+            ..VerifyOptions::default()
+        }
+    }
+
+    #[test]
+    fn correct_artifact_passes() {
+        let r = verify(&tiny_artifact(), &tiny_mpqp_problem(), &quick());
+        assert!(r.passed, "{:?}", r.failures);
+        assert_eq!(r.random_feasible, 200);
+        assert_eq!(r.facet_samples, 12);
+        assert!(r.max_input_error < 1e-9, "{}", r.max_input_error);
+        assert!(r.max_value_gap < 1e-9, "{}", r.max_value_gap);
+        // Deterministic.
+        let again = verify(&tiny_artifact(), &tiny_mpqp_problem(), &quick());
+        assert_eq!(
+            serde_json::to_string(&r).unwrap(),
+            serde_json::to_string(&again).unwrap()
+        );
+    }
+
+    #[test]
+    fn missing_region_is_a_hole() {
+        let mut a = tiny_artifact();
+        a.regions.remove(2);
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(!r.passed);
+        assert!(r.holes > 0);
+        assert!(r.hole_examples.iter().all(|e| e.theta[0] >= 1.0));
+    }
+
+    #[test]
+    fn wrong_law_overlap_and_hash_are_caught() {
+        let mut a = tiny_artifact();
+        a.regions[1].law.offset[0] = 1e-4;
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(!r.passed);
+        assert!((r.max_input_error - 1e-4).abs() < 1e-9);
+
+        let mut a = tiny_artifact();
+        a.regions[0].b[0] = -0.5; // region 0 now reaches into region 1 with a different law
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(r.overlaps > 0, "{:?}", r.failures);
+
+        let mut a = tiny_artifact();
+        a.problem_hash = "fnv1a64:0000000000000000".into();
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(!r.passed && !r.hash.ok);
+    }
+
+    #[test]
+    fn region_beyond_feasible_set_is_false_inside() {
+        // x(1) = 0 CFTOC, feasible iff |x0| ≤ 1, law u = −x0; claim the region is [−2, 2].
+        let p = crate::oracle::tests::scalar_cftoc(crate::problem::TerminalConstraint::Origin);
+        let mut a = tiny_artifact();
+        a.kind = ArtifactKind::Cftoc;
+        a.domain = BoxDomain {
+            min: vec![-3.0],
+            max: vec![3.0],
+        };
+        let mut reg = region(vec![1.0, -1.0], vec![2.0, 2.0], 0.0, 2.0, -1.0, 0.0);
+        reg.value = QuadraticValue {
+            quadratic: vec![vec![2.0]],
+            linear: vec![0.0],
+            constant: 0.0,
+        };
+        a.regions = vec![reg];
+        let r = verify(&a, &p, &quick());
+        assert!(
+            r.false_inside > 0,
+            "{:?} {:?}",
+            r.failures,
+            r.oracle_failure_examples
+        );
+        assert!(!r.passed);
+        // Shrunk to the true feasible set it passes.
+        a.regions[0].b = vec![1.0, 1.0];
+        a.regions[0].radius = 1.0;
+        let r = verify(&a, &p, &quick());
+        assert!(r.passed, "{:?} {:?}", r.failures, r.oracle_failure_examples);
+    }
+
+    #[test]
+    fn canonical_json_sorts_keys() {
+        let v: serde_json::Value =
+            serde_json::from_str(r#"{"b":1,"a":{"d":[1,2],"c":null}}"#).unwrap();
+        assert_eq!(canonical_json(&v), r#"{"a":{"c":null,"d":[1,2]},"b":1}"#);
+    }
+}

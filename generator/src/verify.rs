@@ -296,6 +296,8 @@ struct Outcome {
 
 /// Verifies `artifact` against `problem` by sampling; never panics on inconsistent input (the
 /// inconsistency becomes a failure in the report).
+// `!(x <= tol)` on purpose: a NaN error must fail.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -> VerifyReport {
     let hash = check_hash(artifact, problem);
     let mut report = VerifyReport {

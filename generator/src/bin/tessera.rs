@@ -1,2 +1,606 @@
 //! The `tessera` command line. Owned by the oracle/verify/CLI work item.
-fn main() {}
+//!
+//! Exit codes: 0 success, 1 verification failed, 2 usage or input error (clap's own usage errors
+//! also exit with 2). Errors are printed to stderr as `error: …`.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use serde::Serialize;
+use tessera::artifact::Artifact;
+use tessera::evaluate::{self, Evaluation};
+use tessera::verify::{self, VerifyOptions};
+
+#[derive(Parser)]
+#[command(
+    name = "tessera",
+    version,
+    about = "Explicit MPC synthesis by multi-parametric QP"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve a problem file and write DIR/<name>.json.
+    Synth {
+        /// Problem file (.toml or .json).
+        problem: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Stop with an error after this many seconds.
+        #[arg(long, allow_negative_numbers = true)]
+        time_limit: Option<f64>,
+        /// Stop with an error after this many regions.
+        #[arg(long)]
+        region_limit: Option<usize>,
+        /// Keep the full optimiser z(θ) per region, not only the first input.
+        #[arg(long)]
+        full_sequence: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Describe an artifact.
+    Info {
+        artifact: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Evaluate the explicit law at one state (X...) or at every row of a CSV file.
+    Eval {
+        artifact: PathBuf,
+        /// The state, one number per entry of θ (commas also separate).
+        #[arg(allow_negative_numbers = true, conflicts_with = "points")]
+        x: Vec<String>,
+        /// CSV file, one state per row; a first line that is not numbers is a header.
+        #[arg(long)]
+        points: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check an artifact against the online oracle by sampling.
+    Verify {
+        artifact: PathBuf,
+        /// The problem file; default: the problem embedded in the artifact.
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        /// Feasible random samples wanted.
+        #[arg(long, default_value_t = verify::DEFAULT_SAMPLES)]
+        samples: usize,
+        #[arg(long, default_value_t = verify::DEFAULT_SEED)]
+        seed: u64,
+        /// Largest accepted |u_explicit − u_online| (absolute).
+        #[arg(long, default_value_t = verify::DEFAULT_MAX_INPUT_ERROR, allow_negative_numbers = true)]
+        tolerance: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export the condensed mpQP as JSON (for PPOPT and other peers).
+    Mpqp {
+        problem: PathBuf,
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
+}
+
+/// An error with its exit code.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+fn input(message: impl Into<String>) -> Failure {
+    Failure {
+        code: 2,
+        message: message.into(),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Synth {
+            problem,
+            output,
+            time_limit,
+            region_limit,
+            full_sequence,
+            quiet,
+        } => synth(
+            &problem,
+            &output,
+            time_limit,
+            region_limit,
+            full_sequence,
+            quiet,
+        ),
+        Command::Info { artifact, json } => info(&artifact, json),
+        Command::Eval {
+            artifact,
+            x,
+            points,
+            json,
+        } => eval(&artifact, &x, points.as_deref(), json),
+        Command::Verify {
+            artifact,
+            problem,
+            samples,
+            seed,
+            tolerance,
+            json,
+        } => run_verify(
+            &artifact,
+            problem.as_deref(),
+            samples,
+            seed,
+            tolerance,
+            json,
+        ),
+        Command::Mpqp { problem, output } => mpqp(&problem, &output),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn read(path: &Path, what: &str) -> Result<String, Failure> {
+    std::fs::read_to_string(path)
+        .map_err(|e| input(format!("cannot read {what} `{}`: {e}", path.display())))
+}
+
+fn load_artifact(path: &Path) -> Result<Artifact, Failure> {
+    let text = read(path, "artifact")?;
+    Artifact::from_json(&text).map_err(|e| input(format!("{}: {e}", path.display())))
+}
+
+fn load_problem(path: &Path) -> Result<tessera::problem::Problem, Failure> {
+    if !path.exists() {
+        return Err(input(format!(
+            "problem file `{}` does not exist (pass a .toml or .json problem file)",
+            path.display()
+        )));
+    }
+    tessera::problem::load(path).map_err(|e| input(format!("{}: {e}", path.display())))
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
+    std::fs::write(path, text).map_err(|e| input(format!("cannot write `{}`: {e}", path.display())))
+}
+
+fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| input(format!("cannot render JSON output: {e}")))?;
+    println!("{text}");
+    Ok(())
+}
+
+fn synth(
+    problem: &Path,
+    output: &Path,
+    time_limit: Option<f64>,
+    region_limit: Option<usize>,
+    full_sequence: bool,
+    quiet: bool,
+) -> Result<(), Failure> {
+    if let Some(t) = time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(input(format!(
+                "--time-limit {t}: must be a positive number of seconds"
+            )));
+        }
+    }
+    let problem = load_problem(problem)?;
+    std::fs::create_dir_all(output).map_err(|e| {
+        input(format!(
+            "cannot create output directory `{}`: {e}",
+            output.display()
+        ))
+    })?;
+    let options = tessera::synth::SynthOptions {
+        progress: !quiet && std::io::stdout().is_terminal(),
+        time_limit_seconds: time_limit,
+        region_limit,
+        keep_full_sequence: full_sequence,
+    };
+    let start = Instant::now();
+    let artifact = tessera::synth::synthesize(&problem, &options)
+        .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let path = output.join(format!("{}.json", artifact.name));
+    write_file(&path, &artifact.to_json())?;
+    if !quiet {
+        println!(
+            "{}: {} regions in {:.2} s -> {}",
+            artifact.name,
+            artifact.regions.len(),
+            seconds,
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct Info<'a> {
+    name: &'a str,
+    kind: tessera::artifact::ArtifactKind,
+    schema_version: u32,
+    tool_version: &'a str,
+    problem_hash: &'a str,
+    ntheta: usize,
+    nout: usize,
+    nz: usize,
+    theta_names: &'a [String],
+    output_names: &'a [String],
+    domain_min: &'a [f64],
+    domain_max: &'a [f64],
+    overlapping: bool,
+    regions: usize,
+    distinct_laws: usize,
+    /// Tolerance used to call two laws equal (entrywise, relative to max(1, |entry|)).
+    law_equality_tolerance: f64,
+    halfspaces_total: usize,
+    halfspaces_min: usize,
+    halfspaces_mean: f64,
+    halfspaces_max: usize,
+    solver: &'a tessera::artifact::SolverReport,
+}
+
+/// Laws are equal when every gain and offset entry agrees to 1e-9·max(1, |entry|).
+const LAW_EQUALITY_TOLERANCE: f64 = 1e-9;
+
+fn laws_equal(a: &tessera::artifact::AffineLaw, b: &tessera::artifact::AffineLaw) -> bool {
+    let close = |x: &f64, y: &f64| (x - y).abs() <= LAW_EQUALITY_TOLERANCE * x.abs().max(1.0);
+    a.offset.len() == b.offset.len()
+        && a.offset.iter().zip(&b.offset).all(|(x, y)| close(x, y))
+        && a.gain
+            .iter()
+            .flatten()
+            .zip(b.gain.iter().flatten())
+            .all(|(x, y)| close(x, y))
+}
+
+fn info(path: &Path, json: bool) -> Result<(), Failure> {
+    let a = load_artifact(path)?;
+    let mut reps: Vec<&tessera::artifact::AffineLaw> = Vec::new();
+    for r in &a.regions {
+        if !reps.iter().any(|l| laws_equal(l, &r.law)) {
+            reps.push(&r.law);
+        }
+    }
+    let counts: Vec<usize> = a.regions.iter().map(|r| r.b.len()).collect();
+    let total: usize = counts.iter().sum();
+    let info = Info {
+        name: &a.name,
+        kind: a.kind,
+        schema_version: a.schema_version,
+        tool_version: &a.tool_version,
+        problem_hash: &a.problem_hash,
+        ntheta: a.dimensions.ntheta,
+        nout: a.dimensions.nout,
+        nz: a.dimensions.nz,
+        theta_names: &a.dimensions.theta_names,
+        output_names: &a.dimensions.output_names,
+        domain_min: &a.domain.min,
+        domain_max: &a.domain.max,
+        overlapping: a.overlapping,
+        regions: a.regions.len(),
+        distinct_laws: reps.len(),
+        law_equality_tolerance: LAW_EQUALITY_TOLERANCE,
+        halfspaces_total: total,
+        halfspaces_min: counts.iter().copied().min().unwrap_or(0),
+        halfspaces_mean: if counts.is_empty() {
+            0.0
+        } else {
+            total as f64 / counts.len() as f64
+        },
+        halfspaces_max: counts.iter().copied().max().unwrap_or(0),
+        solver: &a.solver,
+    };
+    if json {
+        return print_json(&info);
+    }
+    let mut out = String::new();
+    let mut line = |s: String| {
+        out.push_str(&s);
+        out.push('\n');
+    };
+    line(format!(
+        "name:          {} ({:?}, schema {}, written by tessera {})",
+        info.name, info.kind, info.schema_version, info.tool_version
+    ));
+    line(format!("problem hash:  {}", info.problem_hash));
+    line(format!(
+        "parameter:     {} ({})",
+        info.ntheta,
+        info.theta_names.join(", ")
+    ));
+    line(format!(
+        "output:        {} ({})",
+        info.nout,
+        info.output_names.join(", ")
+    ));
+    for (i, n) in info.theta_names.iter().enumerate() {
+        line(format!(
+            "domain {n}:{:>w$}[{:?}, {:?}]",
+            "",
+            info.domain_min[i],
+            info.domain_max[i],
+            w = 7usize.saturating_sub(n.len()).max(1)
+        ));
+    }
+    line(format!(
+        "regions:       {}{}",
+        info.regions,
+        if info.overlapping {
+            " (overlapping: lowest value wins)"
+        } else {
+            ""
+        }
+    ));
+    line(format!(
+        "distinct laws: {} (equal to {:e})",
+        info.distinct_laws, LAW_EQUALITY_TOLERANCE
+    ));
+    line(format!(
+        "half-spaces:   {} total, per region min {} / mean {:.2} / max {}",
+        info.halfspaces_total, info.halfspaces_min, info.halfspaces_mean, info.halfspaces_max
+    ));
+    let s = &a.solver.stats;
+    line(format!(
+        "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}",
+        s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored
+    ));
+    if a.solver.tolerances.is_empty() {
+        line("tolerances:    (none recorded)".into());
+    } else {
+        line("tolerances:".into());
+        for (k, v) in &a.solver.tolerances {
+            line(format!("  {k} = {v:e}"));
+        }
+    }
+    let c = &a.solver.conditioning;
+    line(format!(
+        "conditioning:  Hessian condition {:e} before, {:e} after scaling",
+        c.hessian_condition_before, c.hessian_condition_after
+    ));
+    for act in &c.actions {
+        line(format!("  - {act}"));
+    }
+    print!("{out}");
+    Ok(())
+}
+
+/// Parses one row of numbers (comma separated; whitespace around entries is ignored).
+fn parse_row(fields: &[&str]) -> Option<Vec<f64>> {
+    fields
+        .iter()
+        .map(|f| f.trim().parse::<f64>().ok())
+        .collect()
+}
+
+fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<(), Failure> {
+    let a = load_artifact(path)?;
+    let ntheta = a.dimensions.ntheta;
+    let names = a.dimensions.theta_names.join(", ");
+    let mut states: Vec<Vec<f64>> = Vec::new();
+    match points {
+        Some(file) => {
+            let text = read(file, "points file")?;
+            let mut first = true;
+            for (i, line) in text.lines().enumerate() {
+                let row = i + 1;
+                if line.trim().is_empty() {
+                    continue;
+                }
+                let fields: Vec<&str> = line.split(',').collect();
+                let parsed = parse_row(&fields);
+                let was_first = std::mem::replace(&mut first, false);
+                let values = match parsed {
+                    Some(v) => v,
+                    None if was_first => continue, // a header line
+                    None => {
+                        let bad = fields
+                            .iter()
+                            .find(|f| f.trim().parse::<f64>().is_err())
+                            .map(|f| f.trim())
+                            .unwrap_or("");
+                        return Err(input(format!(
+                            "{} row {row}: `{bad}` is not a number (each row holds {ntheta} comma-separated numbers: {names})",
+                            file.display()
+                        )));
+                    }
+                };
+                if values.len() != ntheta {
+                    return Err(input(format!(
+                        "{} row {row}: {} entries, expected {ntheta} ({names})",
+                        file.display(),
+                        values.len()
+                    )));
+                }
+                states.push(values);
+            }
+        }
+        None => {
+            if x.is_empty() {
+                return Err(input(format!(
+                    "no state given: pass {ntheta} numbers ({names}) after the artifact, or --points FILE.csv"
+                )));
+            }
+            let fields: Vec<&str> = x
+                .iter()
+                .flat_map(|s| s.split([',', ' ']))
+                .filter(|s| !s.trim().is_empty())
+                .collect();
+            let values = match parse_row(&fields) {
+                Some(v) => v,
+                None => {
+                    let bad = fields
+                        .iter()
+                        .find(|f| f.trim().parse::<f64>().is_err())
+                        .copied()
+                        .unwrap_or("");
+                    return Err(input(format!(
+                        "state entry `{bad}` is not a number (pass {ntheta} numbers: {names})"
+                    )));
+                }
+            };
+            if values.len() != ntheta {
+                return Err(input(format!(
+                    "state has {} entries, expected {ntheta} ({names})",
+                    values.len()
+                )));
+            }
+            states.push(values);
+        }
+    }
+    #[derive(Serialize)]
+    struct Point {
+        status: &'static str,
+        region: Option<usize>,
+        output: Option<Vec<f64>>,
+    }
+    let mut results = Vec::with_capacity(states.len());
+    for theta in &states {
+        let e = evaluate::evaluate(&a, theta).map_err(|e| input(e.to_string()))?;
+        results.push(match e {
+            Evaluation::Ok { region, output } => Point {
+                status: "ok",
+                region: Some(region),
+                output: Some(output),
+            },
+            Evaluation::Outside => Point {
+                status: "outside",
+                region: None,
+                output: None,
+            },
+            Evaluation::NonFinite => Point {
+                status: "nonfinite",
+                region: None,
+                output: None,
+            },
+        });
+    }
+    if json {
+        return print_json(&results);
+    }
+    let nout = a.dimensions.nout;
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    for p in &results {
+        let mut line = String::from(p.status);
+        match &p.output {
+            Some(values) => {
+                for v in values {
+                    line.push_str(&format!(",{v:?}"));
+                }
+            }
+            None => line.push_str(&",".repeat(nout)),
+        }
+        writeln!(out, "{line}").map_err(|e| input(format!("cannot write output: {e}")))?;
+    }
+    out.flush()
+        .map_err(|e| input(format!("cannot write output: {e}")))
+}
+
+fn run_verify(
+    path: &Path,
+    problem: Option<&Path>,
+    samples: usize,
+    seed: u64,
+    tolerance: f64,
+    json: bool,
+) -> Result<(), Failure> {
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(input(format!(
+            "--tolerance {tolerance}: must be a positive number"
+        )));
+    }
+    let a = load_artifact(path)?;
+    let problem = match problem {
+        Some(p) => load_problem(p)?,
+        None => verify::problem_from_artifact(&a).map_err(input)?,
+    };
+    let options = VerifyOptions {
+        samples,
+        seed,
+        max_input_error: tolerance,
+        ..VerifyOptions::default()
+    };
+    let r = verify::verify(&a, &problem, &options);
+    if json {
+        print_json(&r)?;
+    } else {
+        println!("artifact:      {} ({} regions)", a.name, a.regions.len());
+        println!(
+            "problem hash:  {}",
+            if r.hash.ok { "ok" } else { &r.hash.message }
+        );
+        println!(
+            "samples:       {} tested ({} random, {} feasible, {} at facets); {} compared",
+            r.samples_tested, r.random_tries, r.random_feasible, r.facet_samples, r.compared
+        );
+        println!(
+            "input error:   max {:e} (tolerance {:e})",
+            r.max_input_error, options.max_input_error
+        );
+        if let Some(at) = &r.max_input_error_at {
+            println!("               at θ = {:?} ({:?})", at.theta, at.source);
+        }
+        println!(
+            "value gap:     max {:e} relative (tolerance {:e})",
+            r.max_value_gap, options.max_value_gap
+        );
+        println!(
+            "holes:         {} ({} excused near infeasible, {} excused near a region)",
+            r.holes, r.holes_excused_near_infeasible, r.holes_excused_near_region
+        );
+        for e in &r.hole_examples {
+            println!("               θ = {:?} ({:?})", e.theta, e.source);
+        }
+        println!(
+            "false inside:  {} ({} excused near feasible)",
+            r.false_inside, r.false_inside_excused
+        );
+        for e in &r.false_inside_examples {
+            println!("               θ = {:?} ({:?})", e.theta, e.source);
+        }
+        println!("overlaps:      {}", r.overlaps);
+        for e in &r.overlap_examples {
+            println!("               θ = {:?}: {}", e.theta, e.detail);
+        }
+        println!("oracle fails:  {}", r.oracle_failures);
+        for e in &r.oracle_failure_examples {
+            println!("               {}", e.detail);
+        }
+        println!(
+            "result:        {}",
+            if r.passed { "PASSED" } else { "FAILED" }
+        );
+    }
+    if r.passed {
+        Ok(())
+    } else {
+        Err(Failure {
+            code: 1,
+            message: format!("verification failed: {}", r.failures.join("; ")),
+        })
+    }
+}
+
+fn mpqp(problem: &Path, output: &Path) -> Result<(), Failure> {
+    let problem = load_problem(problem)?;
+    let m = tessera::condense::condense_problem(&problem);
+    write_file(output, &tessera::problem::validate::mpqp_to_json(&m))
+}

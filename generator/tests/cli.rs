@@ -1,0 +1,273 @@
+//! Integration tests of the `tessera` binary on hand-made artifacts.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use tessera::artifact::*;
+
+const BIN: &str = env!("CARGO_BIN_EXE_tessera");
+
+/// A fresh directory under the target's temp dir, unique per test.
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tessera-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn region(lo: f64, hi: f64, gain: f64, offset: f64) -> Region {
+    let (g, o) = (gain, offset);
+    Region {
+        a: vec![vec![1.0], vec![-1.0]],
+        b: vec![hi, -lo],
+        center: vec![0.5 * (lo + hi)],
+        radius: 0.5 * (hi - lo),
+        law: AffineLaw {
+            gain: vec![vec![g]],
+            offset: vec![o],
+        },
+        z_law: None,
+        value: QuadraticValue {
+            quadratic: vec![vec![0.5 * g * g + g]],
+            linear: vec![g * o + o],
+            constant: 0.5 * o * o,
+        },
+        active_set: vec![],
+        mode_sequence: vec![],
+    }
+}
+
+/// min ½z² + θz s.t. −1 ≤ z ≤ 1, θ ∈ [−2, 2], with its feasible set cut to θ ≤ 1.5 so that
+/// `outside` can be tested: z = 1 on [−2, −1], −θ on [−1, 1], −1 on [1, 1.5].
+fn tiny_artifact() -> Artifact {
+    let spec = serde_json::json!({});
+    Artifact {
+        schema_version: SCHEMA_VERSION,
+        tool_version: "test".into(),
+        problem_hash: tessera::verify::problem_hash(&spec),
+        name: "tiny".into(),
+        kind: ArtifactKind::Mpqp,
+        problem: spec,
+        dimensions: Dimensions {
+            ntheta: 1,
+            nout: 1,
+            nz: 1,
+            theta_names: vec!["t1".into()],
+            output_names: vec!["z1".into()],
+        },
+        domain: BoxDomain {
+            min: vec![-2.0],
+            max: vec![2.0],
+        },
+        regions: vec![
+            region(-2.0, -1.0, 0.0, 1.0),
+            region(-1.0, 1.0, -1.0, 0.0),
+            region(1.0, 1.5, 0.0, -1.0),
+        ],
+        overlapping: false,
+        solver: SolverReport::default(),
+    }
+}
+
+fn write_artifact(dir: &Path, artifact: &Artifact) -> PathBuf {
+    let path = dir.join("tiny.json");
+    std::fs::write(&path, artifact.to_json()).unwrap();
+    path
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn eval_single_point() {
+    let dir = temp_dir("eval1");
+    let art = write_artifact(&dir, &tiny_artifact());
+    let art = art.to_str().unwrap();
+    let o = run(&["eval", art, "0.3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stdout(&o), "ok,-0.3\n");
+    let o = run(&["eval", art, "-1.5"]);
+    assert_eq!(stdout(&o), "ok,1.0\n");
+    let o = run(&["eval", art, "1.75"]);
+    assert!(o.status.success());
+    assert_eq!(stdout(&o), "outside,\n");
+    let o = run(&["eval", art, "0.1", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v[0]["status"], "ok");
+    assert_eq!(v[0]["region"], 1);
+    assert_eq!(v[0]["output"][0], -0.1);
+}
+
+#[test]
+fn eval_csv_rows() {
+    let dir = temp_dir("evalcsv");
+    let art = write_artifact(&dir, &tiny_artifact());
+    let csv = dir.join("points.csv");
+    std::fs::write(
+        &csv,
+        "t1\n0.25\n-1.5\n1.9\nnan\n\n0.1000000000000000055511151231257827\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "eval",
+        art.to_str().unwrap(),
+        "--points",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        "ok,-0.25\nok,1.0\noutside,\nnonfinite,\nok,-0.1\n"
+    );
+    // Without a header line the first row is data.
+    std::fs::write(&csv, "0.5\n").unwrap();
+    let o = run(&[
+        "eval",
+        art.to_str().unwrap(),
+        "--points",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(stdout(&o), "ok,-0.5\n");
+}
+
+#[test]
+fn eval_wrong_dimension_names_row_expected_and_found() {
+    let dir = temp_dir("evaldim");
+    let art = write_artifact(&dir, &tiny_artifact());
+    let art = art.to_str().unwrap();
+    let o = run(&["eval", art, "0.1", "0.2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.starts_with("error: "), "{e}");
+    assert!(e.contains("2 entries, expected 1"), "{e}");
+    assert!(e.contains("t1"), "{e}");
+
+    let csv = dir.join("bad.csv");
+    std::fs::write(&csv, "t1\n0.1\n0.2,0.3\n").unwrap();
+    let o = run(&["eval", art, "--points", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("row 3: 2 entries, expected 1"), "{e}");
+    assert!(o.stdout.is_empty(), "no partial output on error");
+
+    std::fs::write(&csv, "t1\n0.1\nabc\n").unwrap();
+    let o = run(&["eval", art, "--points", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("row 3: `abc` is not a number"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = run(&["eval", art]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no state given"), "{}", stderr(&o));
+}
+
+#[test]
+fn corrupt_and_missing_artifacts_are_clear_errors() {
+    let dir = temp_dir("corrupt");
+    let path = dir.join("broken.json");
+    std::fs::write(&path, "{\"schema_version\": 1, \"name\": ").unwrap();
+    let o = run(&["eval", path.to_str().unwrap(), "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.starts_with("error: ") && e.contains("not valid JSON"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+
+    // Structurally wrong: a region's law has the wrong length.
+    let mut a = tiny_artifact();
+    a.regions[1].law.offset.push(0.0);
+    std::fs::write(&path, a.to_json()).unwrap();
+    let o = run(&["info", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("regions[1].law.offset"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = run(&["info", dir.join("nope.json").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cannot read artifact"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn wrong_schema_version_says_regenerate() {
+    let dir = temp_dir("schema");
+    let mut a = tiny_artifact();
+    a.schema_version = SCHEMA_VERSION + 1;
+    let path = write_artifact(&dir, &a);
+    let o = run(&["eval", path.to_str().unwrap(), "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains(&format!("schema_version {}", SCHEMA_VERSION + 1)) && e.contains("regenerate"),
+        "{e}"
+    );
+}
+
+#[test]
+fn info_text_and_json() {
+    let dir = temp_dir("info");
+    let mut a = tiny_artifact();
+    // Two regions with the same law (z = 1) count as one distinct law.
+    a.regions.push(region(1.5, 1.75, 0.0, 1.0 + 1e-12));
+    a.regions[2].law.offset[0] = 1.0;
+    let path = write_artifact(&dir, &a);
+    let o = run(&["info", path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(s.contains("regions:       4"), "{s}");
+    assert!(s.contains("distinct laws: 2"), "{s}");
+    assert!(
+        s.contains("8 total, per region min 2 / mean 2.00 / max 2"),
+        "{s}"
+    );
+    let o = run(&["info", path.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["regions"], 4);
+    assert_eq!(v["distinct_laws"], 2);
+    assert_eq!(v["halfspaces_total"], 8);
+    assert_eq!(v["domain_min"][0], -2.0);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let o = run(&["eval"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run(&["synth", "/nonexistent/problem.toml", "-o", "/tmp/x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+    let o = run(&["frobnicate"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn verify_without_a_usable_problem_is_an_input_error() {
+    // The embedded spec `{}` is not a complete problem, so the problem cannot be rebuilt.
+    let dir = temp_dir("verify");
+    let path = write_artifact(&dir, &tiny_artifact());
+    let o = run(&["verify", path.to_str().unwrap(), "--samples", "10"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).starts_with("error: "), "{}", stderr(&o));
+    let o = run(&["verify", path.to_str().unwrap(), "--tolerance", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--tolerance"), "{}", stderr(&o));
+}

@@ -859,4 +859,44 @@ pub(crate) mod tests {
             "{lo:?} {hi:?}"
         );
     }
+
+    /// Double integrator, N = 5, |u| ≤ 1, |x| ≤ 5, x(N) = 0: a thin feasible set with
+    /// degenerate (terminal equality + bounds) points; the oracle must answer everywhere.
+    #[test]
+    fn double_integrator_terminal_origin_is_robust() {
+        let mut p = scalar_cftoc(TerminalConstraint::Origin);
+        if let ProblemKind::Cftoc(c) = &mut p.kind {
+            c.horizon = 5;
+            c.modes[0].system = AffineSystem {
+                a: DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]),
+                b: DMatrix::from_row_slice(2, 1, &[0.5, 1.0]),
+                c: DVector::zeros(2),
+            };
+            c.cost.q = DMatrix::identity(2, 2);
+            c.cost.p = DMatrix::identity(2, 2);
+            c.constraints.x_min = DVector::from_element(2, -5.0);
+            c.constraints.x_max = DVector::from_element(2, 5.0);
+            c.constraints.hx = DMatrix::zeros(0, 2);
+            c.domain.min = DVector::from_element(2, -5.0);
+            c.domain.max = DVector::from_element(2, 5.0);
+        }
+        let (lo, hi) = feasible_box(&p).unwrap();
+        assert!(hi[0] < 5.0 && hi[1] < 5.0 && lo[0] > -5.0, "{lo:?} {hi:?}");
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let mut feasible = 0;
+        for _ in 0..300 {
+            let t = [rng.range(lo[0], hi[0]), rng.range(lo[1], hi[1])];
+            match solve_at(&p, &t).unwrap() {
+                OracleResult::Optimal { z, u0, .. } => {
+                    feasible += 1;
+                    // x(N) is the last two variables; the inputs stay within their bounds.
+                    assert!(z[z.len() - 2].abs() < 1e-9 && z[z.len() - 1].abs() < 1e-9);
+                    assert!(u0[0].abs() <= 1.0 + 1e-9);
+                }
+                OracleResult::Infeasible => {}
+                OracleResult::OutsideDomain => panic!("inside the box"),
+            }
+        }
+        assert!(feasible > 30, "{feasible}");
+    }
 }

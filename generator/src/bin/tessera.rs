@@ -185,6 +185,8 @@ fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
     Ok(())
 }
 
+// The struct update keeps this compiling when SynthOptions gains fields.
+#[allow(clippy::needless_update)]
 fn synth(
     problem: &Path,
     output: &Path,
@@ -212,6 +214,7 @@ fn synth(
         time_limit_seconds: time_limit,
         region_limit,
         keep_full_sequence: full_sequence,
+        ..tessera::synth::SynthOptions::default()
     };
     let start = Instant::now();
     let artifact = tessera::synth::synthesize(&problem, &options)

@@ -46,6 +46,8 @@ pub const ORACLE_FALLBACK_TOL: f64 = 1e-8;
 /// Feasibility and multiplier-sign tolerance (relative) that a polished active-set solution must
 /// meet to replace clarabel's interior-point solution (see `ParametricQp::polish`).
 pub const POLISH_FEASIBILITY: f64 = 1e-9;
+/// Active-set corrections tried by the polishing step before keeping clarabel's point.
+pub const POLISH_ITERATIONS: usize = 8;
 /// When the QP solve fails, the phase-1 LP decides: the state is infeasible when the smallest
 /// achievable relative violation of the inequalities exceeds this.
 pub const PHASE1_INFEASIBILITY: f64 = 1e-9;
@@ -466,10 +468,30 @@ impl ParametricQp {
         s: &[f64],
         z: &[f64],
     ) -> Option<Vec<f64>> {
+        let mut active: Vec<bool> = (0..rows.len()).map(|i| i < meq || s[i] < z[i]).collect();
+        // A few primal-dual active-set corrections when the first guess is off (both s_i and
+        // z_i tiny right next to a facet): drop the most negative multiplier, or add the most
+        // violated row, and try again.
+        for _ in 0..POLISH_ITERATIONS {
+            match self.polish_once(q, rows, meq, &active)? {
+                Ok(v) => return Some(v),
+                Err(row) => active[row] = !active[row],
+            }
+        }
+        None
+    }
+
+    /// One KKT solve on the active set: `Ok(v)` if certified optimal, `Err(row)` with the row
+    /// to toggle, `None` if the KKT system cannot be solved.
+    fn polish_once(
+        &self,
+        q: &[f64],
+        rows: &[(&Row, f64)],
+        meq: usize,
+        active_mask: &[bool],
+    ) -> Option<Result<Vec<f64>, usize>> {
         let n = self.n;
-        let active: Vec<usize> = (0..rows.len())
-            .filter(|&i| i < meq || s[i] < z[i])
-            .collect();
+        let active: Vec<usize> = (0..rows.len()).filter(|&i| active_mask[i]).collect();
         let na = active.len();
         let mut kkt = DMatrix::<f64>::zeros(n + na, n + na);
         for &(i, j, h) in &self.hessian {
@@ -499,24 +521,41 @@ impl ParametricQp {
         };
         let v: Vec<f64> = sol.iter().take(n).copied().collect();
         let lambda_scale = sol.rows(n, na).amax().max(1.0);
+        let mut worst_dual: Option<(usize, f64)> = None;
         for (k, &r) in active.iter().enumerate() {
-            if r >= meq && sol[n + k] < -POLISH_FEASIBILITY * lambda_scale {
-                return None;
+            let l = sol[n + k];
+            if r >= meq
+                && l < -POLISH_FEASIBILITY * lambda_scale
+                && worst_dual.is_none_or(|(_, w)| l < w)
+            {
+                worst_dual = Some((r, l));
             }
         }
-        for (row, b) in rows {
+        if let Some((r, _)) = worst_dual {
+            return Some(Err(r));
+        }
+        let mut worst_primal: Option<(usize, f64)> = None;
+        for (r, (row, b)) in rows.iter().enumerate() {
             let lhs: f64 = row.a.iter().map(|&(j, a)| a * v[j]).sum();
-            let tol = POLISH_FEASIBILITY * b.abs().max(1.0);
-            let ok = if row.equality {
-                (lhs - b).abs() <= tol
-            } else {
-                lhs - b <= tol
-            };
-            if !ok || !lhs.is_finite() {
+            if !lhs.is_finite() {
                 return None;
             }
+            let viol = if row.equality {
+                (lhs - b).abs()
+            } else {
+                lhs - b
+            } / b.abs().max(1.0);
+            if viol > POLISH_FEASIBILITY && worst_primal.is_none_or(|(_, w)| viol > w) {
+                if row.equality {
+                    return None;
+                }
+                worst_primal = Some((r, viol));
+            }
         }
-        Some(v)
+        Some(match worst_primal {
+            Some((r, _)) => Err(r),
+            None => Ok(v),
+        })
     }
 
     /// Phase-1 LP: min t s.t. the equalities, a_i·v ≤ rhs_i + t·max(1, |rhs_i|), t ≥ −1. Returns

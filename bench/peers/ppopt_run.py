@@ -32,6 +32,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import signal
 import statistics
 import sys
 import time
@@ -148,6 +149,8 @@ def install_solver_patches(lp_solver, patch_defaults=True):
 
 
 def _child(program, algorithm, conn, patch_defaults):
+    # Own process group, so that a timeout also ends the pool workers of the parallel algorithms.
+    os.setsid()
     try:
         from ppopt.mp_solvers.solve_mpqp import mpqp_algorithm, solve_mpqp
 
@@ -180,7 +183,10 @@ def run_once(program, algorithm, timeout, patch_defaults=True):
             result = None
     proc.join(1.0)
     if proc.is_alive():
-        proc.kill()
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
         proc.join()
         if result is None:
             return {"error": f"timeout after {timeout:g} s"}

@@ -154,11 +154,9 @@ impl Polytope {
         for (g, h) in extra {
             add(g, *h);
         }
-        // Keep the LP bounded when every row is parallel to the hyperplane: r ≤ 1e6.
-        let mut cap = vec![0.0; n];
-        cap[d] = 1.0;
-        a.extend_from_slice(&cap);
-        b.push(1e6);
+        // No artificial cap on r: every polytope here is bounded (it contains the domain box
+        // rows or is an irredundant description of a bounded set), and a large cap would widen
+        // the LP's feasibility tolerance, which scales with max |b_i|.
         let mut c = vec![0.0; n];
         c[d] = 1.0;
         let sol = lp::maximize(&c, &a, &b, meq);
@@ -168,6 +166,13 @@ impl Polytope {
                 let mut x = sol.x;
                 x.truncate(d);
                 Some((x, r.max(0.0)))
+            }
+            // Only when every row is parallel to the hyperplane (e.g. a facet of a 1-D
+            // polytope, which is a point): the in-plane ball is unbounded.
+            LpStatus::Unbounded if sol.x.len() == n => {
+                let mut x = sol.x;
+                x.truncate(d);
+                Some((x, f64::INFINITY))
             }
             _ => None,
         }

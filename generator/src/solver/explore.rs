@@ -27,6 +27,10 @@ use super::prepare::Prepared;
 use super::region::{candidate, finish, CriticalRegion, Kkt, RowKind, Work};
 use super::{Progress, SolverError, SolverOptions, Tolerances};
 
+/// A facet is covered by a handful of pieces in practice; this bound turns a numerical loop
+/// into an error instead of a hang.
+pub const MAX_PIECES_PER_FACET: usize = 10_000;
+
 /// Counters, summed over the run (deterministic: they do not depend on thread timing).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Counters {
@@ -384,7 +388,15 @@ impl<'a> Explorer<'a> {
             }];
             // Regions already met across this facet: subtracted without a new search.
             let mut met: Vec<Arc<CriticalRegion>> = Vec::new();
+            let mut iterations = 0usize;
             while let Some(piece) = pieces.pop() {
+                iterations += 1;
+                if iterations > MAX_PIECES_PER_FACET {
+                    return Err(SolverError::Numerical(format!(
+                        "covering a facet of the region with active set {:?} took more than {MAX_PIECES_PER_FACET} pieces; the LPs disagree with each other",
+                        self.original_rows(&region.active)
+                    )));
+                }
                 if piece.radius < tol.sliver {
                     counters.slivers += 1;
                     continue;

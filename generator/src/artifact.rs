@@ -30,6 +30,10 @@ pub struct Artifact {
     #[serde(default)]
     pub overlapping: bool,
     pub solver: SolverReport,
+    /// The binary search tree over the regions (built by `tessera synth`; what the emitters and
+    /// `include_controller!` compile). Absent in artifacts written before it was built.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tree: Option<SearchTree>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -170,6 +174,98 @@ pub struct Conditioning {
     pub hessian_condition_after: f64,
     /// Human-readable list of what was done (scalings, eliminated rows, dropped duplicates).
     pub actions: Vec<String>,
+}
+
+/// A binary search tree for point location, flattened into tables.
+///
+/// Evaluation (identical in the tree evaluator, the generated Rust and the generated C):
+/// 1. reject non-finite θ (`nonfinite`);
+/// 2. start at node 0; at `Split { hyperplane: h, left, right }` go `left` if
+///    `hyperplanes[h].normal · θ ≤ hyperplanes[h].offset`, else `right`; stop at `Leaf { leaf }`;
+/// 3. scan `leaves[leaf].candidates` in order: a candidate matches when every `checks` hyperplane
+///    holds (`normal · θ ≤ offset + tolerance`) and every `checks_reversed` hyperplane holds
+///    reversed (`normal · θ ≥ offset − tolerance`); without `overlapping` the first match wins,
+///    with it the match of lowest `values[value]` (ties: first);
+/// 4. no match: `outside` (the state is outside the feasible set or the domain).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchTree {
+    /// De-duplicated, unit-normalised hyperplanes.
+    pub hyperplanes: Vec<Hyperplane>,
+    /// Nodes in breadth-first order; node 0 is the root.
+    pub nodes: Vec<TreeNode>,
+    pub leaves: Vec<Leaf>,
+    /// Distinct output laws (regions with equal laws share one).
+    pub laws: Vec<AffineLaw>,
+    /// Value functions referenced by candidates (overlapping artifacts only; empty otherwise).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub values: Vec<QuadraticValue>,
+    /// Absolute tolerance of the leaf checks (the evaluator's containment tolerance).
+    pub tolerance: f64,
+    pub stats: TreeStats,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hyperplane {
+    pub normal: Vec<f64>,
+    pub offset: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TreeNode {
+    Split {
+        hyperplane: u32,
+        left: u32,
+        right: u32,
+    },
+    Leaf {
+        leaf: u32,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Leaf {
+    pub candidates: Vec<LeafCandidate>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeafCandidate {
+    /// Index into `laws`.
+    pub law: u32,
+    /// Hyperplanes that must hold (≤) for the candidate to apply: the boundary rows of its
+    /// region(s) that the path to the leaf does not already imply.
+    pub checks: Vec<u32>,
+    /// Hyperplanes that must hold reversed (≥).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub checks_reversed: Vec<u32>,
+    /// Index into `values` (overlapping artifacts).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<u32>,
+}
+
+/// Size and worst-case cost of one evaluation.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TreeStats {
+    pub depth: usize,
+    pub nodes: usize,
+    pub leaves: usize,
+    pub hyperplanes: usize,
+    pub laws: usize,
+    pub max_candidates_per_leaf: usize,
+    /// Worst case over all leaves of (splits on the path + boundary checks) hyperplane tests.
+    pub worst_case_comparisons: usize,
+    /// Worst case multiply-adds (hyperplane tests, value functions and the law).
+    pub worst_case_multiply_adds: usize,
+    /// Boundary checks in the worst leaf (the cost of saying "outside").
+    pub worst_case_boundary_checks: usize,
+    /// Table bytes with f64 and with f32 storage (smallest index types).
+    pub bytes_f64: usize,
+    pub bytes_f32: usize,
 }
 
 /// Why an artifact could not be used.

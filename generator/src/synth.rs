@@ -118,6 +118,7 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
             conditioning: solution.conditioning.clone(),
         },
         regions,
+        tree: None,
     })
 }
 

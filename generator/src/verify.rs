@@ -840,6 +840,7 @@ pub(crate) mod tests {
             ],
             overlapping: false,
             solver: SolverReport::default(),
+            tree: None,
         }
     }
 

@@ -66,6 +66,7 @@ fn tiny_artifact() -> Artifact {
         ],
         overlapping: false,
         solver: SolverReport::default(),
+        tree: None,
     }
 }
 

@@ -427,10 +427,39 @@ impl ParametricQp {
         let v = match solve_clarabel(&p_mat, &q, &a_mat, &b, &cones)? {
             Outcome::Solved { x, s, z } => {
                 let rows: Vec<(&Row, f64)> = eq.iter().chain(&ineq).copied().collect();
-                self.polish(&q, &rows, eq.len(), &s, &z).unwrap_or(x)
+                let polished = match self.polish(&q, &rows, eq.len(), &s, &z) {
+                    Some(v) => Some(v),
+                    None => self.dense_answer(&q, &rows, eq.len()),
+                };
+                match polished {
+                    Some(v) if v.is_empty() => return Ok(OracleResult::Infeasible),
+                    Some(v) => v,
+                    // Without a certified answer, clarabel's point is trusted only if it is
+                    // feasible to the polishing tolerance; otherwise (typically right outside
+                    // the feasible set of an ill-conditioned problem, where the interior-point
+                    // method "solves" within its own looser residuals) the phase-1 LP decides.
+                    None if relative_violation(&rows, &x) <= POLISH_FEASIBILITY => x,
+                    None => match self.phase1(&eq, &ineq)? {
+                        Some(t) if t > PHASE1_INFEASIBILITY => return Ok(OracleResult::Infeasible),
+                        _ => x,
+                    },
+                }
             }
             Outcome::Infeasible => return Ok(OracleResult::Infeasible),
             Outcome::Trouble(status) => {
+                let rows: Vec<(&Row, f64)> = eq.iter().chain(&ineq).copied().collect();
+                match self.dense_answer(&q, &rows, eq.len()) {
+                    Some(v) if v.is_empty() => return Ok(OracleResult::Infeasible),
+                    Some(v) => {
+                        let cost = self.cost(&v, &q, theta);
+                        return Ok(OracleResult::Optimal {
+                            u0: v[..self.nout].to_vec(),
+                            z: v,
+                            cost,
+                        });
+                    }
+                    None => {}
+                }
                 // Interior-point methods struggle right next to infeasibility: decide
                 // feasibility with the phase-1 LP before giving up.
                 return match self.phase1(&eq, &ineq)? {
@@ -556,6 +585,40 @@ impl ParametricQp {
             Some((r, _)) => Err(r),
             None => Ok(v),
         })
+    }
+
+    /// Second opinion where clarabel's answer cannot be certified (ill-conditioned problems next
+    /// to the boundary of the feasible set): the same sparse QP, densified, through the
+    /// Goldfarb–Idnani solver of [`crate::qp`]. `Some(v)` is a certified optimum (feasible to
+    /// `POLISH_FEASIBILITY`), `Some(vec![])` a certified infeasibility (G–I's Farkas check), `None`
+    /// no verdict.
+    fn dense_answer(&self, q: &[f64], rows: &[(&Row, f64)], meq: usize) -> Option<Vec<f64>> {
+        let n = self.n;
+        let mut h = DMatrix::<f64>::zeros(n, n);
+        for &(i, j, v) in &self.hessian {
+            h[(i, j)] += v;
+            if i != j {
+                h[(j, i)] += v;
+            }
+        }
+        let solver = crate::qp::DenseQp::new(h)?;
+        let mut a = DMatrix::<f64>::zeros(rows.len(), n);
+        let mut b = DVector::<f64>::zeros(rows.len());
+        for (r, (row, rhs)) in rows.iter().enumerate() {
+            for &(j, v) in &row.a {
+                a[(r, j)] += v;
+            }
+            b[r] = *rhs;
+        }
+        let sol = solver.solve(&DVector::from_column_slice(q), &a, &b, meq);
+        match sol.status {
+            crate::qp::QpStatus::Optimal => {
+                let v: Vec<f64> = sol.x.iter().copied().collect();
+                (relative_violation(rows, &v) <= POLISH_FEASIBILITY).then_some(v)
+            }
+            crate::qp::QpStatus::Infeasible => Some(Vec::new()),
+            crate::qp::QpStatus::NumericalFailure => None,
+        }
     }
 
     /// Phase-1 LP: min t s.t. the equalities, a_i·v ≤ rhs_i + t·max(1, |rhs_i|), t ≥ −1. Returns
@@ -691,6 +754,21 @@ fn split_triplets(t: &[(usize, usize, f64)]) -> (Vec<usize>, Vec<usize>, Vec<f64
 /// Clarabel's A, b and cones: equalities first (zero cone), then inequalities (non-negative
 /// cone). With `theta_columns = Some(n)`, θ is a variable too, at columns n.., and each row
 /// `a·v ≤ rhs + bθ·θ` becomes `a·v − bθ·θ ≤ rhs` (the feasible-box LP).
+/// Largest violation of the rows at v, each relative to max(1, |rhs|) (equalities both ways).
+fn relative_violation(rows: &[(&Row, f64)], v: &[f64]) -> f64 {
+    rows.iter()
+        .map(|(row, b)| {
+            let lhs: f64 = row.a.iter().map(|&(j, a)| a * v[j]).sum();
+            let d = if row.equality {
+                (lhs - b).abs()
+            } else {
+                lhs - b
+            };
+            d / b.abs().max(1.0)
+        })
+        .fold(0.0, f64::max)
+}
+
 fn assemble(
     ncols: usize,
     eq: &[(&Row, f64)],

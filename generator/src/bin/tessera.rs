@@ -565,6 +565,9 @@ fn run_verify(
             "value gap:     max {:e} relative (tolerance {:e})",
             r.max_value_gap, options.max_value_gap
         );
+        if let Some(at) = &r.max_value_gap_at {
+            println!("               at θ = {:?} ({:?})", at.theta, at.source);
+        }
         println!(
             "holes:         {} ({} excused near infeasible, {} excused near a region)",
             r.holes, r.holes_excused_near_infeasible, r.holes_excused_near_region

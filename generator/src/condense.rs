@@ -1,8 +1,10 @@
-//! Condensing a CFTOC into an mpQP with θ = x(0). Owned by the problem-format work item.
+//! Condensing a CFTOC into an mpQP with θ = [x(0); w]. Owned by the problem-format work item.
 //!
-//! Decision variables z = [u(0); …; u(N−1)] (nu·N), parameter θ = x(0) (nx). Along a mode
-//! sequence σ, x(k) = Φ_k θ + Γ_k z + g_k with Φ_0 = I, Γ_0 = 0, g_0 = 0 and
-//! Φ_{k+1} = A_σk Φ_k, Γ_{k+1} = A_σk Γ_k + B_σk E_k, g_{k+1} = A_σk g_k + c_σk.
+//! Decision variables z = [u(0); …; u(N−1)] (nu·N), parameter θ = [x(0); w] (nx + nw; w are the
+//! measured parameters, absent for most problems). Along a mode sequence σ,
+//! x(k) = Φ_k θ + Γ_k z + g_k with Φ_0 = [I 0], Γ_0 = 0, g_0 = 0 and
+//! Φ_{k+1} = A_σk Φ_k + [0 E_σk], Γ_{k+1} = A_σk Γ_k + B_σk S_k, g_{k+1} = A_σk g_k + c_σk
+//! (S_k selects u(k) from z, E_σk is the mode's disturbance matrix).
 //!
 //! The cost J = Σ_{k<N} x(k)ᵀQx(k) + u(k)ᵀRu(k) + x(N)ᵀPx(N) (no ½) is written exactly as
 //! ½zᵀHz + (f + Fθ)ᵀz + ½θᵀYθ + cᵀθ + c0, so `MpQp::objective` equals J.
@@ -48,6 +50,8 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
     let nx = problem.nx();
     let nu = problem.nu();
     let nz = nu * n_steps;
+    let nw = problem.nw();
+    let np = nx + nw;
     let mode_at = |k: usize| -> usize {
         let s = sequence.get(k).or(sequence.last()).copied().unwrap_or(0);
         if s < problem.modes.len() {
@@ -61,15 +65,15 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
     let p = &problem.cost.p;
     let cons = &problem.constraints;
 
-    let mut phi = DMatrix::<f64>::identity(nx, nx);
+    let mut phi = DMatrix::<f64>::identity(nx, np);
     let mut gamma = DMatrix::<f64>::zeros(nx, nz);
     let mut g = DVector::<f64>::zeros(nx);
 
     let mut h = DMatrix::<f64>::zeros(nz, nz);
     let mut f = DVector::<f64>::zeros(nz);
-    let mut f_theta = DMatrix::<f64>::zeros(nz, nx);
-    let mut y = DMatrix::<f64>::zeros(nx, nx);
-    let mut c = DVector::<f64>::zeros(nx);
+    let mut f_theta = DMatrix::<f64>::zeros(nz, np);
+    let mut y = DMatrix::<f64>::zeros(np, np);
+    let mut c = DVector::<f64>::zeros(np);
     let mut c0 = 0.0;
 
     let mut add_state_cost = |w: &DMatrix<f64>,
@@ -93,7 +97,7 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
         bt: Vec::new(),
         eq: Vec::new(),
     };
-    let zero_theta = vec![0.0; nx];
+    let zero_theta = vec![0.0; np];
 
     for k in 0..n_steps {
         // Stage cost of x(k) and u(k).
@@ -136,7 +140,12 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
         }
         // Propagate to x(k+1).
         let sys = &mode.system;
-        let new_phi = &sys.a * &phi;
+        let mut new_phi = &sys.a * &phi;
+        if nw > 0 {
+            let e = problem.e_matrix(mode_at(k));
+            let mut cols = new_phi.view_mut((0, nx), (nx, nw));
+            cols += e;
+        }
         let mut new_gamma = &sys.a * &gamma;
         for i in 0..nx {
             for j in 0..nu {
@@ -185,7 +194,7 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
 
     let m = rows.b.len();
     let a = DMatrix::from_fn(m, nz, |i, j| rows.a[i][j]);
-    let b_theta = DMatrix::from_fn(m, nx, |i, j| rows.bt[i][j]);
+    let b_theta = DMatrix::from_fn(m, np, |i, j| rows.bt[i][j]);
     let h = (&h + h.transpose()) * 0.5;
     let y = (&y + y.transpose()) * 0.5;
     MpQp {
@@ -196,8 +205,8 @@ pub fn condense(problem: &Cftoc, sequence: &[usize]) -> MpQp {
         b: DVector::from_vec(rows.b),
         b_theta,
         equalities: rows.eq,
-        theta_min: problem.domain.min.clone(),
-        theta_max: problem.domain.max.clone(),
+        theta_min: problem.theta_min(),
+        theta_max: problem.theta_max(),
         y,
         c,
         c0,
@@ -424,6 +433,181 @@ theta_max = [1]
         let m = condense_problem(&pr);
         assert_eq!(m.n(), 1);
         assert_eq!(m.m(), 0);
+    }
+}
+
+#[cfg(test)]
+mod parameter_tests {
+    use super::*;
+    use crate::problem::parse_toml;
+
+    /// Double integrator with a measured disturbance w (2 entries) entering as E w, affine c.
+    const DI_W: &str = r#"
+name = "di_w"
+horizon = 4
+[system]
+A = [[1, 1], [0, 1]]
+B = [[0.5], [1]]
+c = [0.05, -0.1]
+[cost]
+q = [1, 2]
+r = [0.5]
+terminal_cost = "dare"
+[constraints]
+x_min = [-6, -3]
+x_max = [6, 3]
+u_min = [-1]
+u_max = [1]
+[[parameters]]
+name = "w"
+E = [[0.2, 0], [1, 0.5]]
+min = [-0.5, -0.3]
+max = [0.5, 0.4]
+"#;
+
+    fn cftoc_of(text: &str) -> (crate::problem::Problem, Cftoc) {
+        let p = parse_toml(text).unwrap();
+        let c = match &p.kind {
+            ProblemKind::Cftoc(c) => c.clone(),
+            _ => panic!("not a cftoc"),
+        };
+        (p, c)
+    }
+
+    #[test]
+    fn measured_disturbance_cost_and_rows_by_simulation() {
+        let (p, c) = cftoc_of(DI_W);
+        assert_eq!((c.nx(), c.nw(), c.ntheta()), (2, 2, 4));
+        assert_eq!(p.theta_names(), vec!["x1", "x2", "w_1", "w_2"]);
+        let m = condense(&c, &[0; 4]);
+        assert_eq!(m.p(), 4);
+        assert_eq!(m.theta_min.as_slice(), &[-6.0, -3.0, -0.5, -0.3]);
+        assert_eq!(m.theta_max.as_slice(), &[6.0, 3.0, 0.5, 0.4]);
+        let e = c.e_matrix(0);
+        let s = &c.modes[0].system;
+        let mut rng = crate::rng::SplitMix64::new(11);
+        for _ in 0..30 {
+            let z = DVector::from_fn(4, |_, _| rng.range(-2.0, 2.0));
+            let theta = DVector::from_fn(4, |i, _| rng.range(m.theta_min[i], m.theta_max[i]));
+            let w = theta.rows(2, 2).into_owned();
+            assert!(w.norm() > 0.0);
+            let mut x = theta.rows(0, 2).into_owned();
+            let mut j = 0.0;
+            let mut xs = vec![x.clone()];
+            for k in 0..4 {
+                let u = z.rows(k, 1).into_owned();
+                j += x.dot(&(&c.cost.q * &x)) + u.dot(&(&c.cost.r * &u));
+                x = &s.a * &x + &s.b * &u + &s.c + &e * &w;
+                xs.push(x.clone());
+            }
+            j += x.dot(&(&c.cost.p * &x));
+            let o = m.objective(&z, &theta);
+            assert!((j - o).abs() <= 1e-9 * j.abs().max(1.0), "{j} vs {o}");
+            // Rows per step: u_max, u_min, then x(k+1) bounds x_max[0], x_min[0], x_max[1], x_min[1].
+            let slack = &m.b + &m.b_theta * &theta - &m.a * &z;
+            for k in 0..4 {
+                let r = k * 6 + 2;
+                assert!((slack[r] - (6.0 - xs[k + 1][0])).abs() < 1e-9);
+                assert!((slack[r + 1] - (xs[k + 1][0] + 6.0)).abs() < 1e-9);
+                assert!((slack[r + 3] - (xs[k + 1][1] + 3.0)).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn measured_disturbance_oracle_agrees_with_condensed_qp() {
+        for extra in ["", "terminal = \"origin\"\n"] {
+            let text = DI_W.replace("u_max = [1]\n", &format!("u_max = [1]\n{extra}"));
+            let (p, c) = cftoc_of(&text);
+            let m = condense(&c, &[0; 4]);
+            // Equalities first for DenseQp.
+            let order: Vec<usize> = m
+                .equalities
+                .iter()
+                .copied()
+                .chain((0..m.m()).filter(|i| !m.is_equality(*i)))
+                .collect();
+            let a = DMatrix::from_fn(order.len(), m.n(), |i, j| m.a[(order[i], j)]);
+            let qp = crate::qp::DenseQp::new(m.h.clone()).unwrap();
+            let mut rng = crate::rng::SplitMix64::new(5);
+            let (mut optimal, mut infeasible) = (0, 0);
+            for _ in 0..200 {
+                let theta = DVector::from_fn(4, |i, _| {
+                    let (lo, hi) = (m.theta_min[i], m.theta_max[i]);
+                    // Sample the state part near the origin so that many points are feasible.
+                    if i < 2 {
+                        rng.range(lo, hi) * 0.5
+                    } else {
+                        rng.range(lo, hi)
+                    }
+                });
+                let rhs = &m.b + &m.b_theta * &theta;
+                let b = DVector::from_fn(order.len(), |i, _| rhs[order[i]]);
+                let g = &m.f + &m.f_theta * &theta;
+                let sol = qp.solve(&g, &a, &b, m.equalities.len());
+                let th: Vec<f64> = theta.iter().copied().collect();
+                match (sol.status, crate::oracle::solve_at(&p, &th).unwrap()) {
+                    (
+                        crate::qp::QpStatus::Optimal,
+                        crate::oracle::OracleResult::Optimal { u0, cost, .. },
+                    ) => {
+                        optimal += 1;
+                        assert!(
+                            (u0[0] - sol.x[0]).abs() < 1e-6,
+                            "θ = {th:?}: {u0:?} vs {}",
+                            sol.x[0]
+                        );
+                        let j = m.objective(&sol.x, &theta);
+                        assert!((cost - j).abs() < 1e-6 * j.abs().max(1.0), "{cost} vs {j}");
+                    }
+                    (crate::qp::QpStatus::Infeasible, crate::oracle::OracleResult::Infeasible) => {
+                        infeasible += 1
+                    }
+                    (s, o) => panic!("θ = {th:?}: dense {s:?}, oracle {o:?}"),
+                }
+            }
+            assert!(
+                optimal > 50,
+                "{extra}: only {optimal} optimal ({infeasible} infeasible)"
+            );
+        }
+    }
+
+    #[test]
+    fn continuous_e_is_discretised_with_the_system() {
+        // ẋ = [[0, 1], [0, 0]] x + [0, 1]ᵀ u + [0, 1]ᵀ w: the ZOH of E equals that of B.
+        let text = r#"
+name = "ct"
+horizon = 2
+[system]
+A = [[0, 1], [0, 0]]
+B = [[0], [1]]
+continuous = true
+ts = 0.5
+[cost]
+q = [1, 1]
+r = [1]
+[domain]
+x_min = [-1, -1]
+x_max = [1, 1]
+[[parameters]]
+name = "a_w"
+E = [[0], [1]]
+min = [-1]
+max = [1]
+"#;
+        let (p, c) = cftoc_of(text);
+        let e = c.e_matrix(0);
+        assert!((e[(0, 0)] - 0.125).abs() < 1e-15 && (e[(1, 0)] - 0.5).abs() < 1e-15);
+        assert_eq!(e, c.modes[0].system.b);
+        assert_eq!(p.theta_names(), vec!["x1", "x2", "a_w"]);
+        // The filled-in spec keeps the continuous E and the kind.
+        let ps = p.spec.parameters.as_ref().unwrap();
+        assert_eq!(
+            ps[0].kind,
+            Some(crate::problem::spec::ParameterKindSpec::Disturbance)
+        );
+        assert_eq!(ps[0].e, Some(vec![vec![0.0], vec![1.0]]));
     }
 }
 

@@ -152,7 +152,11 @@ enum Outcome {
 impl ParametricQp {
     pub fn from_problem(problem: &Problem) -> Result<Self, OracleError> {
         match &problem.kind {
-            ProblemKind::Cftoc(c) => Self::from_cftoc(c),
+            ProblemKind::Cftoc(c) => {
+                let mut pqp = Self::from_cftoc(c)?;
+                pqp.add_measured_parameters(c, &vec![0; c.horizon]);
+                Ok(pqp)
+            }
             ProblemKind::MpQp(m) => Ok(Self::from_mpqp(m)),
         }
     }
@@ -300,6 +304,39 @@ impl ParametricQp {
             theta_const: 0.0,
             theta_what: "state of x(0)",
         })
+    }
+
+    /// Measured parameters (θ = [x(0); w]): adds E_σk·w to the right-hand side of the dynamics
+    /// equality rows x(k+1) − A x(k) − B u(k) = c (the first N·nx rows, as `from_cftoc` builds
+    /// them; `sequence` gives the mode per step, mode 0 where it is short) and extends θ, its box
+    /// and the θ-only cost (x(0)ᵀQx(0) does not involve w). A no-op without parameters.
+    pub(crate) fn add_measured_parameters(&mut self, c: &Cftoc, sequence: &[usize]) {
+        let (nx, nw) = (c.nx(), c.nw());
+        if nw == 0 {
+            return;
+        }
+        let np = nx + nw;
+        for k in 0..c.horizon {
+            let e = c.e_matrix(sequence.get(k).copied().unwrap_or(0));
+            for i in 0..nx {
+                let Some(row) = self.rows.get_mut(k * nx + i) else {
+                    return;
+                };
+                row.b_theta.resize(np, 0.0);
+                for j in 0..nw {
+                    row.b_theta[nx + j] = e[(i, j)];
+                }
+            }
+        }
+        self.p = np;
+        self.q_theta = DMatrix::zeros(self.n, np);
+        self.theta_min = c.theta_min().iter().copied().collect();
+        self.theta_max = c.theta_max().iter().copied().collect();
+        let mut tq = DMatrix::zeros(np, np);
+        tq.view_mut((0, 0), (nx, nx)).copy_from(&c.cost.q);
+        self.theta_quad = tq;
+        self.theta_lin = vec![0.0; np];
+        self.theta_what = "entry of θ = [x(0); measured parameters]";
     }
 
     fn from_mpqp(m: &MpQp) -> Self {
@@ -832,6 +869,7 @@ pub(crate) mod tests {
                 min: DVector::from_element(1, -3.0),
                 max: DVector::from_element(1, 3.0),
             },
+            parameters: Vec::new(),
         };
         Problem {
             name: "scalar".into(),

@@ -67,6 +67,9 @@ pub struct ProblemSpec {
     pub constraints: Option<ConstraintsSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub domain: Option<DomainSpec>,
+    /// Measured parameters (`[[parameters]]`): entries of θ beyond x(0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<Vec<ParameterSpec>>,
 
     // ---- kind = "mpqp" ----
     #[serde(
@@ -367,6 +370,45 @@ pub struct DomainSpec {
         skip_serializing_if = "Option::is_none"
     )]
     pub x_max: Option<Vector>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ParameterKindSpec {
+    /// A measured disturbance w entering the dynamics as E w, constant over the horizon.
+    #[default]
+    Disturbance,
+}
+
+/// `[[parameters]]`: a measured parameter the controller receives at run time besides x(0).
+/// `x(k+1) = A x(k) + B u(k) + c + E w` (continuous systems: ẋ = … + E w, discretised with them).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<ParameterKindSpec>,
+    /// nx × size: the columns through which w enters the dynamics.
+    #[serde(
+        rename = "E",
+        default,
+        with = "real::opt_mat",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub e: Option<Matrix>,
+    #[serde(
+        default,
+        with = "real::opt_vec",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub min: Option<Vector>,
+    #[serde(
+        default,
+        with = "real::opt_vec",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max: Option<Vector>,
 }
 
 /// Numbers that survive JSON: ±∞ and NaN are read from TOML literals or strings and written as

@@ -6,12 +6,12 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::spec::{
-    ConstraintsSpec, CostSpec, DomainSpec, KindSpec, Matrix, ProblemSpec, SystemSpec,
-    TerminalCostSpec, TerminalSpec, Vector,
+    ConstraintsSpec, CostSpec, DomainSpec, KindSpec, Matrix, ParameterKindSpec, ParameterSpec,
+    ProblemSpec, SystemSpec, TerminalCostSpec, TerminalSpec, Vector,
 };
 use super::{
-    AffineSystem, Cftoc, Constraints, Cost, Domain, Guard, Mode, Problem, ProblemKind,
-    TerminalConstraint,
+    AffineSystem, Cftoc, Constraints, Cost, Domain, Guard, Mode, Parameter, ParameterKind, Problem,
+    ProblemKind, TerminalConstraint,
 };
 use crate::linalg::{self, DEFINITENESS_TOL, SYMMETRY_TOL};
 use crate::mpqp::MpQp;
@@ -1009,6 +1009,16 @@ fn validate_cftoc(spec: ProblemSpec, name: String) -> Res<Problem> {
         x_max: Some(to_vec(&dmax)),
     });
 
+    // Measured parameters.
+    let parameters = match &spec.parameters {
+        None => Vec::new(),
+        Some(ps) => {
+            let (params, filled_ps) = parameters_from(&spec, ps, nx, a_name)?;
+            filled.parameters = Some(filled_ps);
+            params
+        }
+    };
+
     Ok(Problem {
         name,
         kind: ProblemKind::Cftoc(Cftoc {
@@ -1029,9 +1039,190 @@ fn validate_cftoc(spec: ProblemSpec, name: String) -> Res<Problem> {
                 min: dmin,
                 max: dmax,
             },
+            parameters,
         }),
         spec: filled,
     })
+}
+
+/// True for a name usable as an identifier in generated code: `[A-Za-z_][A-Za-z0-9_]*`.
+fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// `[[parameters]]`: names, kinds, E (nx × size, discretised per mode for continuous systems)
+/// and finite bounds with min < max. Returns the parameters and their filled-in specs.
+fn parameters_from(
+    spec: &ProblemSpec,
+    ps: &[ParameterSpec],
+    nx: usize,
+    a_name: &str,
+) -> Res<(Vec<Parameter>, Vec<ParameterSpec>)> {
+    // Per mode: Some((continuous A, ts)) if the mode is continuous, None if discrete.
+    let mut timing: Vec<(String, Option<(DMatrix<f64>, f64)>)> = Vec::new();
+    let mut push_timing = |prefix: String, a: &Option<Matrix>, cont: Option<bool>, ts| -> Res<()> {
+        let t = if cont.unwrap_or(false) {
+            let a = matrix(
+                &format!("{prefix}.A"),
+                a.as_ref().map_or(&Vec::new(), |a| a),
+                0,
+            )?;
+            Some((a, ts))
+        } else {
+            None
+        };
+        timing.push((prefix, t));
+        Ok(())
+    };
+    if let Some(s) = &spec.system {
+        push_timing("system".into(), &s.a, s.continuous, s.ts.unwrap_or(0.0))?;
+    }
+    for (i, m) in spec.modes.iter().flatten().enumerate() {
+        push_timing(
+            format!("modes[{i}]"),
+            &m.a,
+            m.continuous,
+            m.ts.unwrap_or(0.0),
+        )?;
+    }
+    let mut names: Vec<String> = (1..=nx).map(|i| format!("x{i}")).collect();
+    let mut out = Vec::new();
+    let mut filled = Vec::new();
+    for (i, p) in ps.iter().enumerate() {
+        let prefix = format!("parameters[{i}]");
+        let name = match &p.name {
+            None => {
+                return missing(
+                    &format!("{prefix}.name"),
+                    "give the parameter a name, e.g. `name = \"wind_phi\"` (it names the \
+                     parameter's entries of θ in the artifact and in generated code)",
+                )
+            }
+            Some(n) if !is_identifier(n) => {
+                return fail(
+                    format!("{prefix}.name"),
+                    format!(
+                        "expected an identifier (a letter or _, then letters, digits or _), \
+                         found {n:?}; fix: rename it, e.g. \"wind_phi\""
+                    ),
+                )
+            }
+            Some(n) => n.clone(),
+        };
+        let kind = match p.kind.unwrap_or_default() {
+            ParameterKindSpec::Disturbance => ParameterKind::Disturbance,
+        };
+        let fe = format!("{prefix}.E");
+        let Some(es) = &p.e else {
+            return missing(
+                &fe,
+                &format!(
+                    "give the matrix E ({nx}×size: one row per state, one column per entry of \
+                     the parameter) through which w enters x(k+1) = A x + B u + c + E w"
+                ),
+            );
+        };
+        let e = matrix(&fe, es, 0)?;
+        if e.nrows() != nx || e.ncols() == 0 {
+            return fail(
+                &fe,
+                format!(
+                    "wrong shape: expected {nx}×size (nx = {nx} rows, from {a_name}; size ≥ 1 \
+                     columns, one per entry of the parameter), found {}×{}; fix: write E as \
+                     {nx} rows, e.g. [[0], [1], …] for a scalar parameter",
+                    e.nrows(),
+                    e.ncols()
+                ),
+            );
+        }
+        let size = e.ncols();
+        let what = format!("size = {size}, the columns of {fe}");
+        let fmin = format!("{prefix}.min");
+        let fmax = format!("{prefix}.max");
+        let Some(lo) = &p.min else {
+            return missing(
+                &fmin,
+                &format!("give the lower bounds of the parameter ({size} finite entries)"),
+            );
+        };
+        let Some(hi) = &p.max else {
+            return missing(
+                &fmax,
+                &format!("give the upper bounds of the parameter ({size} finite entries)"),
+            );
+        };
+        let lo = vector(&fmin, lo, size, &what, Allow::Finite)?;
+        let hi = vector(&fmax, hi, size, &what, Allow::Finite)?;
+        for j in 0..size {
+            if lo[j] >= hi[j] {
+                return fail(
+                    format!("{fmin}[{j}]"),
+                    format!(
+                        "expected min[{j}] < max[{j}] (the parameter's range is part of the \
+                         domain box and must have positive width), found min[{j}] = {} ≥ \
+                         max[{j}] = {}; fix: correct the bounds",
+                        num(lo[j]),
+                        num(hi[j])
+                    ),
+                );
+            }
+        }
+        let entry = Parameter {
+            name: name.clone(),
+            kind,
+            min: lo.clone(),
+            max: hi.clone(),
+            e: Vec::new(),
+        };
+        for en in entry.entry_names() {
+            if names.contains(&en) {
+                return fail(
+                    format!("{prefix}.name"),
+                    format!(
+                        "the θ entry name {en:?} is already taken (θ = [x1 … x{nx}, then the \
+                         parameters' names]); fix: give every parameter a distinct name"
+                    ),
+                );
+            }
+            names.push(en);
+        }
+        let mut per_mode = Vec::new();
+        for (mprefix, t) in &timing {
+            match t {
+                None => per_mode.push(e.clone()),
+                Some((a, ts)) => {
+                    let (_, ed, _) = linalg::discretize_zoh(a, &e, &DVector::zeros(nx), *ts)
+                        .map_err(|err| {
+                            ProblemError::new(
+                                &fe,
+                                format!("zero-order hold of E with {mprefix}.A failed: {err}"),
+                            )
+                        })?;
+                    per_mode.push(ed);
+                }
+            }
+        }
+        out.push(Parameter {
+            e: per_mode,
+            ..entry
+        });
+        filled.push(ParameterSpec {
+            name: Some(name),
+            kind: Some(p.kind.unwrap_or_default()),
+            e: Some(es.clone()),
+            min: Some(to_vec(&lo)),
+            max: Some(to_vec(&hi)),
+        });
+    }
+    if out.is_empty() {
+        return fail(
+            "parameters",
+            "an empty list of parameters; fix: remove `parameters` or add [[parameters]] entries",
+        );
+    }
+    Ok((out, filled))
 }
 
 /// A weight given as a full matrix (`Q`) or as its diagonal (`q`): exactly one.
@@ -1101,6 +1292,7 @@ fn validate_mpqp(spec: ProblemSpec, name: String) -> Res<Problem> {
             ("cost", spec.cost.is_some()),
             ("constraints", spec.constraints.is_some()),
             ("domain", spec.domain.is_some()),
+            ("parameters", spec.parameters.is_some()),
         ],
         "mpqp",
         "a raw mpQP is given by H, f, F, A, b, B, theta_min, theta_max (remove the CFTOC keys \
@@ -1731,6 +1923,92 @@ u_max = [1]
         ] {
             assert!(parse_json(j).is_err(), "{j}");
         }
+    }
+
+    #[test]
+    fn parameters_validated_and_errors_name_the_field() {
+        let par = |body: &str| format!("{DI}[[parameters]]\n{body}\n");
+        let ok = par("name = \"w\"\nE = [[0], [1]]\nmin = [-1]\nmax = [2]");
+        let p = parse_toml(&ok).unwrap();
+        let c = cftoc(&p);
+        assert_eq!((c.nw(), c.ntheta()), (1, 3));
+        assert_eq!(c.theta_min().as_slice(), &[-10.0, -10.0, -1.0]);
+        assert_eq!(p.theta_names(), vec!["x1", "x2", "w"]);
+        let filled = p.spec.parameters.as_ref().unwrap();
+        assert_eq!(filled[0].kind, Some(ParameterKindSpec::Disturbance));
+        // Round trip through JSON.
+        let p2 = parse_json(&p.spec_json()).unwrap();
+        assert_eq!(p2.spec_json(), p.spec_json());
+        assert_eq!(cftoc(&p2).parameters, c.parameters);
+        let cases: [(&str, &str, &[&str]); 9] = [
+            (
+                "E = [[0], [1]]\nmin = [-1]\nmax = [1]",
+                "parameters[0].name",
+                &["missing"],
+            ),
+            (
+                "name = \"1w\"\nE = [[0], [1]]\nmin = [-1]\nmax = [1]",
+                "parameters[0].name",
+                &["identifier"],
+            ),
+            (
+                "name = \"x2\"\nE = [[0], [1]]\nmin = [-1]\nmax = [1]",
+                "parameters[0].name",
+                &["already taken"],
+            ),
+            (
+                "name = \"w\"\nmin = [-1]\nmax = [1]",
+                "parameters[0].E",
+                &["missing", "2×size"],
+            ),
+            (
+                "name = \"w\"\nE = [[0, 1]]\nmin = [-1]\nmax = [1]",
+                "parameters[0].E",
+                &["wrong shape", "found 1×2"],
+            ),
+            (
+                "name = \"w\"\nE = [[0], [1]]\nmax = [1]",
+                "parameters[0].min",
+                &["missing"],
+            ),
+            (
+                "name = \"w\"\nE = [[0], [1]]\nmin = [-1, 0]\nmax = [1]",
+                "parameters[0].min",
+                &["wrong length", "expected 1"],
+            ),
+            (
+                "name = \"w\"\nE = [[0], [1]]\nmin = [1]\nmax = [1]",
+                "parameters[0].min[0]",
+                &["positive width"],
+            ),
+            (
+                "name = \"w\"\nE = [[0], [1]]\nmin = [-inf]\nmax = [1]",
+                "parameters[0].min[0]",
+                &["finite"],
+            ),
+        ];
+        for (body, field, parts) in cases {
+            assert_msg(&err_of(&par(body)), field, parts);
+        }
+        let e = err_of(&par(
+            "name = \"w\"\nkind = \"wind\"\nE = [[0], [1]]\nmin = [-1]\nmax = [1]",
+        ));
+        assert!(e.message.contains("unknown variant"), "{e}");
+        let e = err_of(&par("name = \"w\"\nF = [[0], [1]]\nmin = [-1]\nmax = [1]"));
+        assert!(
+            e.field.contains("F") && e.message.contains("unknown field"),
+            "{e}"
+        );
+        let two = par("name = \"w\"\nE = [[0], [1]]\nmin = [-1]\nmax = [1]")
+            + "[[parameters]]\nname = \"w\"\nE = [[1], [0]]\nmin = [0]\nmax = [1]\n";
+        assert_msg(
+            &err_of(&two),
+            "parameters[1].name",
+            &["already taken", "distinct"],
+        );
+        let raw = "name = \"m\"\nkind = \"mpqp\"\nH = [[2]]\ntheta_min = [0]\ntheta_max = [1]\n\
+                   [[parameters]]\nname = \"w\"\n";
+        assert_msg(&err_of(raw), "parameters", &["not allowed"]);
     }
 
     #[test]

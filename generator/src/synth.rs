@@ -51,7 +51,7 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
     let (kind, theta_names, output_names, nout) = match &problem.kind {
         ProblemKind::Cftoc(c) => (
             ArtifactKind::Cftoc,
-            (1..=c.nx()).map(|i| format!("x{i}")).collect::<Vec<_>>(),
+            problem.theta_names(),
             (1..=c.nu()).map(|i| format!("u{i}")).collect::<Vec<_>>(),
             c.nu(),
         ),

@@ -148,6 +148,46 @@ pub struct SolverReport {
     pub tolerances: std::collections::BTreeMap<String, f64>,
     /// What was done about conditioning, in words and numbers.
     pub conditioning: Conditioning,
+    /// PWA synthesis statistics (mode sequences, dominance pruning); absent for linear problems.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pwa: Option<PwaReport>,
+}
+
+/// What the PWA synthesis did (`tessera::pwa`): mode sequences explored and pruned, regions
+/// before and after removing those that can never be optimal.
+///
+/// `sequences_total = sequences_pruned + sequences_infeasible + sequences_feasible`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PwaReport {
+    /// Number of modes M.
+    pub modes: usize,
+    /// Horizon N.
+    pub horizon: usize,
+    /// M^N (saturating).
+    pub sequences_total: usize,
+    /// Complete sequences never built because a proper prefix was infeasible for every θ.
+    pub sequences_pruned: usize,
+    /// Complete sequences whose mpQP is infeasible (LP on all N steps, or no full-dimensional
+    /// region).
+    pub sequences_infeasible: usize,
+    /// Complete sequences with at least one full-dimensional region.
+    pub sequences_feasible: usize,
+    /// Prefix-feasibility LPs solved (prefixes of every length 1..N).
+    pub prefix_lps: usize,
+    /// Regions of all feasible sequences.
+    pub regions_before_pruning: usize,
+    /// Regions kept in the artifact.
+    pub regions_after_pruning: usize,
+    /// Regions removed as dominated.
+    pub regions_dominated: usize,
+    /// Ordered pairs (R, R′) that passed the cheap filter (bounding box, centre, value at the
+    /// centre) and got the exact test.
+    pub dominance_candidates: usize,
+    /// LPs spent on the exact dominance tests.
+    pub dominance_lps: usize,
+    /// The dominance test, in words.
+    pub dominance_test: String,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

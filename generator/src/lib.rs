@@ -26,6 +26,8 @@ pub mod polytope;
 #[cfg(feature = "synthesis")]
 pub mod problem;
 #[cfg(feature = "synthesis")]
+pub mod pwa;
+#[cfg(feature = "synthesis")]
 pub mod qp;
 #[cfg(feature = "synthesis")]
 pub mod random_mpqp;

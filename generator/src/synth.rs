@@ -7,7 +7,7 @@ use crate::artifact::{
     SolverStats, SCHEMA_VERSION,
 };
 use crate::problem::{Problem, ProblemKind};
-use crate::solver::{self, SolverOptions, Tolerances};
+use crate::solver::{self, SolvedRegion, SolverOptions, Tolerances};
 
 /// Options of one synthesis run. Defaults: no progress bar, no limits, first input only.
 #[derive(Clone, Debug, Default)]
@@ -40,14 +40,79 @@ pub fn problem_identity(problem: &Problem) -> (serde_json::Value, String) {
 }
 
 pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    let mpqp = crate::condense::condense_problem(problem);
     let solver_options = SolverOptions {
         tolerances: options.tolerances.clone().unwrap_or_default(),
         time_limit_seconds: options.time_limit_seconds,
         region_limit: options.region_limit,
         progress: options.progress,
     };
+    if let ProblemKind::Cftoc(c) = &problem.kind {
+        if !c.is_linear() {
+            return synthesize_pwa(problem, c, options, &solver_options);
+        }
+    }
+    let mpqp = crate::condense::condense_problem(problem);
     let solution = solver::solve(&mpqp, &solver_options)?;
+    let regions: Vec<(Vec<usize>, &SolvedRegion)> =
+        solution.regions.iter().map(|r| (Vec::new(), r)).collect();
+    Ok(package(
+        problem,
+        &mpqp,
+        options,
+        &regions,
+        &solution.counters,
+        &solution.tolerances,
+        solution.conditioning.clone(),
+        None,
+    ))
+}
+
+/// PWA CFTOC: every feasible mode sequence's mpQP, dominated regions removed
+/// (see [`crate::pwa`]); the artifact is `overlapping` (lowest value wins).
+fn synthesize_pwa(
+    problem: &Problem,
+    c: &crate::problem::Cftoc,
+    options: &SynthOptions,
+    solver_options: &SolverOptions,
+) -> Result<Artifact, SynthError> {
+    let solution = crate::pwa::solve_pwa(c, solver_options)?;
+    // Dimensions and domain are those of any sequence's mpQP.
+    let first = solution
+        .regions
+        .first()
+        .map(|r| r.sequence.clone())
+        .unwrap_or_else(|| vec![0; c.horizon]);
+    let mpqp = crate::condense::condense(c, &first);
+    let regions: Vec<(Vec<usize>, &SolvedRegion)> = solution
+        .regions
+        .iter()
+        .map(|r| (r.sequence.clone(), &r.region))
+        .collect();
+    let mut artifact = package(
+        problem,
+        &mpqp,
+        options,
+        &regions,
+        &solution.counters,
+        &solver_options.tolerances,
+        solution.conditioning.clone(),
+        Some(solution.report.clone()),
+    );
+    artifact.overlapping = true;
+    Ok(artifact)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn package(
+    problem: &Problem,
+    mpqp: &crate::mpqp::MpQp,
+    options: &SynthOptions,
+    solved: &[(Vec<usize>, &SolvedRegion)],
+    c: &solver::Counters,
+    tolerances: &Tolerances,
+    conditioning: crate::artifact::Conditioning,
+    pwa: Option<crate::artifact::PwaReport>,
+) -> Artifact {
     let (kind, theta_names, output_names, nout) = match &problem.kind {
         ProblemKind::Cftoc(c) => (
             ArtifactKind::Cftoc,
@@ -62,10 +127,9 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
             m.n(),
         ),
     };
-    let regions = solution
-        .regions
+    let regions = solved
         .iter()
-        .map(|r| Region {
+        .map(|(sequence, r)| Region {
             a: rows(&r.a),
             b: r.b.iter().copied().collect(),
             center: r.center.iter().copied().collect(),
@@ -80,12 +144,11 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
                 constant: r.value_constant,
             },
             active_set: r.active_set.clone(),
-            mode_sequence: Vec::new(),
+            mode_sequence: sequence.clone(),
         })
         .collect::<Vec<_>>();
     let (problem_json, problem_hash) = problem_identity(problem);
-    let c = &solution.counters;
-    Ok(Artifact {
+    Artifact {
         schema_version: SCHEMA_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         problem_hash,
@@ -114,12 +177,13 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
                 degenerate_resolutions: c.degenerate,
                 slivers_ignored: c.slivers,
             },
-            tolerances: solution.tolerances.as_map(),
-            conditioning: solution.conditioning.clone(),
+            tolerances: tolerances.as_map(),
+            conditioning,
+            pwa,
         },
         regions,
         tree: None,
-    })
+    }
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {

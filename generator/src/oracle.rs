@@ -92,16 +92,219 @@ pub enum OracleError {
     EmptyFeasibleSet,
 }
 
-/// Solves the problem at θ.
+/// Solves the problem at θ (PWA problems: over all mode sequences, see [`PwaOracle`]).
 pub fn solve_at(problem: &Problem, theta: &[f64]) -> Result<OracleResult, OracleError> {
-    let pqp = ParametricQp::from_problem(problem)?;
-    pqp.solve_at(theta)
+    Online::from_problem(problem)?.solve_at(theta)
+}
+
+/// The PWA optimum at θ and the mode sequence that attains it (`None` when not optimal).
+pub fn solve_pwa_at(
+    problem: &Problem,
+    theta: &[f64],
+) -> Result<(OracleResult, Option<Vec<usize>>), OracleError> {
+    match &problem.kind {
+        ProblemKind::Cftoc(c) => PwaOracle::new(c)?.solve_at_shifted(theta, 0.0),
+        ProblemKind::MpQp(_) => Err(OracleError::Unsupported(
+            "a raw mpQP has no modes; use `solve_at`".into(),
+        )),
+    }
 }
 
 /// The bounding box of the feasible parameter set {θ in the domain : the QP at θ is feasible},
 /// from 2·nθ LPs over (variables, θ) solved with clarabel. Entries are clamped to the domain.
+/// PWA problems: the bounding box of the union over the mode sequences.
 pub fn feasible_box(problem: &Problem) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
-    ParametricQp::from_problem(problem)?.feasible_box()
+    Online::from_problem(problem)?.feasible_box()
+}
+
+/// Most prefixes (Σ_k M^k, k = 1..N) the PWA oracle builds; more is reported as unsupported.
+pub const PWA_MAX_PREFIXES: usize = 200_000;
+
+/// The PWA online oracle: at θ, mode sequences are enumerated depth-first; a prefix σ_0..σ_k
+/// (k < N−1) is abandoned when its rows (dynamics, bounds and the guards of σ_0..σ_k, in the
+/// sparse form of the module docs, truncated to k+1 steps) are infeasible at θ: first the rows
+/// that involve no variable (at step 0, x(0) = θ, so a guard with Hu = 0 is a condition on θ),
+/// then, for prefixes of 2 or more steps, the phase-1 LP (relative violation
+/// > [`PHASE1_INFEASIBILITY`]). Every complete surviving sequence is a sparse QP solved with
+/// clarabel; the lowest cost wins (ties: the first sequence in lexicographic order).
+/// Built from the validated problem only (no `condense`, no `pwa`).
+#[derive(Clone, Debug)]
+pub struct PwaOracle {
+    modes: usize,
+    horizon: usize,
+    /// The sparse QP of every prefix, indexed by the prefix in base M (per length).
+    prefixes: Vec<Vec<ParametricQp>>,
+}
+
+impl PwaOracle {
+    pub fn new(c: &Cftoc) -> Result<Self, OracleError> {
+        let (m, n) = (c.modes.len(), c.horizon);
+        if m == 0 || n == 0 {
+            return Err(OracleError::Unsupported(
+                "the PWA oracle needs at least one mode and a horizon ≥ 1".into(),
+            ));
+        }
+        let mut total = 0usize;
+        for len in 1..=n {
+            total = total.saturating_add(m.saturating_pow(u32::try_from(len).unwrap_or(u32::MAX)));
+        }
+        if total > PWA_MAX_PREFIXES {
+            return Err(OracleError::Unsupported(format!(
+                "{m} modes and horizon {n} give {total} mode-sequence prefixes; the PWA oracle builds at most {PWA_MAX_PREFIXES}"
+            )));
+        }
+        let mut prefixes = Vec::with_capacity(n);
+        for len in 1..=n {
+            let count = m.pow(len as u32);
+            let level: Vec<ParametricQp> = (0..count)
+                .map(|code| ParametricQp::from_cftoc_sequence(c, &decode(code, m, len)))
+                .collect();
+            prefixes.push(level);
+        }
+        Ok(Self {
+            modes: m,
+            horizon: n,
+            prefixes,
+        })
+    }
+
+    fn full(&self) -> &[ParametricQp] {
+        &self.prefixes[self.horizon - 1]
+    }
+
+    pub fn p(&self) -> usize {
+        self.full()[0].p
+    }
+
+    pub fn nout(&self) -> usize {
+        self.full()[0].nout
+    }
+
+    /// As [`ParametricQp::solve_at_shifted`], minimised over the mode sequences; also returns
+    /// the winning sequence.
+    pub fn solve_at_shifted(
+        &self,
+        theta: &[f64],
+        shift: f64,
+    ) -> Result<(OracleResult, Option<Vec<usize>>), OracleError> {
+        let first = &self.full()[0];
+        first.check_theta(theta)?;
+        let tol = first.domain_tolerance();
+        let inside = theta
+            .iter()
+            .zip(first.theta_min.iter().zip(&first.theta_max))
+            .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol);
+        if !inside {
+            return Ok((OracleResult::OutsideDomain, None));
+        }
+        let mut best: Option<(OracleResult, f64, usize)> = None;
+        // Depth-first over prefixes (codes in base M, most significant = step 0).
+        let mut stack: Vec<(usize, usize)> = (0..self.modes).rev().map(|m| (1, m)).collect();
+        while let Some((len, code)) = stack.pop() {
+            let qp = &self.prefixes[len - 1][code];
+            if len == self.horizon {
+                if let r @ OracleResult::Optimal { cost, .. } = qp.solve_at_shifted(theta, shift)? {
+                    if best.as_ref().is_none_or(|(_, c, _)| cost < *c) {
+                        best = Some((r, cost, code));
+                    }
+                }
+                continue;
+            }
+            if !qp.feasible_at_shifted(theta, shift, len >= 2)? {
+                continue;
+            }
+            for m in (0..self.modes).rev() {
+                stack.push((len + 1, code * self.modes + m));
+            }
+        }
+        Ok(match best {
+            Some((r, _, code)) => (r, Some(decode(code, self.modes, self.horizon))),
+            None => (OracleResult::Infeasible, None),
+        })
+    }
+
+    /// Bounding box of the union of the sequences' feasible parameter sets.
+    pub fn feasible_box(&self) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
+        let mut out: Option<(Vec<f64>, Vec<f64>)> = None;
+        for qp in self.full() {
+            match qp.feasible_box() {
+                Ok((lo, hi)) => {
+                    out = Some(match out {
+                        None => (lo, hi),
+                        Some((l, h)) => (
+                            l.iter().zip(&lo).map(|(a, b)| a.min(*b)).collect(),
+                            h.iter().zip(&hi).map(|(a, b)| a.max(*b)).collect(),
+                        ),
+                    });
+                }
+                Err(OracleError::EmptyFeasibleSet) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        out.ok_or(OracleError::EmptyFeasibleSet)
+    }
+}
+
+/// The prefix of length `len` whose base-`m` code is `code` (step 0 most significant).
+fn decode(mut code: usize, m: usize, len: usize) -> Vec<usize> {
+    let mut s = vec![0; len];
+    for k in (0..len).rev() {
+        s[k] = code % m;
+        code /= m;
+    }
+    s
+}
+
+/// The oracle of a problem: one sparse QP, or the PWA enumeration.
+#[derive(Clone, Debug)]
+pub(crate) enum Online {
+    Qp(ParametricQp),
+    Pwa(PwaOracle),
+}
+
+impl Online {
+    pub fn from_problem(problem: &Problem) -> Result<Self, OracleError> {
+        match &problem.kind {
+            ProblemKind::Cftoc(c) if c.modes.len() > 1 => Ok(Self::Pwa(PwaOracle::new(c)?)),
+            _ => Ok(Self::Qp(ParametricQp::from_problem(problem)?)),
+        }
+    }
+
+    pub fn p(&self) -> usize {
+        match self {
+            Self::Qp(q) => q.p,
+            Self::Pwa(w) => w.p(),
+        }
+    }
+
+    pub fn nout(&self) -> usize {
+        match self {
+            Self::Qp(q) => q.nout,
+            Self::Pwa(w) => w.nout(),
+        }
+    }
+
+    pub fn is_pwa(&self) -> bool {
+        matches!(self, Self::Pwa(_))
+    }
+
+    pub fn solve_at(&self, theta: &[f64]) -> Result<OracleResult, OracleError> {
+        self.solve_at_shifted(theta, 0.0)
+    }
+
+    pub fn solve_at_shifted(&self, theta: &[f64], shift: f64) -> Result<OracleResult, OracleError> {
+        match self {
+            Self::Qp(q) => q.solve_at_shifted(theta, shift),
+            Self::Pwa(w) => w.solve_at_shifted(theta, shift).map(|(r, _)| r),
+        }
+    }
+
+    pub fn feasible_box(&self) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
+        match self {
+            Self::Qp(q) => q.feasible_box(),
+            Self::Pwa(w) => w.feasible_box(),
+        }
+    }
 }
 
 /// One constraint row `a·v ≤ rhs + bθ·θ` (or `=`), `a` sparse.
@@ -160,12 +363,23 @@ impl ParametricQp {
     fn from_cftoc(c: &Cftoc) -> Result<Self, OracleError> {
         if c.modes.len() != 1 {
             return Err(OracleError::Unsupported(format!(
-                "the problem has {} dynamics modes; the oracle solves linear (one-mode) problems only",
+                "the problem has {} dynamics modes; use the PWA oracle (`PwaOracle`, or `solve_at`, which dispatches)",
                 c.modes.len()
             )));
         }
-        let sys = &c.modes[0].system;
-        let (nx, nu, n_h) = (sys.nx(), sys.nu(), c.horizon);
+        Ok(Self::from_cftoc_sequence(c, &vec![0; c.horizon]))
+    }
+
+    /// The sparse QP of the first `sequence.len()` steps of `c` along the mode `sequence`
+    /// (mode σ_k's dynamics and guard rows at step k; out-of-range modes fall back to mode 0).
+    /// The terminal constraint is included only when the sequence covers the whole horizon.
+    pub(crate) fn from_cftoc_sequence(c: &Cftoc, sequence: &[usize]) -> Self {
+        let mode = |k: usize| {
+            let m = sequence.get(k).copied().unwrap_or(0);
+            &c.modes[if m < c.modes.len() { m } else { 0 }]
+        };
+        let sys0 = &c.modes[0].system;
+        let (nx, nu, n_h) = (sys0.nx(), sys0.nu(), sequence.len());
         let cons = &c.constraints;
         let nv = n_h * (nu + nx);
         let ui = |k: usize, i: usize| k * nu + i;
@@ -195,6 +409,7 @@ impl ParametricQp {
         let mut rows = Vec::new();
         // Dynamics: x(k+1) − A x(k) − B u(k) = c  (for k = 0: x(1) − B u(0) = c + A θ).
         for k in 0..n_h {
+            let sys = &mode(k).system;
             for i in 0..nx {
                 let mut a = vec![(xi(k + 1, i), 1.0)];
                 for j in 0..nu {
@@ -220,7 +435,7 @@ impl ParametricQp {
                 });
             }
         }
-        if cons.terminal == TerminalConstraint::Origin && n_h > 0 {
+        if cons.terminal == TerminalConstraint::Origin && n_h > 0 && n_h == c.horizon {
             for i in 0..nx {
                 rows.push(Row {
                     a: vec![(xi(n_h, i), 1.0)],
@@ -258,34 +473,45 @@ impl ParametricQp {
                 bound(xi(k, i), cons.x_min[i], cons.x_max[i], &mut rows);
             }
         }
-        for k in 0..n_h {
-            for r in 0..cons.k.len() {
-                if cons.k[r] == f64::INFINITY {
+        // General rows, then the guard of the mode used at step k: Hx x(k) + Hu u(k) ≤ k.
+        let general = |hx: &DMatrix<f64>,
+                       hu: &DMatrix<f64>,
+                       kk: &nalgebra::DVector<f64>,
+                       k: usize,
+                       rows: &mut Vec<Row>| {
+            for r in 0..kk.len() {
+                if kk[r] == f64::INFINITY {
                     continue;
                 }
                 let mut a: Vec<(usize, f64)> = (0..nu)
-                    .filter(|&j| cons.hu[(r, j)] != 0.0)
-                    .map(|j| (ui(k, j), cons.hu[(r, j)]))
+                    .filter(|&j| hu[(r, j)] != 0.0)
+                    .map(|j| (ui(k, j), hu[(r, j)]))
                     .collect();
                 let mut b_theta = Vec::new();
                 if k == 0 {
-                    b_theta = (0..nx).map(|j| -cons.hx[(r, j)]).collect();
+                    b_theta = (0..nx).map(|j| -hx[(r, j)]).collect();
                 } else {
                     a.extend(
                         (0..nx)
-                            .filter(|&j| cons.hx[(r, j)] != 0.0)
-                            .map(|j| (xi(k, j), cons.hx[(r, j)])),
+                            .filter(|&j| hx[(r, j)] != 0.0)
+                            .map(|j| (xi(k, j), hx[(r, j)])),
                     );
                 }
                 rows.push(Row {
                     a,
-                    rhs: cons.k[r],
+                    rhs: kk[r],
                     b_theta,
                     equality: false,
                 });
             }
+        };
+        for k in 0..n_h {
+            general(&cons.hx, &cons.hu, &cons.k, k, &mut rows);
+            if let Some(g) = &mode(k).guard {
+                general(&g.hx, &g.hu, &g.k, k, &mut rows);
+            }
         }
-        Ok(Self {
+        Self {
             n: nv,
             p: nx,
             hessian,
@@ -299,7 +525,7 @@ impl ParametricQp {
             theta_lin: vec![0.0; nx],
             theta_const: 0.0,
             theta_what: "state of x(0)",
-        })
+        }
     }
 
     fn from_mpqp(m: &MpQp) -> Self {
@@ -450,6 +676,48 @@ impl ParametricQp {
             u0: v[..self.nout].to_vec(),
             z: v,
             cost,
+        })
+    }
+
+    /// Is the QP feasible at θ (rows shifted as in [`Self::solve_at_shifted`])? Rows without
+    /// variables are decided directly; with `use_lp`, the rest by the phase-1 LP (infeasible
+    /// when its relative violation exceeds [`PHASE1_INFEASIBILITY`]; an unsolved LP counts as
+    /// feasible, so nothing is pruned on doubt).
+    pub(crate) fn feasible_at_shifted(
+        &self,
+        theta: &[f64],
+        shift: f64,
+        use_lp: bool,
+    ) -> Result<bool, OracleError> {
+        let mut eq = Vec::new();
+        let mut ineq = Vec::new();
+        for row in &self.rows {
+            let mut rhs = self.rhs_at(row, theta);
+            if !row.equality {
+                rhs += shift * rhs.abs().max(1.0);
+            }
+            if rhs.is_nan() || rhs == f64::NEG_INFINITY {
+                return Ok(false);
+            }
+            if row.a.iter().all(|(_, v)| *v == 0.0) {
+                let ok = if row.equality { rhs == 0.0 } else { rhs >= 0.0 };
+                if !ok {
+                    return Ok(false);
+                }
+                continue;
+            }
+            if row.equality {
+                eq.push((row, rhs));
+            } else {
+                ineq.push((row, rhs));
+            }
+        }
+        if !use_lp {
+            return Ok(true);
+        }
+        Ok(match self.phase1(&eq, &ineq)? {
+            Some(t) => t <= PHASE1_INFEASIBILITY,
+            None => true,
         })
     }
 

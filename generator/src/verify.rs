@@ -43,7 +43,7 @@ use serde::Serialize;
 
 use crate::artifact::{Artifact, ArtifactKind, Region};
 use crate::evaluate::{self, Evaluation};
-use crate::oracle::{self, OracleError, OracleResult, ParametricQp};
+use crate::oracle::{self, Online, OracleError, OracleResult};
 use crate::problem::{Problem, ProblemKind};
 use crate::rng::SplitMix64;
 
@@ -341,7 +341,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         report.failures.push(e.to_string());
         return report;
     }
-    let pqp = match ParametricQp::from_problem(problem) {
+    let pqp = match Online::from_problem(problem) {
         Ok(p) => p,
         Err(e) => {
             report
@@ -355,17 +355,17 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         ProblemKind::Cftoc(_) => ArtifactKind::Cftoc,
         ProblemKind::MpQp(_) => ArtifactKind::Mpqp,
     };
-    if d.ntheta != pqp.p || d.nout != pqp.nout || artifact.kind != expected_kind {
+    if d.ntheta != pqp.p() || d.nout != pqp.nout() || artifact.kind != expected_kind {
         report.failures.push(format!(
             "artifact and problem disagree: artifact is {:?} with θ of length {} and {} outputs, the problem is {:?} with θ of length {} and {} outputs",
-            artifact.kind, d.ntheta, d.nout, expected_kind, pqp.p, pqp.nout
+            artifact.kind, d.ntheta, d.nout, expected_kind, pqp.p(), pqp.nout()
         ));
         return report;
     }
     let scale = scale_of(artifact);
 
     // (a) Random samples in the feasible bounding box.
-    let (lo, hi) = match oracle::feasible_box(problem) {
+    let (lo, hi) = match pqp.feasible_box() {
         Ok(b) => b,
         Err(e) => {
             report.sample_box_note =
@@ -568,7 +568,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
 #[allow(clippy::too_many_arguments)]
 fn assess(
     artifact: &Artifact,
-    pqp: &ParametricQp,
+    pqp: &Online,
     s: &Sample,
     oracle: Result<OracleResult, OracleError>,
     beta: f64,

@@ -10,6 +10,8 @@ pub mod artifact;
 pub mod evaluate;
 pub mod hash;
 pub mod rng;
+/// The search tree: evaluator always, builder with `synthesis`.
+pub mod tree;
 
 #[cfg(feature = "synthesis")]
 pub mod condense;

@@ -8,6 +8,7 @@ use crate::artifact::{
 };
 use crate::problem::{Problem, ProblemKind};
 use crate::solver::{self, SolverOptions, Tolerances};
+use crate::tree::{build_tree, TreeError, TreeOptions};
 
 /// Options of one synthesis run. Defaults: no progress bar, no limits, first input only.
 #[derive(Clone, Debug, Default)]
@@ -22,6 +23,8 @@ pub struct SynthOptions {
     pub keep_full_sequence: bool,
     /// Solver tolerances (defaults documented on [`Tolerances`]).
     pub tolerances: Option<Tolerances>,
+    /// Search-tree budget (default: [`TreeOptions::default`]).
+    pub tree: Option<TreeOptions>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +33,8 @@ pub enum SynthError {
     Problem(#[from] crate::problem::ProblemError),
     #[error("{0}")]
     Solver(#[from] solver::SolverError),
+    #[error("{0}")]
+    Tree(#[from] TreeError),
 }
 
 /// Canonical JSON of the problem specification and its hash.
@@ -85,7 +90,7 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
         .collect::<Vec<_>>();
     let (problem_json, problem_hash) = problem_identity(problem);
     let c = &solution.counters;
-    Ok(Artifact {
+    let mut artifact = Artifact {
         schema_version: SCHEMA_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         problem_hash,
@@ -119,7 +124,12 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
         },
         regions,
         tree: None,
-    })
+    };
+    artifact.tree = Some(build_tree(
+        &artifact,
+        &options.tree.clone().unwrap_or_default(),
+    )?);
+    Ok(artifact)
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {

@@ -258,6 +258,9 @@ struct Info<'a> {
     halfspaces_mean: f64,
     halfspaces_max: usize,
     solver: &'a tessera::artifact::SolverReport,
+    /// Search-tree statistics (absent when the artifact has no tree).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tree: Option<&'a tessera::artifact::TreeStats>,
 }
 
 /// Laws are equal when every gain and offset entry agrees to 1e-9·max(1, |entry|).
@@ -310,6 +313,7 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
         },
         halfspaces_max: counts.iter().copied().max().unwrap_or(0),
         solver: &a.solver,
+        tree: a.tree.as_ref().map(|t| &t.stats),
     };
     if json {
         return print_json(&info);
@@ -365,6 +369,20 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
         "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}",
         s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored
     ));
+    match &a.tree {
+        Some(t) => {
+            let t = &t.stats;
+            line(format!(
+                "search tree:   depth {}, {} nodes, {} leaves, {} hyperplanes, {} laws, at most {} candidates per leaf",
+                t.depth, t.nodes, t.leaves, t.hyperplanes, t.laws, t.max_candidates_per_leaf
+            ));
+            line(format!(
+                "tree cost:     worst case {} comparisons, {} multiply-adds, {} boundary checks; tables {} bytes (f64), {} bytes (f32)",
+                t.worst_case_comparisons, t.worst_case_multiply_adds, t.worst_case_boundary_checks, t.bytes_f64, t.bytes_f32
+            ));
+        }
+        None => line("search tree:   none (re-run `tessera synth` to build it)".into()),
+    }
     if a.solver.tolerances.is_empty() {
         line("tolerances:    (none recorded)".into());
     } else {

@@ -1,0 +1,706 @@
+//! Building the search tree (Tøndel, Johansen & Bemporad 2003, with the leaf-law criterion).
+//!
+//! 1. *Dictionary.* Every region row and the 2·nθ domain-box rows, unit-normalised in θ units,
+//!    de-duplicated: a row and its negation are one hyperplane (the region refers to it with a
+//!    side). All geometry below runs in the scaled box θ̃ ∈ [−1, 1]ⁿ (θ = centre + half·θ̃), where
+//!    each hyperplane is re-normalised, so tolerances are relative to the domain.
+//! 2. *Partition.* Breadth-first from the root cell (the box). A node holds the regions that meet
+//!    its cell with positive extent. For every dictionary hyperplane that cuts the cell, each
+//!    region is classified by LP (max and min of h·θ̃ over region ∩ cell; a side counts when the
+//!    region reaches more than [`EXTENT_TOLERANCE`] into it; cheap bounding-box and own-facet
+//!    tests skip most LPs). The split minimises (distinct laws on the worse side, regions on the
+//!    worse side, regions on both sides, hyperplane index). A node becomes a leaf when its
+//!    regions share one law, or when no split lowers (laws, regions) of the worse side.
+//! 3. *Leaves.* One candidate per region meeting the cell, in region order (so a shared law
+//!    merges into one `laws` entry but each region keeps its own checks: correct first). The
+//!    checks are the region's rows plus the box rows, minus those implied by the path's
+//!    half-spaces and the checks kept so far (sequential redundancy removal by LP, box rows
+//!    first): exactly the tests needed to say `outside` for a state outside the feasible set or
+//!    the domain, and no more.
+
+use std::collections::VecDeque;
+
+use rayon::prelude::*;
+
+use crate::artifact::{
+    AffineLaw, Artifact, Hyperplane, Leaf, LeafCandidate, QuadraticValue, SearchTree, TreeNode,
+};
+use crate::evaluate::containment_tolerance;
+use crate::lp::{self, LpStatus};
+
+/// A region reaches into a side of a hyperplane when it extends beyond it by more than this (in
+/// the scaled box, so relative to the domain half-width). Smaller is more conservative: a region
+/// is then kept on both sides more often.
+pub const EXTENT_TOLERANCE: f64 = 1e-10;
+/// A check is dropped when the path and the other checks keep its row within this of its offset
+/// (scaled box), well below the evaluator's containment tolerance.
+pub const IMPLIED_TOLERANCE: f64 = 1e-11;
+/// Two unit rows are one hyperplane when normals and offsets agree to this (θ units, offsets
+/// relative to max(1, |offset|)).
+pub const SAME_HYPERPLANE_TOLERANCE: f64 = 1e-10;
+/// Two laws merge when their outputs differ by at most this · max(1, |offset|) anywhere in the
+/// domain box.
+pub const LAW_MERGE_TOLERANCE: f64 = 1e-11;
+/// A region row is a facet of the feasible set when no region reaches beyond it by more than
+/// this (scaled box; below the evaluator's containment tolerance, so a state of K is never cut).
+pub const OUTER_TOLERANCE: f64 = 1e-10;
+
+/// Budget of one build.
+#[derive(Clone, Debug)]
+pub struct TreeOptions {
+    /// Stop with [`TreeError::Budget`] when the tree needs more nodes than this.
+    pub max_nodes: usize,
+    /// Stop with [`TreeError::Budget`] when the f64 tables need more bytes than this.
+    pub max_bytes: usize,
+}
+
+impl Default for TreeOptions {
+    fn default() -> Self {
+        Self {
+            max_nodes: 1 << 20,
+            max_bytes: 64 << 20,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum TreeError {
+    #[error("search tree exceeds its budget: {needed} > {option} = {limit} (raise `{option}` in the tree options)")]
+    Budget {
+        option: &'static str,
+        limit: usize,
+        needed: usize,
+    },
+    #[error("artifact cannot be turned into a search tree: {0}")]
+    Invalid(String),
+}
+
+/// A dictionary hyperplane in θ units and in the scaled box.
+struct Hp {
+    normal: Vec<f64>,
+    offset: f64,
+    /// Unit normal and offset in the scaled box.
+    sn: Vec<f64>,
+    so: f64,
+}
+
+/// A half-space `±h`: `(index, reversed)`; reversed means `−n·θ ≤ −o`.
+type Side = (u32, bool);
+
+struct Builder<'a> {
+    p: usize,
+    hps: Vec<Hp>,
+    /// Each region's rows as dictionary half-spaces (rows that vanish in the box are dropped).
+    region_rows: Vec<Vec<Side>>,
+    /// Bounding box of each region in the scaled box.
+    region_box: Vec<(Vec<f64>, Vec<f64>)>,
+    region_law: Vec<u32>,
+    box_rows: Vec<Side>,
+    artifact: &'a Artifact,
+}
+
+impl Builder<'_> {
+    fn row(&self, (h, rev): Side) -> (impl Iterator<Item = f64> + '_, f64) {
+        let hp = &self.hps[h as usize];
+        let s = if rev { -1.0 } else { 1.0 };
+        (hp.sn.iter().map(move |v| s * v), s * hp.so)
+    }
+
+    /// max c·θ̃ over the half-spaces (plus the unit box if `boxed`): `Some(value)`, `+∞` when
+    /// unbounded, `None` when empty or the LP failed.
+    fn lp_max(&self, c: &[f64], rows: &[Side], boxed: bool) -> Option<f64> {
+        let p = self.p;
+        let mut a = Vec::with_capacity((rows.len() + 2 * p) * p);
+        let mut b = Vec::with_capacity(rows.len() + 2 * p);
+        for &r in rows {
+            let (n, o) = self.row(r);
+            a.extend(n);
+            b.push(o);
+        }
+        if boxed {
+            for i in 0..p {
+                for s in [1.0, -1.0] {
+                    a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
+                    b.push(1.0);
+                }
+            }
+        }
+        if b.is_empty() {
+            return Some(if c.iter().all(|v| *v == 0.0) {
+                0.0
+            } else {
+                f64::INFINITY
+            });
+        }
+        let sol = lp::maximize(c, &a, &b, 0);
+        match sol.status {
+            LpStatus::Optimal => Some(sol.objective),
+            LpStatus::Unbounded => Some(f64::INFINITY),
+            _ => None,
+        }
+    }
+
+    fn count_laws(&self, regions: &[u32]) -> usize {
+        let mut laws: Vec<u32> = regions
+            .iter()
+            .map(|&r| self.region_law[r as usize])
+            .collect();
+        laws.sort_unstable();
+        laws.dedup();
+        laws.len()
+    }
+
+    /// Which sides of hyperplane `h` region `r` reaches into within the cell: (left, right).
+    /// `None` when the LP failed (the caller then keeps the region on both sides).
+    fn classify(
+        &self,
+        r: u32,
+        h: u32,
+        cell: &[Side],
+        cell_box: &(Vec<f64>, Vec<f64>),
+    ) -> (bool, bool) {
+        let hp = &self.hps[h as usize];
+        let rows = &self.region_rows[r as usize];
+        if rows.contains(&(h, false)) {
+            return (true, false);
+        }
+        if rows.contains(&(h, true)) {
+            return (false, true);
+        }
+        // Interval of h over box(region) ∩ box(cell).
+        let (rlo, rhi) = &self.region_box[r as usize];
+        let (clo, chi) = cell_box;
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for i in 0..self.p {
+            let l = rlo[i].max(clo[i]);
+            let u = rhi[i].min(chi[i]);
+            let (a, b) = (hp.sn[i] * l, hp.sn[i] * u);
+            lo += a.min(b);
+            hi += a.max(b);
+        }
+        let mut right = hi - hp.so > EXTENT_TOLERANCE;
+        let mut left = hp.so - lo > EXTENT_TOLERANCE;
+        if left && right {
+            let mut all: Vec<Side> = rows.clone();
+            all.extend_from_slice(cell);
+            let max = self.lp_max(&hp.sn, &all, true);
+            let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
+            let min = self.lp_max(&neg, &all, true).map(|v| -v);
+            match (max, min) {
+                (Some(max), Some(min)) => {
+                    right = max - hp.so > EXTENT_TOLERANCE;
+                    left = hp.so - min > EXTENT_TOLERANCE;
+                }
+                // Empty or failed: keep the region on both sides (safe).
+                _ => return (true, true),
+            }
+        }
+        (left || !right, right)
+    }
+
+    fn bounding_box(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.p;
+        let mut lo = vec![-1.0; p];
+        let mut hi = vec![1.0; p];
+        let mut e = vec![0.0; p];
+        for i in 0..p {
+            e[i] = 1.0;
+            hi[i] = self.lp_max(&e, rows, true)?.min(1.0);
+            e[i] = -1.0;
+            lo[i] = (-self.lp_max(&e, rows, true)?).max(-1.0);
+            e[i] = 0.0;
+        }
+        Some((lo, hi))
+    }
+
+    /// Checks for a leaf with path half-spaces `path`: the box rows and `rows`, minus those that
+    /// the path and the checks kept so far imply. Rows implied by the cell's bounding box are
+    /// dropped first without an LP (valid: the box rows stay in the list until an LP drops them).
+    fn checks(&self, rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
+        let cell_box = self.bounding_box(path);
+        let mut kept: Vec<Side> = self.box_rows.clone();
+        for &s in rows {
+            if kept.contains(&s) {
+                continue;
+            }
+            if let Some((lo, hi)) = &cell_box {
+                let (n, o) = self.row(s);
+                let top: f64 = n
+                    .zip(lo.iter().zip(hi))
+                    .map(|(a, (l, h))| (a * l).max(a * h))
+                    .sum();
+                if top <= o + IMPLIED_TOLERANCE {
+                    continue;
+                }
+            }
+            kept.push(s);
+        }
+        let mut i = 0;
+        while i < kept.len() {
+            let target = kept[i];
+            let mut others: Vec<Side> = path.to_vec();
+            others.extend(
+                kept.iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, s)| *s),
+            );
+            let (c, o) = self.row(target);
+            let c: Vec<f64> = c.collect();
+            match self.lp_max(&c, &others, false) {
+                Some(v) if v <= o + IMPLIED_TOLERANCE => {
+                    kept.remove(i);
+                }
+                _ => i += 1,
+            }
+        }
+        kept.sort_unstable();
+        let checks = kept.iter().filter(|s| !s.1).map(|s| s.0).collect();
+        let reversed = kept.iter().filter(|s| s.1).map(|s| s.0).collect();
+        (checks, reversed)
+    }
+
+    /// The region rows that hold on every region (within [`OUTER_TOLERANCE`]): the facets of
+    /// the feasible set K, which is convex for an mpQP, so that K = box ∩ these half-spaces.
+    fn outer_sides(&self, centres: &[Vec<f64>]) -> Vec<Side> {
+        let mut sides: Vec<Side> = self.region_rows.iter().flatten().copied().collect();
+        sides.sort_unstable();
+        sides.dedup();
+        let valid: Vec<bool> = sides
+            .par_iter()
+            .map(|&s| {
+                let (n, o) = self.row(s);
+                let n: Vec<f64> = n.collect();
+                let over = |x: &[f64]| n.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() - o;
+                if centres.iter().any(|c| over(c) > OUTER_TOLERANCE) {
+                    return false;
+                }
+                self.region_rows.iter().enumerate().all(|(r, rows)| {
+                    if rows.contains(&s) {
+                        return true;
+                    }
+                    let (lo, hi) = &self.region_box[r];
+                    let top: f64 = n
+                        .iter()
+                        .zip(lo.iter().zip(hi))
+                        .map(|(a, (l, h))| (a * l).max(a * h))
+                        .sum();
+                    if top <= o + OUTER_TOLERANCE {
+                        return true;
+                    }
+                    matches!(self.lp_max(&n, rows, true), Some(v) if v <= o + OUTER_TOLERANCE)
+                })
+            })
+            .collect();
+        sides
+            .into_iter()
+            .zip(valid)
+            .filter_map(|(s, v)| v.then_some(s))
+            .collect()
+    }
+}
+
+fn laws_merge(a: &AffineLaw, b: &AffineLaw, bound: &[f64]) -> bool {
+    a.offset.iter().enumerate().all(|(k, off)| {
+        let Some(other) = b.offset.get(k) else {
+            return false;
+        };
+        let gain: f64 = a.gain[k]
+            .iter()
+            .zip(&b.gain[k])
+            .zip(bound)
+            .map(|((x, y), m)| (x - y).abs() * m)
+            .sum();
+        gain + (off - other).abs() <= LAW_MERGE_TOLERANCE * off.abs().max(1.0)
+    })
+}
+
+/// Builds the search tree of an artifact (which must pass [`Artifact::check`]).
+pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTree, TreeError> {
+    artifact
+        .check()
+        .map_err(|e| TreeError::Invalid(e.to_string()))?;
+    let p = artifact.dimensions.ntheta;
+    let nout = artifact.dimensions.nout;
+    if p == 0 {
+        return Err(TreeError::Invalid("the parameter θ has no entries".into()));
+    }
+    let lo = &artifact.domain.min;
+    let hi = &artifact.domain.max;
+    let centre: Vec<f64> = lo.iter().zip(hi).map(|(l, h)| 0.5 * (l + h)).collect();
+    let half: Vec<f64> = lo
+        .iter()
+        .zip(hi)
+        .map(|(l, h)| {
+            let w = 0.5 * (h - l);
+            if w > 0.0 {
+                w
+            } else {
+                1.0
+            }
+        })
+        .collect();
+
+    // Hyperplane dictionary.
+    let mut hps: Vec<Hp> = Vec::new();
+    // Sorted by the first normal entry for a windowed duplicate search.
+    let mut lookup: Vec<(f64, u32)> = Vec::new();
+    let mut add = |normal: &[f64], offset: f64| -> Option<Side> {
+        let norm = normal.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 1e-12) || !norm.is_finite() {
+            return None;
+        }
+        let mut n: Vec<f64> = normal.iter().map(|v| v / norm).collect();
+        let mut o = offset / norm;
+        // Canonical sign: the largest-magnitude entry positive (first one on ties).
+        let k = (0..p).fold(0, |k, i| if n[i].abs() > n[k].abs() { i } else { k });
+        let rev = n[k] < 0.0;
+        if rev {
+            n.iter_mut().for_each(|v| *v = -*v);
+            o = -o;
+        }
+        let start = lookup.partition_point(|(f, _)| *f < n[0] - SAME_HYPERPLANE_TOLERANCE);
+        for &(f, idx) in &lookup[start..] {
+            if f > n[0] + SAME_HYPERPLANE_TOLERANCE {
+                break;
+            }
+            let hp = &hps[idx as usize];
+            if (hp.offset - o).abs() <= SAME_HYPERPLANE_TOLERANCE * o.abs().max(1.0)
+                && hp
+                    .normal
+                    .iter()
+                    .zip(&n)
+                    .all(|(a, b)| (a - b).abs() <= SAME_HYPERPLANE_TOLERANCE)
+            {
+                return Some((idx, rev));
+            }
+        }
+        // Scaled: (n∘half)·θ̃ ≤ o − n·centre.
+        let sn: Vec<f64> = n.iter().zip(&half).map(|(a, s)| a * s).collect();
+        let snorm = sn.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let so = o - n.iter().zip(&centre).map(|(a, c)| a * c).sum::<f64>();
+        let (sn, so) = if snorm > 0.0 {
+            (sn.iter().map(|v| v / snorm).collect(), so / snorm)
+        } else {
+            (sn, so)
+        };
+        let idx = hps.len() as u32;
+        let pos = lookup.partition_point(|(f, _)| *f < n[0]);
+        lookup.insert(pos, (n[0], idx));
+        hps.push(Hp {
+            normal: n,
+            offset: o,
+            sn,
+            so,
+        });
+        Some((idx, rev))
+    };
+    let mut box_rows = Vec::with_capacity(2 * p);
+    for i in 0..p {
+        let mut e = vec![0.0; p];
+        e[i] = 1.0;
+        box_rows.extend(add(&e, hi[i]));
+        e[i] = -1.0;
+        box_rows.extend(add(&e, -lo[i]));
+    }
+    let region_rows: Vec<Vec<Side>> = artifact
+        .regions
+        .iter()
+        .map(|r| {
+            let mut rows: Vec<Side> = Vec::new();
+            for (a, b) in r.a.iter().zip(&r.b) {
+                if let Some(s) = add(a, *b) {
+                    if !rows.contains(&s) {
+                        rows.push(s);
+                    }
+                }
+            }
+            rows
+        })
+        .collect();
+    drop(add);
+
+    // Laws.
+    let bound: Vec<f64> = lo
+        .iter()
+        .zip(hi)
+        .map(|(l, h)| l.abs().max(h.abs()))
+        .collect();
+    let mut laws: Vec<AffineLaw> = Vec::new();
+    let region_law: Vec<u32> = artifact
+        .regions
+        .iter()
+        .map(
+            |r| match laws.iter().position(|l| laws_merge(l, &r.law, &bound)) {
+                Some(i) => i as u32,
+                None => {
+                    laws.push(r.law.clone());
+                    (laws.len() - 1) as u32
+                }
+            },
+        )
+        .collect();
+    let mut values: Vec<QuadraticValue> = Vec::new();
+    let region_value: Vec<Option<u32>> = artifact
+        .regions
+        .iter()
+        .map(|r| {
+            artifact
+                .overlapping
+                .then(|| match values.iter().position(|v| *v == r.value) {
+                    Some(i) => i as u32,
+                    None => {
+                        values.push(r.value.clone());
+                        (values.len() - 1) as u32
+                    }
+                })
+        })
+        .collect();
+
+    let mut builder = Builder {
+        p,
+        hps,
+        region_rows,
+        region_box: Vec::new(),
+        region_law,
+        box_rows,
+        artifact,
+    };
+    let boxes: Vec<Option<(Vec<f64>, Vec<f64>)>> = (0..artifact.regions.len())
+        .into_par_iter()
+        .map(|r| builder.bounding_box(&builder.region_rows[r]))
+        .collect();
+    // Regions that are empty in the box (or whose LP failed) keep the whole box: safe.
+    let root: Vec<u32> = (0..artifact.regions.len() as u32).collect();
+    builder.region_box = boxes
+        .into_iter()
+        .map(|b| b.unwrap_or_else(|| (vec![-1.0; p], vec![1.0; p])))
+        .collect();
+    let b = &builder;
+
+    struct Pending {
+        id: usize,
+        path: Vec<Side>,
+        regions: Vec<u32>,
+    }
+    let mut nodes: Vec<Option<TreeNode>> = vec![None];
+    // (node id, path, regions) of every leaf, in leaf order.
+    let mut leaf_specs: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
+    let mut queue = VecDeque::from([Pending {
+        id: 0,
+        path: Vec::new(),
+        regions: root,
+    }]);
+    while let Some(node) = queue.pop_front() {
+        let nlaws = b.count_laws(&node.regions);
+        let split = if nlaws <= 1 {
+            None
+        } else {
+            choose_split(b, &node.path, &node.regions, nlaws)
+        };
+        match split {
+            Some((h, left, right)) => {
+                let l = nodes.len();
+                if l + 2 > options.max_nodes {
+                    return Err(TreeError::Budget {
+                        option: "max_nodes",
+                        limit: options.max_nodes,
+                        needed: l + 2,
+                    });
+                }
+                nodes[node.id] = Some(TreeNode::Split {
+                    hyperplane: h,
+                    left: l as u32,
+                    right: l as u32 + 1,
+                });
+                nodes.push(None);
+                nodes.push(None);
+                let mut lp = node.path.clone();
+                lp.push((h, false));
+                let mut rp = node.path;
+                rp.push((h, true));
+                queue.push_back(Pending {
+                    id: l,
+                    path: lp,
+                    regions: left,
+                });
+                queue.push_back(Pending {
+                    id: l + 1,
+                    path: rp,
+                    regions: right,
+                });
+            }
+            None => {
+                nodes[node.id] = Some(TreeNode::Leaf {
+                    leaf: leaf_specs.len() as u32,
+                });
+                leaf_specs.push((node.path, node.regions));
+            }
+        }
+    }
+    // Non-overlapping: K is convex (the feasible set of a convex mpQP), so a leaf whose regions
+    // share one law needs one candidate that checks K's facets and the box.
+    let outer = if artifact.overlapping {
+        Vec::new()
+    } else {
+        let centres: Vec<Vec<f64>> = artifact
+            .regions
+            .iter()
+            .map(|r| {
+                r.center
+                    .iter()
+                    .zip(centre.iter().zip(&half))
+                    .map(|(x, (c, h))| (x - c) / h)
+                    .collect()
+            })
+            .collect();
+        b.outer_sides(&centres)
+    };
+    let leaves: Vec<Leaf> = leaf_specs
+        .par_iter()
+        .map(|(path, regions)| {
+            if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
+                let (checks, checks_reversed) = b.checks(&outer, path);
+                return Leaf {
+                    candidates: vec![LeafCandidate {
+                        law: b.region_law[regions[0] as usize],
+                        checks,
+                        checks_reversed,
+                        value: None,
+                    }],
+                };
+            }
+            Leaf {
+                candidates: regions
+                    .iter()
+                    .map(|&r| {
+                        let (checks, checks_reversed) = b.checks(&b.region_rows[r as usize], path);
+                        LeafCandidate {
+                            law: b.region_law[r as usize],
+                            checks,
+                            checks_reversed,
+                            value: region_value[r as usize],
+                        }
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let nodes: Vec<TreeNode> = nodes
+        .into_iter()
+        .map(|n| n.unwrap_or(TreeNode::Leaf { leaf: 0 }))
+        .collect();
+    let hyperplanes = b
+        .hps
+        .iter()
+        .map(|h| Hyperplane {
+            normal: h.normal.clone(),
+            offset: h.offset,
+        })
+        .collect();
+    let _ = b.artifact;
+    let mut tree = SearchTree {
+        hyperplanes,
+        nodes,
+        leaves,
+        laws,
+        values,
+        tolerance: containment_tolerance(artifact),
+        stats: Default::default(),
+    };
+    compact_hyperplanes(&mut tree);
+    tree.stats = super::compute_stats(&tree, p, nout);
+    if tree.stats.bytes_f64 > options.max_bytes {
+        return Err(TreeError::Budget {
+            option: "max_bytes",
+            limit: options.max_bytes,
+            needed: tree.stats.bytes_f64,
+        });
+    }
+    Ok(tree)
+}
+
+/// Drops dictionary hyperplanes that no split and no check uses, renumbering in first-use order
+/// (splits breadth-first, then checks leaf by leaf), which keeps the numbering deterministic.
+fn compact_hyperplanes(tree: &mut SearchTree) {
+    let mut map: Vec<Option<u32>> = vec![None; tree.hyperplanes.len()];
+    let mut order: Vec<usize> = Vec::new();
+    let mut touch = |h: &mut u32| {
+        let i = *h as usize;
+        let new = *map[i].get_or_insert_with(|| {
+            order.push(i);
+            (order.len() - 1) as u32
+        });
+        *h = new;
+    };
+    for node in &mut tree.nodes {
+        if let TreeNode::Split { hyperplane, .. } = node {
+            touch(hyperplane);
+        }
+    }
+    for leaf in &mut tree.leaves {
+        for c in &mut leaf.candidates {
+            c.checks.iter_mut().for_each(&mut touch);
+            c.checks_reversed.iter_mut().for_each(&mut touch);
+        }
+    }
+    let old = std::mem::take(&mut tree.hyperplanes);
+    tree.hyperplanes = order.into_iter().map(|i| old[i].clone()).collect();
+}
+
+/// Best split of a node: (hyperplane, left regions, right regions), or `None` when no split
+/// lowers (laws, regions) on the worse side.
+fn choose_split(
+    b: &Builder<'_>,
+    path: &[Side],
+    regions: &[u32],
+    nlaws: usize,
+) -> Option<(u32, Vec<u32>, Vec<u32>)> {
+    let cell_box = b.bounding_box(path)?;
+    // Candidate hyperplanes: every row of the node's regions that cuts the cell's bounding box.
+    let mut cands: Vec<u32> = regions
+        .iter()
+        .flat_map(|&r| b.region_rows[r as usize].iter().map(|s| s.0))
+        .collect();
+    cands.sort_unstable();
+    cands.dedup();
+    cands.retain(|&h| {
+        if path.iter().any(|s| s.0 == h) {
+            return false;
+        }
+        let hp = &b.hps[h as usize];
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for i in 0..b.p {
+            let (x, y) = (hp.sn[i] * cell_box.0[i], hp.sn[i] * cell_box.1[i]);
+            lo += x.min(y);
+            hi += x.max(y);
+        }
+        hi - hp.so > EXTENT_TOLERANCE && hp.so - lo > EXTENT_TOLERANCE
+    });
+    let scored: Vec<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = cands
+        .par_iter()
+        .map(|&h| {
+            let mut left = Vec::new();
+            let mut right = Vec::new();
+            for &r in regions {
+                let (l, rt) = b.classify(r, h, path, &cell_box);
+                if l {
+                    left.push(r);
+                }
+                if rt {
+                    right.push(r);
+                }
+            }
+            let laws = b.count_laws(&left).max(b.count_laws(&right));
+            let worst = left.len().max(right.len());
+            ((laws, worst, left.len() + right.len(), h), left, right)
+        })
+        .collect();
+    let best = scored.into_iter().min_by_key(|s| s.0)?;
+    let ((laws, worst, _, h), left, right) = best;
+    if (laws, worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty() {
+        Some((h, left, right))
+    } else {
+        None
+    }
+}

@@ -8,6 +8,7 @@ use crate::artifact::{
 };
 use crate::problem::{Problem, ProblemKind};
 use crate::solver::{self, SolvedRegion, SolverOptions, Tolerances};
+use crate::tree::{build_tree, TreeError, TreeOptions};
 
 /// Options of one synthesis run. Defaults: no progress bar, no limits, first input only.
 #[derive(Clone, Debug, Default)]
@@ -22,6 +23,8 @@ pub struct SynthOptions {
     pub keep_full_sequence: bool,
     /// Solver tolerances (defaults documented on [`Tolerances`]).
     pub tolerances: Option<Tolerances>,
+    /// Search-tree budget (default: [`TreeOptions::default`]).
+    pub tree: Option<TreeOptions>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +33,8 @@ pub enum SynthError {
     Problem(#[from] crate::problem::ProblemError),
     #[error("{0}")]
     Solver(#[from] solver::SolverError),
+    #[error("{0}")]
+    Tree(#[from] TreeError),
 }
 
 /// Canonical JSON of the problem specification and its hash.
@@ -55,7 +60,7 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
     let solution = solver::solve(&mpqp, &solver_options)?;
     let regions: Vec<(Vec<usize>, &SolvedRegion)> =
         solution.regions.iter().map(|r| (Vec::new(), r)).collect();
-    Ok(package(
+    let artifact = package(
         problem,
         &mpqp,
         options,
@@ -64,7 +69,14 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
         &solution.tolerances,
         solution.conditioning.clone(),
         None,
-    ))
+    );
+    with_tree(artifact, options)
+}
+
+/// Adds the search tree (within the budget of `options.tree`).
+fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact, SynthError> {
+    artifact.tree = Some(build_tree(&artifact, &options.tree.clone().unwrap_or_default())?);
+    Ok(artifact)
 }
 
 /// PWA CFTOC: every feasible mode sequence's mpQP, dominated regions removed
@@ -99,7 +111,7 @@ fn synthesize_pwa(
         Some(solution.report.clone()),
     );
     artifact.overlapping = true;
-    Ok(artifact)
+    with_tree(artifact, options)
 }
 
 #[allow(clippy::too_many_arguments)]

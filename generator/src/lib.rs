@@ -7,6 +7,7 @@
 //! self-contained helpers are built; that is what the proc macro depends on.
 
 pub mod artifact;
+pub mod emit;
 pub mod evaluate;
 pub mod hash;
 pub mod rng;

@@ -1,0 +1,789 @@
+//! The Rust emitter: an artifact's search tree as a self-contained, `no_std`, allocation-free,
+//! `forbid(unsafe_code)` Rust module.
+//!
+//! The module holds the tree as `static` tables (index tables in the smallest unsigned type that
+//! holds their entries) and `evaluate`, which implements exactly the evaluation documented on
+//! [`SearchTree`]. Three ways to use it:
+//!
+//! - `tessera_macros::include_controller!("artifact.json")` at the call site;
+//! - [`Builder`] in a `build.rs`, which writes `$OUT_DIR/<name>.rs` for `include!`;
+//! - [`emit_rust`] / [`emit_rust_file`] directly.
+//!
+//! An artifact without a tree is an error ([`EmitError::NoTree`]): there is no sequential-search
+//! fallback, because its cost grows with the number of regions and a controller that is
+//! silently a hundred times slower than its `tessera info` report is worse than a clear message.
+//!
+//! Output is deterministic: the same artifact and options give the same tokens, byte for byte.
+
+use crate::artifact::{Artifact, ArtifactError, SearchTree, TreeNode};
+use proc_macro2::{Ident, Literal, TokenStream};
+use quote::{format_ident, quote};
+use std::path::{Path, PathBuf};
+
+/// Scalar type of the generated tables, of θ and of the output.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Precision {
+    /// `f64` tables and arithmetic (agrees with the reference evaluator to rounding).
+    #[default]
+    F64,
+    /// `f32` tables and arithmetic, for FPUs without double precision. The tree's tolerance is
+    /// kept as is (it is far below f32 resolution), so a state within f32 rounding of a
+    /// boundary may be classified either way.
+    F32,
+}
+
+impl Precision {
+    fn ty(self) -> Ident {
+        match self {
+            Precision::F64 => format_ident!("f64"),
+            Precision::F32 => format_ident!("f32"),
+        }
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "f64" | "F64" | "double" => Ok(Precision::F64),
+            "f32" | "F32" | "float" => Ok(Precision::F32),
+            other => Err(format!("unknown precision `{other}` (use `f64` or `f32`)")),
+        }
+    }
+}
+
+/// What the emitter produces.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RustOptions {
+    pub precision: Precision,
+    /// Name of the generated module; `None` takes the artifact's name, made into an identifier
+    /// (see [`module_name`]).
+    pub name: Option<String>,
+    /// Visibility of the module, as Rust source: `"pub"` (the default), `"pub(crate)"`,
+    /// `"pub(super)"` or `""` (private).
+    pub visibility: String,
+}
+
+impl Default for RustOptions {
+    fn default() -> Self {
+        RustOptions {
+            precision: Precision::F64,
+            name: None,
+            visibility: "pub".into(),
+        }
+    }
+}
+
+/// Why no code could be generated. Every message says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum EmitError {
+    #[error("artifact `{name}` has no search tree, and the generated code evaluates the tree; re-run `tessera synth` on its problem with this tessera to write an artifact with a tree")]
+    NoTree { name: String },
+    #[error(transparent)]
+    Artifact(#[from] ArtifactError),
+    #[error("artifact `{name}`, search tree: {problem} (the file is corrupt; regenerate it with `tessera synth`)")]
+    InvalidTree { name: String, problem: String },
+    #[error("`{name}` is not a Rust identifier, so it cannot name the controller module; pass a name such as `{suggestion}`")]
+    InvalidName { name: String, suggestion: String },
+    #[error("`{visibility}` is not a Rust visibility; use `pub`, `pub(crate)`, `pub(super)` or nothing (private)")]
+    InvalidVisibility { visibility: String },
+    #[error("cannot read artifact `{}`: {source} (check the path; it is relative to the package's manifest directory)", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("artifact `{}`: {source}", path.display())]
+    ArtifactFile {
+        path: PathBuf,
+        source: ArtifactError,
+    },
+    #[error("cannot write `{}`: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("no artifact given; call `.artifact(\"path/to/artifact.json\")` before `.compile()`")]
+    NoArtifact,
+    #[error(
+        "no output directory: call `.out_dir(...)`, or run from a build script (OUT_DIR is unset)"
+    )]
+    NoOutDir,
+    #[error("internal error: the generated code does not parse ({0}); please report this with the artifact")]
+    Internal(String),
+}
+
+/// The artifact's name as a module identifier: lower case, every other character an underscore,
+/// a leading underscore before a digit, a trailing one after a keyword.
+pub fn module_name(artifact_name: &str) -> String {
+    let mut s: String = artifact_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
+        s.insert(0, '_');
+    }
+    if s == "_" {
+        s = "controller".into();
+    }
+    if syn::parse_str::<Ident>(&s).is_err() {
+        s.push('_');
+    }
+    s
+}
+
+fn parse_name(name: &str) -> Result<Ident, EmitError> {
+    match syn::parse_str::<Ident>(name) {
+        Ok(ident) if name != "_" => Ok(ident),
+        _ => Err(EmitError::InvalidName {
+            name: name.into(),
+            suggestion: module_name(name),
+        }),
+    }
+}
+
+fn parse_visibility(visibility: &str) -> Result<TokenStream, EmitError> {
+    match syn::parse_str::<syn::Visibility>(visibility) {
+        Ok(vis) => Ok(quote!(#vis)),
+        Err(_) => Err(EmitError::InvalidVisibility {
+            visibility: visibility.into(),
+        }),
+    }
+}
+
+/// The tree, checked against every promise the generated code relies on: indices in range,
+/// children after their parent (so the descent terminates), dimensions, finite numbers.
+fn check_tree(artifact: &Artifact, tree: &SearchTree) -> Result<(), String> {
+    let d = &artifact.dimensions;
+    let (nh, nn, nl, nlaw, nv) = (
+        tree.hyperplanes.len(),
+        tree.nodes.len(),
+        tree.leaves.len(),
+        tree.laws.len(),
+        tree.values.len(),
+    );
+    if !(tree.tolerance.is_finite() && tree.tolerance >= 0.0) {
+        return Err(format!(
+            "tolerance {} is not a finite number ≥ 0",
+            tree.tolerance
+        ));
+    }
+    for (i, h) in tree.hyperplanes.iter().enumerate() {
+        if h.normal.len() != d.ntheta {
+            return Err(format!(
+                "hyperplanes[{i}].normal has length {}, expected ntheta = {}",
+                h.normal.len(),
+                d.ntheta
+            ));
+        }
+        if !(h.offset.is_finite() && h.normal.iter().all(|x| x.is_finite())) {
+            return Err(format!("hyperplanes[{i}] has a non-finite number"));
+        }
+    }
+    if nn == 0 {
+        return Err("no nodes (the root, node 0, must exist)".into());
+    }
+    for (i, node) in tree.nodes.iter().enumerate() {
+        match *node {
+            TreeNode::Split {
+                hyperplane,
+                left,
+                right,
+            } => {
+                if hyperplane as usize >= nh {
+                    return Err(format!(
+                        "nodes[{i}] splits on hyperplane {hyperplane}, but there are {nh}"
+                    ));
+                }
+                for child in [left, right] {
+                    let c = child as usize;
+                    if c >= nn || c <= i {
+                        return Err(format!(
+                            "nodes[{i}] has child {child}: children must come after their parent (breadth-first order) and exist ({nn} nodes)"
+                        ));
+                    }
+                }
+            }
+            TreeNode::Leaf { leaf } => {
+                if leaf as usize >= nl {
+                    return Err(format!(
+                        "nodes[{i}] is leaf {leaf}, but there are {nl} leaves"
+                    ));
+                }
+            }
+        }
+    }
+    for (l, leaf) in tree.leaves.iter().enumerate() {
+        for (c, cand) in leaf.candidates.iter().enumerate() {
+            let at = format!("leaves[{l}].candidates[{c}]");
+            if cand.law as usize >= nlaw {
+                return Err(format!("{at} has law {}, but there are {nlaw}", cand.law));
+            }
+            if let Some(h) = cand
+                .checks
+                .iter()
+                .chain(&cand.checks_reversed)
+                .find(|h| **h as usize >= nh)
+            {
+                return Err(format!("{at} checks hyperplane {h}, but there are {nh}"));
+            }
+            if artifact.overlapping {
+                match cand.value {
+                    Some(v) if (v as usize) < nv => {}
+                    Some(v) => {
+                        return Err(format!("{at} has value {v}, but there are {nv}"));
+                    }
+                    None => {
+                        return Err(format!(
+                            "{at} has no value function, but the artifact is overlapping"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    for (k, law) in tree.laws.iter().enumerate() {
+        if law.offset.len() != d.nout
+            || law.gain.len() != d.nout
+            || law.gain.iter().any(|row| row.len() != d.ntheta)
+        {
+            return Err(format!(
+                "laws[{k}] is not {} × {} with {} offsets",
+                d.nout, d.ntheta, d.nout
+            ));
+        }
+        if !law
+            .gain
+            .iter()
+            .flatten()
+            .chain(&law.offset)
+            .all(|x| x.is_finite())
+        {
+            return Err(format!("laws[{k}] has a non-finite number"));
+        }
+    }
+    if artifact.overlapping {
+        for (k, v) in tree.values.iter().enumerate() {
+            if v.linear.len() != d.ntheta
+                || v.quadratic.len() != d.ntheta
+                || v.quadratic.iter().any(|row| row.len() != d.ntheta)
+            {
+                return Err(format!(
+                    "values[{k}] is not {0} × {0} with {0} linear terms",
+                    d.ntheta
+                ));
+            }
+            let numbers = v.quadratic.iter().flatten().chain(&v.linear);
+            if !(v.constant.is_finite() && numbers.into_iter().all(|x| x.is_finite())) {
+                return Err(format!("values[{k}] has a non-finite number"));
+            }
+        }
+    }
+    let checks: usize = tree
+        .leaves
+        .iter()
+        .flat_map(|l| &l.candidates)
+        .map(|c| c.checks.len() + c.checks_reversed.len())
+        .sum();
+    if checks > u32::MAX as usize {
+        return Err(format!(
+            "{checks} boundary checks: more than u32 indices hold"
+        ));
+    }
+    Ok(())
+}
+
+/// A float literal that reads back as exactly `x` in the chosen precision (finite `x` only; the
+/// tables are checked first). Negative numbers are a `-` and a literal, as Rust parses them.
+fn real(x: f64, precision: Precision) -> TokenStream {
+    let text = match precision {
+        Precision::F64 => format!("{:?}", x.abs()),
+        Precision::F32 => format!("{:?}", (x as f32).abs()),
+    };
+    // `{:?}` of a finite float is the shortest round-trip form and always has a `.` or an
+    // exponent, so it is a float literal; fall back to an unsuffixed literal in any case.
+    let lit: Literal = text
+        .parse()
+        .unwrap_or_else(|_| Literal::f64_unsuffixed(x.abs()));
+    if x.is_sign_negative() {
+        quote!(-#lit)
+    } else {
+        quote!(#lit)
+    }
+}
+
+fn reals<'a>(xs: impl IntoIterator<Item = &'a f64>, precision: Precision) -> Vec<TokenStream> {
+    xs.into_iter().map(|x| real(*x, precision)).collect()
+}
+
+/// The smallest unsigned type that holds `max`.
+fn index_type(max: usize) -> Ident {
+    if max <= u8::MAX as usize {
+        format_ident!("u8")
+    } else if max <= u16::MAX as usize {
+        format_ident!("u16")
+    } else {
+        format_ident!("u32")
+    }
+}
+
+fn index_lits(xs: &[usize]) -> Vec<Literal> {
+    xs.iter().map(|x| Literal::usize_unsuffixed(*x)).collect()
+}
+
+/// `#[doc = " text"]` for every line of `text`.
+fn doc(text: &str) -> TokenStream {
+    let lines = text.lines().map(|l| format!(" {l}"));
+    quote!(#(#[doc = #lines])*)
+}
+
+fn index_table(name: &str, docs: &str, values: &[usize]) -> TokenStream {
+    let ident = format_ident!("{}", name);
+    let ty = index_type(values.iter().copied().max().unwrap_or(0));
+    let len = values.len();
+    let lits = index_lits(values);
+    let docs = doc(docs);
+    quote! {
+        #docs
+        static #ident: [#ty; #len] = [#(#lits),*];
+    }
+}
+
+/// The controller module for `artifact` as tokens: `#[forbid(unsafe_code)] <vis> mod <name> { … }`.
+pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStream, EmitError> {
+    artifact.check()?;
+    let tree = artifact.tree.as_ref().ok_or_else(|| EmitError::NoTree {
+        name: artifact.name.clone(),
+    })?;
+    check_tree(artifact, tree).map_err(|problem| EmitError::InvalidTree {
+        name: artifact.name.clone(),
+        problem,
+    })?;
+    let name = match &options.name {
+        Some(name) => parse_name(name)?,
+        None => parse_name(&module_name(&artifact.name))?,
+    };
+    let vis = parse_visibility(&options.visibility)?;
+    let p = options.precision;
+    let real_ty = p.ty();
+    let d = &artifact.dimensions;
+    let (ntheta, nu) = (d.ntheta, d.nout);
+
+    // ---- tables --------------------------------------------------------------------------
+    let nh = tree.hyperplanes.len();
+    let normals = reals(tree.hyperplanes.iter().flat_map(|h| &h.normal), p);
+    let offsets = reals(tree.hyperplanes.iter().map(|h| &h.offset), p);
+    let normals_len = nh * ntheta;
+
+    let nnodes = tree.nodes.len();
+    let node_rows: Vec<[usize; 3]> = tree
+        .nodes
+        .iter()
+        .map(|n| match *n {
+            TreeNode::Split {
+                hyperplane,
+                left,
+                right,
+            } => [hyperplane as usize, left as usize, right as usize],
+            TreeNode::Leaf { leaf } => [leaf as usize, 0, 0],
+        })
+        .collect();
+    let node_ty = index_type(node_rows.iter().flatten().copied().max().unwrap_or(0));
+    let node_lits = node_rows.iter().map(|row| {
+        let lits = index_lits(row);
+        quote!([#(#lits),*])
+    });
+
+    let mut leaf_start = vec![0usize];
+    let mut cand_law = Vec::new();
+    let mut cand_checks = vec![0usize];
+    let mut cand_reversed = Vec::new();
+    let mut cand_value = Vec::new();
+    let mut checks = Vec::new();
+    for leaf in &tree.leaves {
+        for cand in &leaf.candidates {
+            cand_law.push(cand.law as usize);
+            checks.extend(cand.checks.iter().map(|h| *h as usize));
+            cand_reversed.push(checks.len());
+            checks.extend(cand.checks_reversed.iter().map(|h| *h as usize));
+            cand_checks.push(checks.len());
+            cand_value.push(cand.value.unwrap_or(0) as usize);
+        }
+        leaf_start.push(cand_law.len());
+    }
+
+    let nlaws = tree.laws.len();
+    let gains = reals(tree.laws.iter().flat_map(|l| l.gain.iter().flatten()), p);
+    let law_offsets = reals(tree.laws.iter().flat_map(|l| &l.offset), p);
+    let gains_len = nlaws * nu * ntheta;
+    let law_offsets_len = nlaws * nu;
+
+    let tolerance = real(tree.tolerance, p);
+    let theta_names = &d.theta_names;
+    let output_names = &d.output_names;
+    let domain_min = reals(&artifact.domain.min, p);
+    let domain_max = reals(&artifact.domain.max, p);
+    let problem_hash = &artifact.problem_hash;
+    let artifact_name = &artifact.name;
+    let s = &tree.stats;
+    let (depth, worst_cmp, worst_madd) = (
+        s.depth,
+        s.worst_case_comparisons,
+        s.worst_case_multiply_adds,
+    );
+
+    let node_table_doc = doc(
+        "The tree, breadth-first, node 0 the root. A split is `[hyperplane, left, right]`: go \
+         left when `normal · θ ≤ offset`. A leaf is `[leaf, 0, 0]` (no split has child 0, \
+         since children come after their parent).",
+    );
+    let leaf_table = index_table(
+        "LEAF_CANDIDATES",
+        "Leaf `l` holds candidates `LEAF_CANDIDATES[l]..LEAF_CANDIDATES[l + 1]`, tried in order.",
+        &leaf_start,
+    );
+    let law_table = index_table(
+        "CANDIDATE_LAW",
+        "Law of each candidate (index into the law tables).",
+        &cand_law,
+    );
+    let checks_table = index_table(
+        "CANDIDATE_CHECKS",
+        "Candidate `c` needs `normal · θ ≤ offset + TOLERANCE` for the hyperplanes \
+         `CHECKS[CANDIDATE_CHECKS[c]..CANDIDATE_REVERSED[c]]` and `normal · θ ≥ offset − \
+         TOLERANCE` for `CHECKS[CANDIDATE_REVERSED[c]..CANDIDATE_CHECKS[c + 1]]`.",
+        &cand_checks,
+    );
+    let reversed_table = index_table(
+        "CANDIDATE_REVERSED",
+        "Start of each candidate's reversed (≥) checks in `CHECKS`.",
+        &cand_reversed,
+    );
+    let checks_list = index_table(
+        "CHECKS",
+        "Hyperplane indices of the candidates' boundary checks.",
+        &checks,
+    );
+
+    // ---- candidate selection (first match, or lowest value when overlapping) ------------
+    let (value_tables, select) = if artifact.overlapping {
+        let nv = tree.values.len();
+        let quad = reals(
+            tree.values
+                .iter()
+                .flat_map(|v| v.quadratic.iter().flatten()),
+            p,
+        );
+        let lin = reals(tree.values.iter().flat_map(|v| &v.linear), p);
+        let cst = reals(tree.values.iter().map(|v| &v.constant), p);
+        let (quad_len, lin_len) = (nv * ntheta * ntheta, nv * ntheta);
+        let value_table = index_table(
+            "CANDIDATE_VALUE",
+            "Value function of each candidate; overlapping candidates resolve to the lowest value.",
+            &cand_value,
+        );
+        let tables = quote! {
+            #value_table
+            /// Value functions `θᵀ·Q·θ + lᵀθ + c`: `Q` row-major, one `NTHETA × NTHETA` block each.
+            static VALUE_QUADRATIC: [Real; #quad_len] = [#(#quad),*];
+            static VALUE_LINEAR: [Real; #lin_len] = [#(#lin),*];
+            static VALUE_CONSTANT: [Real; #nv] = [#(#cst),*];
+
+            fn value(v: usize, theta: &[Real; NTHETA]) -> Real {
+                let q = &VALUE_QUADRATIC[v * NTHETA * NTHETA..(v + 1) * NTHETA * NTHETA];
+                let mut quad: Real = 0.0;
+                for (i, t) in theta.iter().enumerate() {
+                    quad += t * dot(&q[i * NTHETA..(i + 1) * NTHETA], theta);
+                }
+                quad + dot(&VALUE_LINEAR[v * NTHETA..(v + 1) * NTHETA], theta) + VALUE_CONSTANT[v]
+            }
+        };
+        let select = quote! {
+            let mut best: Option<(usize, Real)> = None;
+            for c in first..end {
+                if matches(c, theta) {
+                    let v = value(CANDIDATE_VALUE[c] as usize, theta);
+                    if best.map_or(true, |(_, b)| v < b) {
+                        best = Some((CANDIDATE_LAW[c] as usize, v));
+                    }
+                }
+            }
+            match best {
+                Some((law, _)) => Ok(law),
+                None => Err(EvalError::Outside),
+            }
+        };
+        (tables, select)
+    } else {
+        let select = quote! {
+            for c in first..end {
+                if matches(c, theta) {
+                    return Ok(CANDIDATE_LAW[c] as usize);
+                }
+            }
+            Err(EvalError::Outside)
+        };
+        (quote!(), select)
+    };
+
+    let module_doc = doc(&format!(
+        "Explicit MPC controller `{artifact_name}` (problem hash {problem_hash}), generated by \
+         tessera {version} from its artifact: do not edit.\n\n\
+         `evaluate` locates θ in the search tree (depth {depth}, {nnodes} nodes, {nlaws} \
+         laws; worst case {worst_cmp} comparisons and {worst_madd} multiply-adds) and applies \
+         that region's affine law. No allocation, no `std`, no `unsafe`.",
+        version = env!("CARGO_PKG_VERSION"),
+    ));
+    let overlapping = artifact.overlapping;
+    let real_doc = doc(&format!(
+        "Scalar type of the tables, of θ and of the output ({real_ty})."
+    ));
+
+    Ok(quote! {
+        #module_doc
+        #[forbid(unsafe_code)]
+        #[allow(dead_code, unknown_lints, clippy::excessive_precision, clippy::unreadable_literal, clippy::approx_constant, clippy::unnecessary_map_or)]
+        #vis mod #name {
+            #real_doc
+            pub type Real = #real_ty;
+            /// Length of the parameter θ (the state, and measured parameters where the problem has them).
+            pub const NTHETA: usize = #ntheta;
+            /// Length of the output (the first input u(0), or z for a raw mpQP).
+            pub const NU: usize = #nu;
+            /// Names of θ's entries.
+            pub const THETA_NAMES: [&str; NTHETA] = [#(#theta_names),*];
+            /// Names of the output's entries.
+            pub const OUTPUT_NAMES: [&str; NU] = [#(#output_names),*];
+            /// Lower corner of the partitioned parameter box.
+            pub const DOMAIN_MIN: [Real; NTHETA] = [#(#domain_min),*];
+            /// Upper corner of the partitioned parameter box.
+            pub const DOMAIN_MAX: [Real; NTHETA] = [#(#domain_max),*];
+            /// Absolute tolerance of the boundary checks.
+            pub const TOLERANCE: Real = #tolerance;
+            /// Name of the artifact this module was generated from.
+            pub const ARTIFACT_NAME: &str = #artifact_name;
+            /// Hash of the problem the artifact solves.
+            pub const PROBLEM_HASH: &str = #problem_hash;
+            /// True when regions overlap and the lowest value function decides (PWA problems).
+            pub const OVERLAPPING: bool = #overlapping;
+            /// Number of distinct affine laws.
+            pub const NLAWS: usize = #nlaws;
+
+            /// Why `evaluate` returned no input.
+            #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+            pub enum EvalError {
+                /// θ lies in no region: outside the feasible set or the partitioned box. No law
+                /// applies there; the caller must fall back (e.g. to a safe input).
+                Outside,
+                /// θ has a NaN or infinite entry.
+                NonFinite,
+            }
+
+            impl ::core::fmt::Display for EvalError {
+                fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+                    f.write_str(match self {
+                        EvalError::Outside => "state outside the feasible set of the controller",
+                        EvalError::NonFinite => "state has a NaN or infinite entry",
+                    })
+                }
+            }
+
+            /// Unit normals of the hyperplanes, `NTHETA` entries each.
+            static NORMALS: [Real; #normals_len] = [#(#normals),*];
+            /// Offsets of the hyperplanes: hyperplane `h` is `normal_h · θ = OFFSETS[h]`.
+            static OFFSETS: [Real; #nh] = [#(#offsets),*];
+            #node_table_doc
+            static NODES: [[#node_ty; 3]; #nnodes] = [#(#node_lits),*];
+            #leaf_table
+            #law_table
+            #checks_table
+            #reversed_table
+            #checks_list
+            #value_tables
+            /// Gains of the laws, row-major, one `NU × NTHETA` block each.
+            static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
+            /// Offsets of the laws, `NU` each.
+            static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
+
+            fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
+                let mut acc: Real = 0.0;
+                for (a, t) in row.iter().zip(theta.iter()) {
+                    acc += a * t;
+                }
+                acc
+            }
+
+            fn side(h: usize, theta: &[Real; NTHETA]) -> Real {
+                dot(&NORMALS[h * NTHETA..(h + 1) * NTHETA], theta)
+            }
+
+            fn matches(c: usize, theta: &[Real; NTHETA]) -> bool {
+                let (first, reversed, end) = (
+                    CANDIDATE_CHECKS[c] as usize,
+                    CANDIDATE_REVERSED[c] as usize,
+                    CANDIDATE_CHECKS[c + 1] as usize,
+                );
+                CHECKS[first..reversed].iter().all(|&h| {
+                    let h = h as usize;
+                    side(h, theta) <= OFFSETS[h] + TOLERANCE
+                }) && CHECKS[reversed..end].iter().all(|&h| {
+                    let h = h as usize;
+                    side(h, theta) >= OFFSETS[h] - TOLERANCE
+                })
+            }
+
+            /// The index (`0..NLAWS`) of the law that applies at θ: the tree descent and the
+            /// leaf's boundary checks, without the law itself.
+            pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
+                if theta.iter().any(|t| !t.is_finite()) {
+                    return Err(EvalError::NonFinite);
+                }
+                let mut node = 0usize;
+                let leaf = loop {
+                    let [a, left, right] = NODES[node];
+                    if left == 0 {
+                        break a as usize;
+                    }
+                    let h = a as usize;
+                    node = (if side(h, theta) <= OFFSETS[h] { left } else { right }) as usize;
+                };
+                let (first, end) = (
+                    LEAF_CANDIDATES[leaf] as usize,
+                    LEAF_CANDIDATES[leaf + 1] as usize,
+                );
+                #select
+            }
+
+            /// The optimal input at θ, or why there is none (`EvalError::Outside` outside the
+            /// feasible set, `EvalError::NonFinite` for a NaN or infinite entry).
+            pub fn evaluate(theta: &[Real; NTHETA]) -> Result<[Real; NU], EvalError> {
+                let law = locate(theta)?;
+                let gain = &LAW_GAIN[law * NU * NTHETA..(law + 1) * NU * NTHETA];
+                let offset = &LAW_OFFSET[law * NU..(law + 1) * NU];
+                let mut u: [Real; NU] = [0.0; NU];
+                for (i, ui) in u.iter_mut().enumerate() {
+                    *ui = dot(&gain[i * NTHETA..(i + 1) * NTHETA], theta) + offset[i];
+                }
+                Ok(u)
+            }
+        }
+    })
+}
+
+/// The controller module as a formatted Rust source file (for `include!`).
+pub fn emit_rust_file(artifact: &Artifact, options: &RustOptions) -> Result<String, EmitError> {
+    let tokens = emit_rust(artifact, options)?;
+    let file: syn::File = syn::parse2(tokens).map_err(|e| EmitError::Internal(e.to_string()))?;
+    Ok(format!(
+        "// @generated by tessera {} from artifact `{}`; do not edit.\n\n{}",
+        env!("CARGO_PKG_VERSION"),
+        artifact.name,
+        prettyplease::unparse(&file)
+    ))
+}
+
+/// Writes an artifact's controller module to a file from a build script, in the style of
+/// prost-build:
+///
+/// ```no_run
+/// // build.rs
+/// tessera::emit::rust::Builder::new()
+///     .artifact("controllers/attitude.json")
+///     .name("attitude")
+///     .precision(tessera::emit::rust::Precision::F32)
+///     .compile()
+///     .unwrap();
+/// // src/lib.rs: include!(concat!(env!("OUT_DIR"), "/attitude.rs"));
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct Builder {
+    artifact: Option<PathBuf>,
+    options: RustOptions,
+    out_dir: Option<PathBuf>,
+    no_rerun: bool,
+}
+
+impl Builder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The artifact JSON (relative paths are relative to the working directory, which in a
+    /// build script is the package's manifest directory).
+    pub fn artifact(&mut self, path: impl AsRef<Path>) -> &mut Self {
+        self.artifact = Some(path.as_ref().to_path_buf());
+        self
+    }
+
+    /// Module name, and the file name `<name>.rs` (default: the artifact's name).
+    pub fn name(&mut self, name: impl Into<String>) -> &mut Self {
+        self.options.name = Some(name.into());
+        self
+    }
+
+    pub fn precision(&mut self, precision: Precision) -> &mut Self {
+        self.options.precision = precision;
+        self
+    }
+
+    /// Module visibility as Rust source (`"pub"`, `"pub(crate)"`, `""`); default `pub`.
+    pub fn visibility(&mut self, visibility: impl Into<String>) -> &mut Self {
+        self.options.visibility = visibility.into();
+        self
+    }
+
+    /// Output directory (default: `$OUT_DIR`).
+    pub fn out_dir(&mut self, dir: impl AsRef<Path>) -> &mut Self {
+        self.out_dir = Some(dir.as_ref().to_path_buf());
+        self
+    }
+
+    /// Whether to print `cargo:rerun-if-changed=<artifact>` (default: yes).
+    pub fn emit_rerun_if_changed(&mut self, yes: bool) -> &mut Self {
+        self.no_rerun = !yes;
+        self
+    }
+
+    /// Reads the artifact, generates the module and writes `<out_dir>/<name>.rs` (only when its
+    /// content changed, so that dependents do not rebuild needlessly). Returns the file's path.
+    pub fn compile(&self) -> Result<PathBuf, EmitError> {
+        let path = self.artifact.as_ref().ok_or(EmitError::NoArtifact)?;
+        if !self.no_rerun {
+            println!("cargo:rerun-if-changed={}", path.display());
+        }
+        let out_dir = match &self.out_dir {
+            Some(dir) => dir.clone(),
+            None => std::env::var_os("OUT_DIR")
+                .map(PathBuf::from)
+                .ok_or(EmitError::NoOutDir)?,
+        };
+        let text = std::fs::read_to_string(path).map_err(|source| EmitError::Read {
+            path: path.clone(),
+            source,
+        })?;
+        let artifact = Artifact::from_json(&text).map_err(|source| EmitError::ArtifactFile {
+            path: path.clone(),
+            source,
+        })?;
+        let source = emit_rust_file(&artifact, &self.options)?;
+        let name = match &self.options.name {
+            Some(name) => name.clone(),
+            None => module_name(&artifact.name),
+        };
+        let file = out_dir.join(format!("{name}.rs"));
+        if std::fs::read_to_string(&file).ok().as_deref() != Some(source.as_str()) {
+            std::fs::create_dir_all(&out_dir)
+                .and_then(|_| std::fs::write(&file, &source))
+                .map_err(|source| EmitError::Write {
+                    path: file.clone(),
+                    source,
+                })?;
+        }
+        Ok(file)
+    }
+}

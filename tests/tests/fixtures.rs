@@ -1,0 +1,38 @@
+//! The checked-in fixture artifacts are what `tessera_tests` builds. Rewrite them with
+//! `TESSERA_WRITE_FIXTURES=1 cargo test -p tessera-tests --release --test fixtures`.
+
+use tessera::artifact::Artifact;
+use tessera_tests::{fixtures_dir, scalar_clip, scalar_overlap, with_flat_tree};
+
+fn check(file: &str, expected: &Artifact) {
+    let path = fixtures_dir().join(file);
+    let text = expected.to_json();
+    if std::env::var_os("TESSERA_WRITE_FIXTURES").is_some() {
+        std::fs::write(&path, &text).unwrap();
+        return;
+    }
+    let found = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        found == text,
+        "{} is stale; rewrite it with `TESSERA_WRITE_FIXTURES=1 cargo test -p tessera-tests --release --test fixtures`",
+        path.display()
+    );
+}
+
+#[test]
+fn hand_built_fixtures_are_current() {
+    check("scalar_clip.json", &scalar_clip());
+    check("scalar_overlap.json", &scalar_overlap());
+}
+
+/// The double integrators are synthesised artifacts with the stand-in tree of `with_flat_tree`
+/// (`tessera synth problems/double_integrator_n{2,5}.toml` for the regions).
+#[test]
+fn synthesised_fixtures_have_the_flat_tree() {
+    for file in ["double_integrator_n2.json", "double_integrator_n5.json"] {
+        let path = fixtures_dir().join(file);
+        let mut artifact = Artifact::from_json(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        artifact.tree = None;
+        check(file, &with_flat_tree(artifact));
+    }
+}

@@ -123,7 +123,12 @@ fn generated_rust_agrees_with_the_reference_evaluators() {
             let want = reference(&artifact, theta);
             let tree = tree_reference(&artifact, theta);
             let got = (c.f64)(theta);
-            assert_eq!(got, tree, "{}: generated f64 vs tree semantics at {theta:?}", c.file);
+            // Same leaf, same law; the compiler may order the multiply-adds differently.
+            assert!(
+                close(&got, &tree, 1e-12, 1e-12),
+                "{}: generated f64 {got:?} vs tree semantics {tree:?} at {theta:?}",
+                c.file
+            );
             assert!(
                 close(&got, &want, 1e-9, 0.0),
                 "{}: f64 at {theta:?}: generated {got:?}, reference {want:?}",

@@ -272,3 +272,110 @@ fn verify_without_a_usable_problem_is_an_input_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--tolerance"), "{}", stderr(&o));
 }
+
+fn repo_file(rel: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn synth_info_eval_verify_on_a_problem_file() {
+    let dir = temp_dir("pipeline");
+    let out = dir.to_string_lossy().into_owned();
+    let o = run(&[
+        "synth",
+        &repo_file("problems/double_integrator_n5.toml"),
+        "-o",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let artifact = dir.join("double_integrator_n5.json");
+    let artifact = artifact.to_string_lossy().into_owned();
+
+    let o = run(&["info", &artifact, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(info["regions"], 39, "{info}");
+
+    // x = (0, 0) is inside with u = 0; x = (10, 10) cannot be stopped: outside.
+    let o = run(&["eval", &artifact, "0", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("ok,"), "{}", stdout(&o));
+    let o = run(&["eval", &artifact, "10,10"]);
+    assert!(stdout(&o).starts_with("outside"), "{}", stdout(&o));
+
+    let o = run(&["verify", &artifact, "--samples", "500", "--json"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let report: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(report["passed"], true);
+    assert_eq!(report["holes"], 0);
+    assert!(report["max_input_error"].as_f64().unwrap() <= 1e-6);
+}
+
+#[test]
+fn verify_fails_with_exit_1_on_a_tampered_law() {
+    let dir = temp_dir("tampered");
+    let out = dir.to_string_lossy().into_owned();
+    let o = run(&[
+        "synth",
+        &repo_file("problems/double_integrator_n2.toml"),
+        "-o",
+        &out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let path = dir.join("double_integrator_n2.json");
+    let mut a = Artifact::from_json(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    a.regions[0].law.offset[0] += 1e-3;
+    std::fs::write(&path, a.to_json()).unwrap();
+    let o = run(&["verify", &path.to_string_lossy(), "--samples", "300"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(stdout(&o).contains("FAILED"), "{}", stdout(&o));
+}
+
+#[test]
+fn mpqp_export_round_trips_through_synth() {
+    let dir = temp_dir("mpqp");
+    let json = dir.join("di2_mpqp.json");
+    let o = run(&[
+        "mpqp",
+        &repo_file("problems/double_integrator_n2.toml"),
+        "-o",
+        &json.to_string_lossy(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.to_string_lossy().into_owned();
+    let o = run(&["synth", &json.to_string_lossy(), "-o", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The raw mpQP has the same 9 critical regions as the CFTOC it came from.
+    let produced: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json") && *p != json)
+        .collect();
+    assert_eq!(produced.len(), 1, "{produced:?}");
+    let a = Artifact::from_json(&std::fs::read_to_string(&produced[0]).unwrap()).unwrap();
+    assert_eq!(a.kind, ArtifactKind::Mpqp);
+    assert_eq!(a.regions.len(), 9);
+}
+
+#[test]
+fn bad_problem_files_are_input_errors_that_name_the_field() {
+    let dir = temp_dir("badproblem");
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(repo_file("problems/double_integrator_n2.toml"))
+        .unwrap()
+        .replace("horizon = 2", "horizon = 2\nhorizn = 3");
+    std::fs::write(&bad, text).unwrap();
+    let o = run(&[
+        "synth",
+        &bad.to_string_lossy(),
+        "-o",
+        &dir.to_string_lossy(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("horizn"), "{}", stderr(&o));
+}

@@ -1,7 +1,7 @@
 //! `include_controller!`: compiles a Tessera artifact (the JSON that `tessera synth` writes) into
 //! a `no_std`, allocation-free, `forbid(unsafe_code)` Rust module at the call site.
 //!
-//! ```ignore
+//! ```text
 //! tessera_macros::include_controller!("controllers/attitude.json");
 //! tessera_macros::include_controller!(
 //!     "controllers/attitude.json",

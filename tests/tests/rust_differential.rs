@@ -152,7 +152,11 @@ fn generated_rust_agrees_with_the_reference_evaluators() {
             );
         }
         // The test means something only if every status occurs.
-        assert!(counts.iter().all(|k| *k > 0), "{}: statuses {counts:?}", c.file);
+        assert!(
+            counts.iter().all(|k| *k > 0),
+            "{}: statuses {counts:?}",
+            c.file
+        );
         eprintln!(
             "{}: {} states (ok, outside, non-finite = {counts:?}), {} facet states",
             c.file,
@@ -169,7 +173,10 @@ fn overlapping_artifact_picks_the_lowest_value_and_ties_go_first() {
     assert_eq!(overlap64::evaluate(&[0.1]), Ok([1.0]));
     assert_eq!(overlap64::evaluate(&[0.125]), Ok([1.0]));
     assert_eq!(overlap64::evaluate(&[0.5]), Ok([-0.5]));
-    assert_eq!(overlap64::evaluate(&[2.5]), Err(overlap64::EvalError::Outside));
+    assert_eq!(
+        overlap64::evaluate(&[2.5]),
+        Err(overlap64::EvalError::Outside)
+    );
     assert_eq!(overlap32::evaluate(&[0.5]), Ok([-0.5f32]));
     assert_eq!(
         overlap32::evaluate(&[f32::NAN]),

@@ -21,8 +21,9 @@ use tessera::verify::{self, VerifyOptions};
     about = "Explicit MPC synthesis by multi-parametric QP"
 )]
 struct Cli {
+    /// Without a subcommand: the demo on the built-in quadrotor example (see `demo`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -82,6 +83,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The built-in quadrotor example end to end: synthesise, describe, verify (the default).
+    Demo {
+        /// Output directory.
+        #[arg(short = 'o', long = "output", default_value = "out/demo")]
+        output: PathBuf,
+    },
     /// Export the condensed mpQP as JSON (for PPOPT and other peers).
     Mpqp {
         problem: PathBuf,
@@ -105,7 +112,11 @@ fn input(message: impl Into<String>) -> Failure {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let command = cli.command.unwrap_or(Command::Demo {
+        output: PathBuf::from("out/demo"),
+    });
+    let result = match command {
+        Command::Demo { output } => demo(&output),
         Command::Synth {
             problem,
             output,
@@ -152,6 +163,47 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+/// The problem `cargo run --release` solves when no subcommand is given, built into the binary so
+/// the demo runs from any directory.
+const DEMO_PROBLEM: (&str, &str) = (
+    "quadrotor_m1_torques_ts01_n4_xN0.toml",
+    include_str!("../../../problems/quadrotor_m1_torques_ts01_n4_xN0.toml"),
+);
+/// Feasible random samples of the demo's verification.
+const DEMO_SAMPLES: usize = 5000;
+
+fn demo(output: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(output).map_err(|e| {
+        input(format!(
+            "cannot create output directory `{}`: {e}",
+            output.display()
+        ))
+    })?;
+    let problem = output.join(DEMO_PROBLEM.0);
+    write_file(&problem, DEMO_PROBLEM.1)?;
+    println!(
+        "== tessera demo: the built-in quadrotor example ({})",
+        problem.display()
+    );
+    synth(&problem, output, None, None, false, false)?;
+    let name = load_problem(&problem)?.name;
+    let artifact = output.join(format!("{name}.json"));
+    println!("\n== tessera info {}", artifact.display());
+    info(&artifact, false)?;
+    println!(
+        "\n== tessera verify {} --samples {DEMO_SAMPLES}",
+        artifact.display()
+    );
+    run_verify(
+        &artifact,
+        Some(&problem),
+        DEMO_SAMPLES,
+        verify::DEFAULT_SEED,
+        verify::DEFAULT_MAX_INPUT_ERROR,
+        false,
+    )
 }
 
 fn read(path: &Path, what: &str) -> Result<String, Failure> {

@@ -16,6 +16,8 @@ pub mod tree;
 
 #[cfg(feature = "synthesis")]
 pub mod condense;
+#[cfg(all(feature = "synthesis", feature = "emit-rust"))]
+pub mod generate;
 #[cfg(feature = "synthesis")]
 pub mod linalg;
 #[cfg(feature = "synthesis")]

@@ -89,6 +89,15 @@ enum Command {
         #[arg(short = 'o', long = "output", default_value = "out/demo")]
         output: PathBuf,
     },
+    /// Rewrite the checked-in controllers under generated/ (artifact, Rust, C) from their problems.
+    Generate {
+        /// The manifest listing the controllers.
+        #[arg(long, default_value = "generated/manifest.toml")]
+        manifest: PathBuf,
+        /// Only check; exit 1 if a file is stale.
+        #[arg(long)]
+        check: bool,
+    },
     /// Export the condensed mpQP as JSON (for PPOPT and other peers).
     Mpqp {
         problem: PathBuf,
@@ -117,6 +126,7 @@ fn main() -> ExitCode {
     });
     let result = match command {
         Command::Demo { output } => demo(&output),
+        Command::Generate { manifest, check } => generate(&manifest, check),
         Command::Synth {
             problem,
             output,
@@ -204,6 +214,34 @@ fn demo(output: &Path) -> Result<(), Failure> {
         verify::DEFAULT_MAX_INPUT_ERROR,
         false,
     )
+}
+
+fn generate(manifest: &Path, check: bool) -> Result<(), Failure> {
+    use tessera::generate::{run, Mode, REGENERATE_COMMAND};
+    let mode = if check { Mode::Check } else { Mode::Write };
+    let report = run(manifest, mode, |p| eprintln!("generate: {}", p.display()))
+        .map_err(|e| input(e.to_string()))?;
+    for p in &report.stale {
+        println!(
+            "{} {}",
+            if check { "stale  " } else { "written" },
+            p.display()
+        );
+    }
+    for p in &report.orphans {
+        println!(
+            "orphan  {} (no controller in the manifest produces it; delete it)",
+            p.display()
+        );
+    }
+    println!("{} file(s) up to date", report.fresh.len());
+    if check && !report.is_fresh() {
+        return Err(Failure {
+            code: 1,
+            message: format!("generated/ is stale; run `{REGENERATE_COMMAND}`"),
+        });
+    }
+    Ok(())
 }
 
 fn read(path: &Path, what: &str) -> Result<String, Failure> {

@@ -47,7 +47,7 @@ def main():
             algorithms.append(r["algorithm"])
 
     names = list(tessera) + [n for n in ppopt if n not in tessera]
-    head = ["problem", "Tessera regions", "Tessera ms", "PPOPT setup ms"]
+    head = ["problem", "Tessera regions", "Tessera ms", "Tessera tree ms", "PPOPT setup ms"]
     for a in algorithms:
         head += [f"{a} regions", f"{a} ms", f"{a} ×"]
     print("| " + " | ".join(head) + " |")
@@ -57,11 +57,11 @@ def main():
         t_regions = t.get("regions")
         t_ms = t.get("min_ms")
         if "skipped" in t:
-            t_cell = ("skipped", "")
+            t_cell = ("skipped", "", "")
         elif "error" in t:
-            t_cell = ("error", "")
+            t_cell = ("error", "", "")
         else:
-            t_cell = ("" if t_regions is None else str(t_regions), fmt_ms(t_ms))
+            t_cell = ("" if t_regions is None else str(t_regions), fmt_ms(t_ms), fmt_ms(t.get("tree_ms")))
         p = ppopt.get(name, {})
         setup = p.get("__setup__")
         row = [name, *t_cell, fmt_ms(None if setup is None else setup * 1e3)]

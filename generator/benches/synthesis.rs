@@ -150,7 +150,12 @@ fn cases(args: &Args) -> Vec<Case> {
 enum Outcome {
     Skipped(String),
     Failed(String),
-    Timed { regions: usize, times_ms: Vec<f64> },
+    Timed {
+        regions: usize,
+        times_ms: Vec<f64>,
+        /// One search-tree build on the last artifact (None: it failed).
+        tree_ms: Option<f64>,
+    },
 }
 
 fn run_case(case: &Case, args: &Args) -> Outcome {
@@ -166,11 +171,15 @@ fn run_case(case: &Case, args: &Args) -> Outcome {
         }
         &Source::Random(s, p, n, m) => problem_from_mpqp(&case.name, random_mpqp(s, p, n, m)),
     };
+    // The timed runs solve the mpQP only (what PPOPT does); the search tree is built once
+    // afterwards and timed on its own.
     let options = SynthOptions {
         progress: false,
         time_limit_seconds: Some(args.time_limit),
+        no_tree: true,
         ..SynthOptions::default()
     };
+    let mut last = None;
     let mut times_ms = Vec::new();
     let mut regions = None;
     let mut spent = 0.0;
@@ -191,13 +200,20 @@ fn run_case(case: &Case, args: &Args) -> Outcome {
             }
         }
         regions = Some(r);
-        std::hint::black_box(&artifact);
         times_ms.push(dt * 1e3);
         spent += dt;
+        last = Some(artifact);
     }
+    let tree_ms = last.as_ref().and_then(|a| {
+        let t0 = Instant::now();
+        let tree = tessera::tree::build_tree(a, &Default::default()).ok()?;
+        std::hint::black_box(&tree);
+        Some(t0.elapsed().as_secs_f64() * 1e3)
+    });
     Outcome::Timed {
         regions: regions.unwrap_or(0),
         times_ms,
+        tree_ms,
     }
 }
 
@@ -259,31 +275,37 @@ fn main() {
         },
     };
 
-    println!("| problem | regions | runs | min ms | median ms | note |");
-    println!("|---|---:|---:|---:|---:|---|");
+    println!("| problem | regions | runs | min ms | median ms | tree ms | note |");
+    println!("|---|---:|---:|---:|---:|---:|---|");
     let mut failures = 0;
     for case in &cases {
         let outcome = run_case(case, &args);
         let record = match &outcome {
             Outcome::Skipped(why) => {
-                println!("| {} | | | | | skipped: {why} |", case.name);
+                println!("| {} | | | | | | skipped: {why} |", case.name);
                 serde_json::json!({"problem": case.name, "skipped": why})
             }
             Outcome::Failed(why) => {
                 failures += 1;
-                println!("| {} | | | | | error: {why} |", case.name);
+                println!("| {} | | | | | | error: {why} |", case.name);
                 serde_json::json!({"problem": case.name, "error": why})
             }
-            Outcome::Timed { regions, times_ms } => {
+            Outcome::Timed {
+                regions,
+                times_ms,
+                tree_ms,
+            } => {
                 let (min, median) = min_median(times_ms);
+                let tree = tree_ms.map_or("failed".to_string(), |t| format!("{t:.2}"));
                 println!(
-                    "| {} | {regions} | {} | {min:.2} | {median:.2} | |",
+                    "| {} | {regions} | {} | {min:.2} | {median:.2} | {tree} | |",
                     case.name,
                     times_ms.len()
                 );
                 serde_json::json!({
                     "problem": case.name, "regions": regions, "runs": times_ms.len(),
                     "min_ms": min, "median_ms": median, "times_ms": times_ms,
+                    "tree_ms": tree_ms,
                 })
             }
         };

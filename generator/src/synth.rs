@@ -25,6 +25,9 @@ pub struct SynthOptions {
     pub tolerances: Option<Tolerances>,
     /// Search-tree budget (default: [`TreeOptions::default`]).
     pub tree: Option<TreeOptions>,
+    /// Skip the search tree (the artifact then has none, and the emitters refuse it). For
+    /// benchmarks that time the mpQP solution alone.
+    pub no_tree: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +78,9 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
 
 /// Adds the search tree (within the budget of `options.tree`).
 fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact, SynthError> {
+    if options.no_tree {
+        return Ok(artifact);
+    }
     artifact.tree = Some(build_tree(
         &artifact,
         &options.tree.clone().unwrap_or_default(),

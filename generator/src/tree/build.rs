@@ -45,6 +45,11 @@ pub const LAW_MERGE_TOLERANCE: f64 = 1e-11;
 /// this (scaled box; below the evaluator's containment tolerance, so a state of K is never cut).
 pub const OUTER_TOLERANCE: f64 = 1e-10;
 
+/// Split candidates of a node that are classified exactly (by LP); the others are ranked out by
+/// the cheap tests first (bounding boxes, own facets, region centres). Larger finds slightly
+/// better splits at proportionally more LPs; the split chosen is always classified exactly.
+pub const SPLIT_CANDIDATES_EXACT: usize = 8;
+
 /// Budget of one build.
 #[derive(Clone, Debug)]
 pub struct TreeOptions {
@@ -95,6 +100,10 @@ struct Builder<'a> {
     /// Bounding box of each region in the scaled box.
     region_box: Vec<(Vec<f64>, Vec<f64>)>,
     region_law: Vec<u32>,
+    /// Chebyshev centre of each region in the scaled box, and a radius of a ball about it that
+    /// lies in the region (the radius over the largest half-width of the box).
+    region_centre: Vec<Vec<f64>>,
+    region_radius: Vec<f64>,
     box_rows: Vec<Side>,
     artifact: &'a Artifact,
 }
@@ -180,12 +189,32 @@ impl Builder<'_> {
         }
         let mut right = hi - hp.so > EXTENT_TOLERANCE;
         let mut left = hp.so - lo > EXTENT_TOLERANCE;
+        if left && right && self.ball_straddles(r, hp, cell) {
+            return (true, true);
+        }
         if left && right {
             let mut all: Vec<Side> = rows.clone();
             all.extend_from_slice(cell);
-            let max = self.lp_max(&hp.sn, &all, true);
-            let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
-            let min = self.lp_max(&neg, &all, true).map(|v| -v);
+            // A centre inside the cell decides its own side without an LP.
+            let c = &self.region_centre[r as usize];
+            let d: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
+            let centre_in_cell = cell.iter().all(|&side| {
+                let (n, o) = self.row(side);
+                n.zip(c).map(|(a, x)| a * x).sum::<f64>() <= o
+            });
+            let known_right = centre_in_cell && d > EXTENT_TOLERANCE;
+            let known_left = centre_in_cell && d < -EXTENT_TOLERANCE;
+            let max = if known_right {
+                Some(f64::INFINITY)
+            } else {
+                self.lp_max(&hp.sn, &all, true)
+            };
+            let min = if known_left {
+                Some(f64::NEG_INFINITY)
+            } else {
+                let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
+                self.lp_max(&neg, &all, true).map(|v| -v)
+            };
             match (max, min) {
                 (Some(max), Some(min)) => {
                     right = max - hp.so > EXTENT_TOLERANCE;
@@ -195,6 +224,59 @@ impl Builder<'_> {
                 _ => return (true, true),
             }
         }
+        (left || !right, right)
+    }
+
+    /// Exact "both sides" without an LP: the region's inscribed ball lies in the cell and the
+    /// hyperplane passes through it with more than [`EXTENT_TOLERANCE`] to spare on each side.
+    fn ball_straddles(&self, r: u32, hp: &Hp, cell: &[Side]) -> bool {
+        let c = &self.region_centre[r as usize];
+        let rho = self.region_radius[r as usize];
+        let d: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
+        d.abs() + EXTENT_TOLERANCE < rho
+            && cell.iter().all(|&side| {
+                let (n, o) = self.row(side);
+                n.zip(c).map(|(a, x)| a * x).sum::<f64>() - o <= -rho
+            })
+    }
+
+    /// Whether the scaled point lies in some region (every row satisfied, no tolerance).
+    fn inside_some_region(&self, x: &[f64]) -> bool {
+        self.region_rows.iter().enumerate().any(|(r, rows)| {
+            let (lo, hi) = &self.region_box[r];
+            x.iter()
+                .zip(lo.iter().zip(hi))
+                .all(|(v, (l, h))| *v >= *l && *v <= *h)
+                && rows.iter().all(|&side| {
+                    let (n, o) = self.row(side);
+                    n.zip(x).map(|(a, b)| a * b).sum::<f64>() <= o
+                })
+        })
+    }
+
+    /// The sides of `h` that region `r` reaches into by the cheap tests only (own facet, bounding
+    /// box within the cell): `(left, right)`, both `true` when undecided.
+    fn classify_cheap(&self, r: u32, h: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
+        let hp = &self.hps[h as usize];
+        let rows = &self.region_rows[r as usize];
+        if rows.contains(&(h, false)) {
+            return (true, false);
+        }
+        if rows.contains(&(h, true)) {
+            return (false, true);
+        }
+        let (rlo, rhi) = &self.region_box[r as usize];
+        let (clo, chi) = cell_box;
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for i in 0..self.p {
+            let l = rlo[i].max(clo[i]);
+            let u = rhi[i].min(chi[i]);
+            let (a, b) = (hp.sn[i] * l, hp.sn[i] * u);
+            lo += a.min(b);
+            hi += a.max(b);
+        }
+        let right = hi - hp.so > EXTENT_TOLERANCE;
+        let left = hp.so - lo > EXTENT_TOLERANCE;
         (left || !right, right)
     }
 
@@ -274,6 +356,25 @@ impl Builder<'_> {
                 let over = |x: &[f64]| n.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() - o;
                 if centres.iter().any(|c| over(c) > OUTER_TOLERANCE) {
                     return false;
+                }
+                // Exact rejection without LPs: a point a little beyond the hyperplane (the
+                // projections of the region centres that have this side as a row) that lies in
+                // some region shows that K reaches beyond it.
+                let beyond = 10.0 * OUTER_TOLERANCE;
+                for (r, rows) in self.region_rows.iter().enumerate() {
+                    if !rows.contains(&s) {
+                        continue;
+                    }
+                    let c = &centres[r];
+                    let d = over(c);
+                    let x: Vec<f64> = c
+                        .iter()
+                        .zip(&n)
+                        .map(|(ci, ni)| ci - (d - beyond) * ni)
+                        .collect();
+                    if self.inside_some_region(&x) {
+                        return false;
+                    }
                 }
                 self.region_rows.iter().enumerate().all(|(r, rows)| {
                     if rows.contains(&s) {
@@ -457,12 +558,29 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         })
         .collect();
 
+    let centres: Vec<Vec<f64>> = artifact
+        .regions
+        .iter()
+        .map(|r| {
+            r.center
+                .iter()
+                .zip(centre.iter().zip(&half))
+                .map(|(x, (c, h))| (x - c) / h)
+                .collect()
+        })
+        .collect();
     let mut builder = Builder {
         p,
         hps,
         region_rows,
         region_box: Vec::new(),
         region_law,
+        region_centre: centres,
+        region_radius: artifact
+            .regions
+            .iter()
+            .map(|r| r.radius / half.iter().copied().fold(0.0, f64::max))
+            .collect(),
         box_rows,
         artifact,
     };
@@ -543,18 +661,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     let outer = if artifact.overlapping {
         Vec::new()
     } else {
-        let centres: Vec<Vec<f64>> = artifact
-            .regions
-            .iter()
-            .map(|r| {
-                r.center
-                    .iter()
-                    .zip(centre.iter().zip(&half))
-                    .map(|(x, (c, h))| (x - c) / h)
-                    .collect()
-            })
-            .collect();
-        b.outer_sides(&centres)
+        b.outer_sides(&b.region_centre)
     };
     let leaves: Vec<Leaf> = leaf_specs
         .par_iter()
@@ -677,6 +784,40 @@ fn choose_split(
         }
         hi - hp.so > EXTENT_TOLERANCE && hp.so - lo > EXTENT_TOLERANCE
     });
+    // Rank the candidates by the cheap tests (undecided regions placed by their centre: an
+    // optimistic estimate), then classify only the best few exactly by LP.
+    if cands.len() > SPLIT_CANDIDATES_EXACT {
+        let mut estimated: Vec<((usize, usize, u32), u32)> = cands
+            .par_iter()
+            .map(|&h| {
+                let hp = &b.hps[h as usize];
+                let (mut left, mut right) = (Vec::new(), Vec::new());
+                for &r in regions {
+                    let (mut l, mut rt) = b.classify_cheap(r, h, &cell_box);
+                    if l && rt {
+                        let c = &b.region_centre[r as usize];
+                        let over: f64 =
+                            hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
+                        (l, rt) = (over <= 0.0, over > 0.0);
+                    }
+                    if l {
+                        left.push(r);
+                    }
+                    if rt {
+                        right.push(r);
+                    }
+                }
+                let laws = b.count_laws(&left).max(b.count_laws(&right));
+                ((laws, left.len().max(right.len()), h), h)
+            })
+            .collect();
+        estimated.sort_unstable();
+        cands = estimated
+            .into_iter()
+            .take(SPLIT_CANDIDATES_EXACT)
+            .map(|(_, h)| h)
+            .collect();
+    }
     let scored: Vec<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = cands
         .par_iter()
         .map(|&h| {

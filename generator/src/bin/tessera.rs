@@ -82,6 +82,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write the artifact's search tree as C99: DIR/<name>.h and DIR/<name>.c.
+    #[cfg(feature = "emit-c")]
+    EmitC {
+        artifact: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// `float` tables and arithmetic instead of `double` (FPUs without double precision).
+        #[arg(long)]
+        float: bool,
+        /// Prefix of the C names and files (default: the artifact's name as a C identifier).
+        #[arg(long)]
+        name: Option<String>,
+    },
     /// Export the condensed mpQP as JSON (for PPOPT and other peers).
     Mpqp {
         problem: PathBuf,
@@ -144,6 +158,13 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
+        #[cfg(feature = "emit-c")]
+        Command::EmitC {
+            artifact,
+            output,
+            float,
+            name,
+        } => emit_c(&artifact, &output, float, name),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -627,4 +648,15 @@ fn mpqp(problem: &Path, output: &Path) -> Result<(), Failure> {
     let problem = load_problem(problem)?;
     let m = tessera::condense::condense_problem(&problem);
     write_file(output, &tessera::problem::validate::mpqp_to_json(&m))
+}
+
+#[cfg(feature = "emit-c")]
+fn emit_c(path: &Path, output: &Path, float: bool, name: Option<String>) -> Result<(), Failure> {
+    use tessera::emit::c::{write_c, COptions, CReal};
+    let a = load_artifact(path)?;
+    let real = if float { CReal::Float } else { CReal::Double };
+    let (h, c) = write_c(&a, &COptions { real, name }, output)
+        .map_err(|e| input(format!("{}: {e}", path.display())))?;
+    println!("{} -> {}, {}", a.name, h.display(), c.display());
+    Ok(())
 }

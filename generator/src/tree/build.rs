@@ -65,7 +65,7 @@ impl Default for TreeOptions {
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TreeError {
-    #[error("search tree exceeds its budget: {needed} > {option} = {limit} (raise `{option}` in the tree options)")]
+    #[error("search tree exceeds its budget: {} > `{option}` = {limit}; raise `{option}` in the tree options (`tessera::tree::TreeOptions`, passed to synthesis as `SynthOptions::tree`) or shrink the problem (shorter horizon, smaller domain, fewer constraints)", budget_need(option, *needed))]
     Budget {
         option: &'static str,
         limit: usize,
@@ -73,6 +73,15 @@ pub enum TreeError {
     },
     #[error("artifact cannot be turned into a search tree: {0}")]
     Invalid(String),
+}
+
+/// What a budget error needed, in words.
+fn budget_need(option: &str, needed: usize) -> String {
+    match option {
+        "max_nodes" => format!("the tree needs at least {needed} nodes"),
+        "max_bytes" => format!("its tables need {needed} bytes in f64"),
+        _ => format!("it needs {needed}"),
+    }
 }
 
 /// A dictionary hyperplane in θ units and in the scaled box.

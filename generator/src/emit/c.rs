@@ -1,0 +1,666 @@
+//! The C99 emitter: an artifact's search tree as `<name>.h` and `<name>.c` for firmware.
+//!
+//! The files come from the Tera templates `templates/controller.h.tera` and
+//! `templates/controller.c.tera` at the workspace root, embedded in the crate with `include_str!`
+//! (the binary works from any directory). The `.c` holds the tree as `static const` tables
+//! (index tables in the smallest of `uint8_t`/`uint16_t`/`uint32_t`, laid out exactly as
+//! [`TableLayout`] counts them, so that `tessera info`'s byte counts are this file's) and
+//!
+//! ```c
+//! int <name>_evaluate(const <real> theta[<NAME>_NTHETA], <real> u[<NAME>_NU]);
+//! ```
+//!
+//! returning `<NAME>_OK` (0, `u` written), `<NAME>_OUTSIDE` (1) or `<NAME>_NONFINITE` (2), with
+//! `<real>` `double` or `float`. It implements exactly the evaluation documented on
+//! [`SearchTree`](crate::artifact::SearchTree), with the same operation order as the generated
+//! Rust: no allocation, no recursion, no stdio, no libm, every loop bounded by a table size.
+//!
+//! Output is deterministic: the same artifact and options give byte-identical files.
+
+use crate::artifact::{Artifact, ArtifactError, ArtifactKind, TreeNode};
+use crate::tree::{compute_stats, index_bytes, TableLayout};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+const HEADER_TEMPLATE: &str = include_str!("../../../templates/controller.h.tera");
+const SOURCE_TEMPLATE: &str = include_str!("../../../templates/controller.c.tera");
+
+/// Scalar type of the generated tables, of θ and of u.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum CReal {
+    /// `double`: agrees with the reference evaluator to rounding.
+    #[default]
+    Double,
+    /// `float`, for FPUs without double precision (Cortex-M4F). The tree's tolerance is kept as
+    /// is (it is far below float resolution), so a state within float rounding of a boundary may
+    /// be classified either way.
+    Float,
+}
+
+impl CReal {
+    fn c_type(self) -> &'static str {
+        match self {
+            CReal::Double => "double",
+            CReal::Float => "float",
+        }
+    }
+    fn bytes(self) -> usize {
+        match self {
+            CReal::Double => 8,
+            CReal::Float => 4,
+        }
+    }
+}
+
+/// What the emitter produces.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct COptions {
+    pub real: CReal,
+    /// Prefix of every external name and the file names `<name>.h`, `<name>.c`; `None` takes
+    /// the artifact's name made into a C identifier (see [`c_name`]).
+    pub name: Option<String>,
+}
+
+/// The two generated files.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CFiles {
+    /// The prefix used (`<name>_evaluate`, `<name>.h`).
+    pub name: String,
+    pub header: String,
+    pub source: String,
+    /// Bytes of the `static const` tables in the `.c` (the real tables in the chosen precision
+    /// and the index tables; empty tables take one placeholder element, since C has no empty
+    /// arrays).
+    pub table_bytes: usize,
+}
+
+/// Why no C could be generated. Every message says what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum CEmitError {
+    #[error("artifact `{name}` has no search tree, and the generated C evaluates the tree; re-run `tessera synth` on its problem with this tessera to write an artifact with a tree")]
+    NoTree { name: String },
+    #[error(transparent)]
+    Artifact(#[from] ArtifactError),
+    #[error("artifact `{name}`, search tree: {problem} (the file is corrupt; regenerate it with `tessera synth`)")]
+    InvalidTree { name: String, problem: String },
+    #[error(
+        "artifact `{name}` has {what} = 0; a C controller needs at least one entry in θ and in u"
+    )]
+    Empty { name: String, what: &'static str },
+    #[error("`{name}` is not a usable C identifier prefix (letters, digits and `_`, not starting with a digit or `_`, not a keyword); pass a name such as `{suggestion}`")]
+    InvalidName { name: String, suggestion: String },
+    #[error("artifact `{name}`: {what} = {value:e} does not fit in a float (|x| > {max:e}); emit double instead (drop `--float`)")]
+    FloatRange {
+        name: String,
+        what: String,
+        value: f64,
+        max: f64,
+    },
+    #[error("cannot write `{}`: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("internal error: template `{template}` failed to render ({message}); please report this with the artifact")]
+    Template {
+        template: &'static str,
+        message: String,
+    },
+}
+
+const C_KEYWORDS: &[&str] = &[
+    "auto",
+    "break",
+    "case",
+    "char",
+    "const",
+    "continue",
+    "default",
+    "do",
+    "double",
+    "else",
+    "enum",
+    "extern",
+    "float",
+    "for",
+    "goto",
+    "if",
+    "inline",
+    "int",
+    "long",
+    "register",
+    "restrict",
+    "return",
+    "short",
+    "signed",
+    "sizeof",
+    "static",
+    "struct",
+    "switch",
+    "typedef",
+    "union",
+    "unsigned",
+    "void",
+    "volatile",
+    "while",
+    "_Bool",
+    "_Complex",
+    "_Imaginary",
+    // C++ keywords, since the header is meant for C++ too.
+    "bool",
+    "class",
+    "delete",
+    "new",
+    "namespace",
+    "template",
+    "this",
+    "throw",
+    "try",
+    "catch",
+    "private",
+    "public",
+    "protected",
+    "virtual",
+    "operator",
+    "friend",
+];
+
+/// The artifact's name as a C prefix: lower case, every other character an underscore, `c_`
+/// before a leading digit or underscore (identifiers starting with `_` are reserved at file
+/// scope), `_c` after a keyword.
+pub fn c_name(artifact_name: &str) -> String {
+    let mut s: String = artifact_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit() || c == '_') {
+        s.insert_str(0, "c_");
+    }
+    if C_KEYWORDS.contains(&s.as_str()) {
+        s.push_str("_c");
+    }
+    s
+}
+
+fn valid_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !C_KEYWORDS.contains(&name)
+}
+
+/// Text made safe inside a `/* … */` comment: no control characters, no `*/`, no `/*` (which
+/// `-Wcomment` flags), no `??` (trigraphs are on in strict C99).
+fn comment_safe(text: &str) -> String {
+    let mut s: String = text
+        .chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect();
+    loop {
+        let next = s
+            .replace("*/", "* /")
+            .replace("/*", "/ *")
+            .replace("??", "? ?");
+        if next == s {
+            return s;
+        }
+        s = next;
+    }
+}
+
+/// A C floating constant that reads back as exactly `x` in the chosen precision: Rust's
+/// shortest round-trip form (always with a `.` or an exponent), `f`-suffixed for float.
+fn real_literal(x: f64, real: CReal) -> String {
+    match real {
+        CReal::Double => format!("{x:?}"),
+        CReal::Float => format!("{:?}f", x as f32),
+    }
+}
+
+fn index_c_type(bytes: usize) -> &'static str {
+    match bytes {
+        1 => "uint8_t",
+        2 => "uint16_t",
+        _ => "uint32_t",
+    }
+}
+
+#[derive(Serialize)]
+struct Table {
+    doc: String,
+    ctype: &'static str,
+    name: &'static str,
+    len: usize,
+    body: String,
+    #[serde(skip)]
+    bytes: usize,
+}
+
+/// `items` as initialiser lines of `per_line` entries each (at least one entry: C has no empty
+/// arrays, so an empty table holds one unused `0`).
+fn body(items: &[String], per_line: usize, zero: &str) -> (String, usize) {
+    if items.is_empty() {
+        return (
+            format!("    {zero} /* empty table: placeholder, never read */"),
+            1,
+        );
+    }
+    let lines: Vec<String> = items
+        .chunks(per_line.max(1))
+        .map(|chunk| format!("    {},", chunk.join(", ")))
+        .collect();
+    (lines.join("\n"), items.len())
+}
+
+fn real_table(
+    name: &'static str,
+    doc: &str,
+    values: &[f64],
+    per_line: usize,
+    real: CReal,
+) -> Table {
+    let items: Vec<String> = values.iter().map(|x| real_literal(*x, real)).collect();
+    let zero = real_literal(0.0, real);
+    let (body, len) = body(&items, per_line, &zero);
+    Table {
+        doc: doc.into(),
+        ctype: real.c_type(),
+        name,
+        len,
+        body,
+        bytes: len * real.bytes(),
+    }
+}
+
+/// An index table whose element type holds `fits` (the argument [`TableLayout`] uses).
+fn index_table(name: &'static str, doc: &str, values: &[usize], fits: usize) -> Table {
+    let bytes = index_bytes(fits);
+    let items: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+    let (body, len) = body(&items, 16, "0");
+    Table {
+        doc: doc.into(),
+        ctype: index_c_type(bytes),
+        name,
+        len,
+        body,
+        bytes: len * bytes,
+    }
+}
+
+#[derive(Serialize)]
+struct NamedEntry {
+    index: usize,
+    name: String,
+    min: String,
+    max: String,
+}
+
+/// Renders `<name>.h` and `<name>.c` for `artifact`.
+pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitError> {
+    artifact.check()?;
+    let aname = artifact.name.clone();
+    let tree = artifact.tree.as_ref().ok_or_else(|| CEmitError::NoTree {
+        name: aname.clone(),
+    })?;
+    super::check_tree(artifact, tree).map_err(|problem| CEmitError::InvalidTree {
+        name: aname.clone(),
+        problem,
+    })?;
+    let d = &artifact.dimensions;
+    let (ntheta, nu) = (d.ntheta, d.nout);
+    for (what, n) in [("ntheta", ntheta), ("nout", nu)] {
+        if n == 0 {
+            return Err(CEmitError::Empty { name: aname, what });
+        }
+    }
+    let name = match &options.name {
+        Some(n) if valid_name(n) => n.clone(),
+        Some(n) => {
+            return Err(CEmitError::InvalidName {
+                name: n.clone(),
+                suggestion: c_name(n),
+            })
+        }
+        None => c_name(&artifact.name),
+    };
+    let real = options.real;
+
+    // ---- flatten the tree, in TableLayout's order -----------------------------------------
+    let nh = tree.hyperplanes.len();
+    let nnodes = tree.nodes.len();
+    let nleaves = tree.leaves.len();
+    let nlaws = tree.laws.len();
+    let nvalues = tree.values.len();
+    let mut node_a = Vec::with_capacity(nnodes);
+    let mut node_left = Vec::with_capacity(nnodes);
+    let mut node_right = Vec::with_capacity(nnodes);
+    for node in &tree.nodes {
+        match *node {
+            TreeNode::Split {
+                hyperplane,
+                left,
+                right,
+            } => {
+                node_a.push(hyperplane as usize);
+                node_left.push(left as usize);
+                node_right.push(right as usize);
+            }
+            TreeNode::Leaf { leaf } => {
+                node_a.push(leaf as usize);
+                node_left.push(0);
+                node_right.push(0);
+            }
+        }
+    }
+    let mut leaf_start = vec![0usize];
+    let mut cand_law = Vec::new();
+    let mut cand_value = Vec::new();
+    let mut cand_check_start = vec![0usize];
+    let mut checks = Vec::new();
+    for leaf in &tree.leaves {
+        for c in &leaf.candidates {
+            cand_law.push(c.law as usize);
+            cand_value.push(c.value.unwrap_or(0) as usize);
+            checks.extend(c.checks.iter().map(|h| 2 * *h as usize));
+            checks.extend(c.checks_reversed.iter().map(|h| 2 * *h as usize + 1));
+            cand_check_start.push(checks.len());
+        }
+        leaf_start.push(cand_law.len());
+    }
+    let ncand = cand_law.len();
+
+    let normals: Vec<f64> = tree
+        .hyperplanes
+        .iter()
+        .flat_map(|h| h.normal.iter().copied())
+        .collect();
+    let offsets: Vec<f64> = tree.hyperplanes.iter().map(|h| h.offset).collect();
+    let gains: Vec<f64> = tree
+        .laws
+        .iter()
+        .flat_map(|l| l.gain.iter().flatten().copied())
+        .collect();
+    let law_offsets: Vec<f64> = tree
+        .laws
+        .iter()
+        .flat_map(|l| l.offset.iter().copied())
+        .collect();
+    let (vq, vl, vc): (Vec<f64>, Vec<f64>, Vec<f64>) = if artifact.overlapping {
+        (
+            tree.values
+                .iter()
+                .flat_map(|v| v.quadratic.iter().flatten().copied())
+                .collect(),
+            tree.values
+                .iter()
+                .flat_map(|v| v.linear.iter().copied())
+                .collect(),
+            tree.values.iter().map(|v| v.constant).collect(),
+        )
+    } else {
+        (vec![], vec![], vec![])
+    };
+
+    if real == CReal::Float {
+        let max = f64::from(f32::MAX);
+        let all = [
+            ("a hyperplane normal", &normals),
+            ("a hyperplane offset", &offsets),
+            ("a law gain", &gains),
+            ("a law offset", &law_offsets),
+            ("a value function coefficient", &vq),
+            ("a value function coefficient", &vl),
+            ("a value function constant", &vc),
+        ];
+        for (what, xs) in all {
+            if let Some(x) = xs.iter().find(|x| x.abs() > max) {
+                return Err(CEmitError::FloatRange {
+                    name: aname,
+                    what: what.into(),
+                    value: *x,
+                    max,
+                });
+            }
+        }
+    }
+
+    let mut tables = vec![
+        real_table(
+            "hp_normal",
+            &format!("Unit normals of the {nh} hyperplanes, NTHETA entries each."),
+            &normals,
+            ntheta,
+            real,
+        ),
+        real_table(
+            "hp_offset",
+            "Offsets: hyperplane h is normal_h . theta = hp_offset[h].",
+            &offsets,
+            4,
+            real,
+        ),
+        index_table(
+            "node_a",
+            "Per node (breadth-first, node 0 the root): the hyperplane of a split, the leaf index of a leaf.",
+            &node_a,
+            nh.max(nleaves),
+        ),
+        index_table(
+            "node_left",
+            "Left child (taken when normal . theta <= offset); 0 marks a leaf.",
+            &node_left,
+            nnodes,
+        ),
+        index_table("node_right", "Right child; 0 for a leaf.", &node_right, nnodes),
+        index_table(
+            "leaf_start",
+            "Leaf l holds candidates leaf_start[l] .. leaf_start[l + 1] - 1, tried in order.",
+            &leaf_start,
+            ncand,
+        ),
+        index_table(
+            "cand_law",
+            "Law of each candidate (index into the law tables).",
+            &cand_law,
+            nlaws,
+        ),
+        index_table(
+            "cand_check_start",
+            "Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1].",
+            &cand_check_start,
+            checks.len(),
+        ),
+        index_table(
+            "checks",
+            "Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol).",
+            &checks,
+            2 * nh + 1,
+        ),
+    ];
+    if artifact.overlapping {
+        tables.push(index_table(
+            "cand_value",
+            "Value function of each candidate; among matching candidates the lowest value wins.",
+            &cand_value,
+            nvalues,
+        ));
+    }
+    tables.push(real_table(
+        "law_gain",
+        &format!("Gains of the {nlaws} laws, row-major, one NU x NTHETA block each."),
+        &gains,
+        ntheta,
+        real,
+    ));
+    tables.push(real_table(
+        "law_offset",
+        "Offsets of the laws, NU each.",
+        &law_offsets,
+        nu,
+        real,
+    ));
+    if artifact.overlapping {
+        tables.push(real_table(
+            "value_quadratic",
+            "Value functions theta' Q theta + l' theta + c: Q row-major, one NTHETA x NTHETA block each.",
+            &vq,
+            ntheta,
+            real,
+        ));
+        tables.push(real_table(
+            "value_linear",
+            "Linear terms l of the value functions, NTHETA each.",
+            &vl,
+            ntheta,
+            real,
+        ));
+        tables.push(real_table(
+            "value_constant",
+            "Constants c of the value functions.",
+            &vc,
+            4,
+            real,
+        ));
+    }
+    let table_bytes: usize = tables.iter().map(|t| t.bytes).sum();
+    debug_assert!(
+        table_bytes >= TableLayout::of(tree, ntheta, nu).bytes(real.bytes()),
+        "tables are at least what TableLayout counts"
+    );
+
+    // ---- render ----------------------------------------------------------------------------
+    let fmt_bound = |x: f64| format!("{x:?}");
+    let theta: Vec<NamedEntry> = d
+        .theta_names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| NamedEntry {
+            index: i,
+            name: comment_safe(n),
+            min: fmt_bound(artifact.domain.min[i]),
+            max: fmt_bound(artifact.domain.max[i]),
+        })
+        .collect();
+    let outputs: Vec<NamedEntry> = d
+        .output_names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| NamedEntry {
+            index: i,
+            name: comment_safe(n),
+            min: String::new(),
+            max: String::new(),
+        })
+        .collect();
+    let upper = name.to_ascii_uppercase();
+    let mut ctx = tera::Context::new();
+    ctx.insert("name", &name);
+    ctx.insert("NAME", &upper);
+    ctx.insert("guard", &format!("TESSERA_{upper}_H"));
+    ctx.insert("tool_version", env!("CARGO_PKG_VERSION"));
+    ctx.insert("artifact_name", &comment_safe(&artifact.name));
+    ctx.insert(
+        "artifact_tool_version",
+        &comment_safe(&artifact.tool_version),
+    );
+    ctx.insert("schema_version", &artifact.schema_version);
+    ctx.insert("problem_hash", &comment_safe(&artifact.problem_hash));
+    ctx.insert(
+        "kind",
+        match artifact.kind {
+            ArtifactKind::Cftoc => "CFTOC",
+            ArtifactKind::Mpqp => "mpQP",
+        },
+    );
+    ctx.insert("overlapping", &artifact.overlapping);
+    ctx.insert("float", &(real == CReal::Float));
+    ctx.insert("real", real.c_type());
+    ctx.insert("zero", &real_literal(0.0, real));
+    ctx.insert("ntheta", &ntheta);
+    ctx.insert("nu", &nu);
+    ctx.insert("nnodes", &nnodes);
+    ctx.insert("regions", &artifact.regions.len());
+    ctx.insert("theta", &theta);
+    ctx.insert("outputs", &outputs);
+    // Recomputed from the tables, so the header is right even for hand-built trees.
+    ctx.insert("stats", &compute_stats(tree, ntheta, nu));
+    ctx.insert("table_bytes", &table_bytes);
+    ctx.insert("tolerance", &real_literal(tree.tolerance, real));
+    ctx.insert("tables", &tables);
+    let render = |template: &'static str, text: &str| {
+        tera::Tera::one_off(text, &ctx, false).map_err(|e| CEmitError::Template {
+            template,
+            message: format!("{e:?}"),
+        })
+    };
+    let header = render("controller.h.tera", HEADER_TEMPLATE)?;
+    let source = render("controller.c.tera", SOURCE_TEMPLATE)?;
+    Ok(CFiles {
+        name,
+        header,
+        source,
+        table_bytes,
+    })
+}
+
+/// Renders the files and writes `<dir>/<name>.h` and `<dir>/<name>.c` (creating `dir`).
+/// Returns the two paths, header first.
+pub fn write_c(
+    artifact: &Artifact,
+    options: &COptions,
+    dir: &Path,
+) -> Result<(PathBuf, PathBuf), CEmitError> {
+    let files = emit_c(artifact, options)?;
+    let h = dir.join(format!("{}.h", files.name));
+    let c = dir.join(format!("{}.c", files.name));
+    std::fs::create_dir_all(dir).map_err(|source| CEmitError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for (path, text) in [(&h, &files.header), (&c, &files.source)] {
+        std::fs::write(path, text).map_err(|source| CEmitError::Write {
+            path: path.clone(),
+            source,
+        })?;
+    }
+    Ok((h, c))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_become_c_identifiers() {
+        assert_eq!(c_name("double_integrator_n10"), "double_integrator_n10");
+        assert_eq!(c_name("Quad-Rotor M5"), "quad_rotor_m5");
+        assert_eq!(c_name("5x"), "c_5x");
+        assert_eq!(c_name("_x"), "c__x");
+        assert_eq!(c_name(""), "c_");
+        assert_eq!(c_name("int"), "int_c");
+        assert!(valid_name("abc_1") && !valid_name("1abc") && !valid_name("_a"));
+        assert!(!valid_name("a-b") && !valid_name("float") && !valid_name(""));
+    }
+
+    #[test]
+    fn comments_cannot_be_closed_early() {
+        assert_eq!(comment_safe("a*/b/*c??/d\ne"), "a* /b/ *c? ?/d e");
+        assert_eq!(comment_safe("***//"), "*** //");
+        assert!(!comment_safe("*/*/").contains("*/"));
+    }
+
+    #[test]
+    fn literals_round_trip() {
+        assert_eq!(real_literal(1.0, CReal::Double), "1.0");
+        assert_eq!(real_literal(-0.1, CReal::Double), "-0.1");
+        assert_eq!(real_literal(1e-9, CReal::Double), "1e-9");
+        assert_eq!(real_literal(0.1, CReal::Float), "0.1f");
+        assert_eq!(real_literal(1e300, CReal::Double), "1e300");
+    }
+}

@@ -409,3 +409,35 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(e.contains("does not fit in a float"), "{e}");
     assert!(emit_c(&huge, &COptions::default()).is_ok());
 }
+
+#[test]
+fn call_site_in_docs_compiles() {
+    // The snippet of docs/codegen.md ("Call site"), against the double integrator as `di10`.
+    let docs =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/codegen.md"))
+            .unwrap();
+    let start = docs
+        .find("```c\n#include \"di10.h\"")
+        .expect("docs/codegen.md has the call-site snippet");
+    let body = &docs[start + 5..];
+    let snippet = &body[..body.find("```").unwrap()];
+    let (_, artifact) = artifacts()
+        .iter()
+        .find(|(label, _)| label.ends_with("double_integrator_n10"))
+        .unwrap();
+    let dir = out_dir().join("docs");
+    let options = COptions {
+        real: CReal::Float,
+        name: Some("di10".into()),
+    };
+    write_c(artifact, &options, &dir).unwrap();
+    let main = dir.join("main.c");
+    std::fs::write(&main, snippet).unwrap();
+    for file in [&main, &dir.join("di10.c")] {
+        run(Command::new("gcc")
+            .args(WARNINGS)
+            .arg("-o")
+            .arg(file.with_extension("o"))
+            .arg(file));
+    }
+}

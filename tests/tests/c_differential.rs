@@ -5,11 +5,14 @@
 //! (overlapping PWA). Each is emitted in double and in float, compiled by the system C compiler
 //! (`$CC`, default `cc`) into a shared library with `-std=c99 -O2`, loaded with `dlopen` and
 //! called through FFI. On 100 000 random states (the domain widened by 10 %), on states ±δ off
-//! every region facet and domain face and on non-finite states the C must give the same status
-//! as the reference evaluator (`tessera::evaluate::evaluate`, sequential search over regions) and
-//! the tree evaluator (`tessera::tree::evaluate_tree`) everywhere, and an input within the
-//! tolerances below. A second test compiles every emitted file with
-//! `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c`, and with clang where present.
+//! every region facet and domain face, on non-finite states and on finite states so large that
+//! sums overflow, the C must give the same status as the reference evaluator
+//! (`tessera::evaluate::evaluate`, sequential search over regions) and the tree evaluator
+//! (`tessera::tree::evaluate_tree`) everywhere, and an input within the tolerances below (and
+//! leave `u` untouched unless the status is OK). Other tests compile every emitted file with
+//! `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c` (and clang where present, with a printed
+//! note where not), check determinism and table sizes, the errors on bad input, and that the
+//! call site in `docs/codegen.md` compiles.
 #![cfg(unix)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
@@ -216,6 +219,23 @@ fn non_finite_states(n: usize) -> Vec<Vec<f64>> {
     out
 }
 
+/// Finite but extreme states (far outside every domain): sums of products may overflow to ±Inf
+/// inside the C; the answer must still be "outside", as the reference evaluator says.
+fn extreme_states(n: usize) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    for big in [f64::MAX, -f64::MAX, 1e300, -1e300, 3.4e38, -3.4e38] {
+        out.push(vec![big; n]);
+        for i in 0..n {
+            let mut theta = vec![0.0; n];
+            theta[i] = big;
+            out.push(theta.clone());
+            theta[(i + 1) % n] = -big;
+            out.push(theta);
+        }
+    }
+    out
+}
+
 #[test]
 fn generated_c_agrees_with_the_reference_evaluators() {
     for (label, artifact) in artifacts() {
@@ -237,7 +257,8 @@ fn generated_c_agrees_with_the_reference_evaluators() {
         let random = random_states(artifact, RANDOM_STATES, 7);
         let facets = facet_states(artifact, FACET_DELTA_DOUBLE, 11);
         let facets_f32 = facet_states(artifact, FACET_DELTA_FLOAT_REL * scale, 13);
-        let special = non_finite_states(n);
+        let mut special = non_finite_states(n);
+        special.extend(extreme_states(n));
         let mut counts = [0usize; 3];
 
         for theta in random.iter().chain(&facets).chain(&special) {

@@ -1,7 +1,9 @@
 //! Code generators: the search tree of an artifact as source code.
 //!
 //! Not behind the `synthesis` feature: `include_controller!` and build scripts use the emitters
-//! with only the artifact types.
+//! with only the artifact types. [`rust`] (feature `emit-rust`) writes a `no_std` Rust module,
+//! [`c`] (feature `emit-c`) a C99 header and source; both check the tree with the same
+//! [`check_tree`] first.
 
 #[cfg(feature = "emit-rust")]
 pub mod rust;

@@ -104,12 +104,24 @@ pub fn render(root: &Path, problem: &Path) -> Result<Vec<GeneratedFile>, Generat
     Ok(files)
 }
 
-/// The C files of a controller (none until the C emitter is built in).
+/// The C files of a controller (double precision; `tessera emit-c --float` for firmware without
+/// a double-precision FPU).
 fn render_c(
-    _artifact: &crate::artifact::Artifact,
-    _dir: &Path,
+    artifact: &crate::artifact::Artifact,
+    dir: &Path,
 ) -> Result<Vec<GeneratedFile>, String> {
-    Ok(Vec::new())
+    let c = crate::emit::c::emit_c(artifact, &crate::emit::c::COptions::default())
+        .map_err(|e| e.to_string())?;
+    Ok(vec![
+        GeneratedFile {
+            path: dir.join(format!("{}.h", c.name)),
+            contents: c.header,
+        },
+        GeneratedFile {
+            path: dir.join(format!("{}.c", c.name)),
+            contents: c.source,
+        },
+    ])
 }
 
 /// Regenerates (or checks) every controller of the manifest. `progress` is called with each

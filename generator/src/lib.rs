@@ -16,7 +16,7 @@ pub mod tree;
 
 #[cfg(feature = "synthesis")]
 pub mod condense;
-#[cfg(all(feature = "synthesis", feature = "emit-rust"))]
+#[cfg(all(feature = "synthesis", feature = "emit-rust", feature = "emit-c"))]
 pub mod generate;
 #[cfg(feature = "synthesis")]
 pub mod linalg;

@@ -35,6 +35,8 @@ pub mod qp;
 #[cfg(feature = "synthesis")]
 pub mod random_mpqp;
 #[cfg(feature = "synthesis")]
+pub mod sim;
+#[cfg(feature = "synthesis")]
 pub mod solver;
 #[cfg(feature = "synthesis")]
 pub mod synth;

@@ -88,6 +88,20 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
     },
+    /// Closed-loop simulation of a scenario file: trajectory CSV, metrics (JSON, Markdown), plots.
+    Simulate {
+        /// Scenario file (scenarios/*.toml).
+        scenario: PathBuf,
+        /// Output directory (created if missing); artifacts are cached in DIR/artifacts.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// Skip the SVG/PNG plots.
+        #[arg(long)]
+        no_plots: bool,
+        /// No progress on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 /// An error with its exit code.
@@ -144,6 +158,14 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
+        Command::Simulate {
+            scenario,
+            output,
+            no_plots,
+            quiet,
+        } => tessera::sim::simulate_cli(&scenario, &output, !no_plots, !quiet)
+            .map(|_| ())
+            .map_err(|e| input(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,271 @@
+//! Plots in the paper's layout: angles, angular rates and control effort against time, one
+//! column per axis (roll, pitch, yaw), every configuration overlaid, the gust window shaded,
+//! steps without a feasible control marked with red dots. Written as SVG and PNG.
+//!
+//! Text needs a font: plotters' `ab_glyph` feature draws it from DejaVu Sans, embedded from
+//! `generator/assets/DejaVuSans.ttf` (free licence, `assets/DejaVuSans-LICENSE.txt`), so PNGs
+//! render identically on any machine without fontconfig or system fonts.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+use super::scenario::Scenario;
+use super::Run;
+
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
+/// Picture size in pixels (also the SVG's size in user units).
+pub const SIZE: (u32, u32) = (1800, 1150);
+
+/// Distinguishable line colours (Okabe–Ito, colour-blind safe), cycled.
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+];
+
+fn register() -> Result<(), String> {
+    static ONCE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    ONCE.get_or_init(|| {
+        register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| "the embedded plot font is not a valid TrueType font".to_string())
+    })
+    .clone()
+}
+
+/// Writes the figure to `svg` and `png`.
+pub fn plot(scenario: &Scenario, runs: &[Run], svg: &Path, png: &Path) -> Result<(), String> {
+    register()?;
+    {
+        let root = SVGBackend::new(svg, SIZE).into_drawing_area();
+        draw(&root, scenario, runs).map_err(|e| format!("{}: {e}", svg.display()))?;
+        root.present()
+            .map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
+    }
+    {
+        let root = BitMapBackend::new(png, SIZE).into_drawing_area();
+        draw(&root, scenario, runs).map_err(|e| format!("{}: {e}", png.display()))?;
+        root.present()
+            .map_err(|e| format!("cannot write {}: {e}", png.display()))?;
+    }
+    Ok(())
+}
+
+struct Panel {
+    title: &'static str,
+    ylabel: &'static str,
+    value: fn(&super::Sample) -> f64,
+}
+
+const PANELS: [Panel; 9] = [
+    Panel {
+        title: "roll angle φ",
+        ylabel: "φ (rad)",
+        value: |s| s.x[0],
+    },
+    Panel {
+        title: "pitch angle θ",
+        ylabel: "θ (rad)",
+        value: |s| s.x[2],
+    },
+    Panel {
+        title: "yaw angle ψ",
+        ylabel: "ψ (rad)",
+        value: |s| s.x[4],
+    },
+    Panel {
+        title: "roll rate",
+        ylabel: "dφ/dt (rad/s)",
+        value: |s| s.x[1],
+    },
+    Panel {
+        title: "pitch rate",
+        ylabel: "dθ/dt (rad/s)",
+        value: |s| s.x[3],
+    },
+    Panel {
+        title: "yaw rate",
+        ylabel: "dψ/dt (rad/s)",
+        value: |s| s.x[5],
+    },
+    Panel {
+        title: "roll input U2 (applied)",
+        ylabel: "U2 (N)",
+        value: |s| s.applied[1],
+    },
+    Panel {
+        title: "pitch input U3 (applied)",
+        ylabel: "U3 (N)",
+        value: |s| s.applied[2],
+    },
+    Panel {
+        title: "yaw input U4 (applied)",
+        ylabel: "U4 (N m)",
+        value: |s| s.applied[3],
+    },
+];
+
+/// Height (px) of the legend strip under the title.
+const LEGEND_HEIGHT: u32 = 44;
+
+fn gust_shade() -> ShapeStyle {
+    RGBColor(120, 120, 120).mix(0.15).filled()
+}
+
+/// One legend line for the whole figure: every configuration, the gust window, the red
+/// "no feasible control" marker.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scenario: &Scenario,
+    runs: &[Run],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font: TextStyle = ("sans-serif", 19).into_font().into();
+    let (width, _) = area.dim_in_pixel();
+    let y = (LEGEND_HEIGHT / 2) as i32;
+    let mut items: Vec<(String, Option<RGBColor>, u8)> = runs
+        .iter()
+        .enumerate()
+        .map(|(k, r)| (r.label.clone(), Some(PALETTE[k % PALETTE.len()]), 0))
+        .collect();
+    if let Some(g) = &scenario.gust {
+        items.push((format!("gust window {}-{} s", g.start, g.end), None, 1));
+    }
+    if runs.iter().any(|r| r.samples.iter().any(|s| s.status != 0)) {
+        items.push(("no feasible control (fallback)".into(), None, 2));
+    }
+    let widths: Vec<i32> = items
+        .iter()
+        .map(|(l, _, _)| {
+            40 + area
+                .estimate_text_size(l, &font)
+                .map(|s| s.0 as i32)
+                .unwrap_or(200)
+                + 30
+        })
+        .collect();
+    let total: i32 = widths.iter().sum();
+    let mut x = ((width as i32 - total) / 2).max(10);
+    for ((label, colour, kind), w) in items.iter().zip(&widths) {
+        match (kind, colour) {
+            (0, Some(c)) => area.draw(&PathElement::new(
+                vec![(x, y), (x + 32, y)],
+                c.stroke_width(3),
+            ))?,
+            (1, _) => area.draw(&Rectangle::new([(x, y - 9), (x + 32, y + 9)], gust_shade()))?,
+            _ => area.draw(&Circle::new((x + 16, y), 4, RGBColor(220, 0, 0).filled()))?,
+        }
+        area.draw(&Text::new(label.clone(), (x + 40, y - 10), font.clone()))?;
+        x += w;
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    scenario: &Scenario,
+    runs: &[Run],
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let title = scenario
+        .title
+        .clone()
+        .unwrap_or_else(|| scenario.name.clone());
+    let root = root
+        .titled(&title, ("sans-serif", 30).into_font())
+        .map_err(e)?;
+    let (legend, grid) = root.split_vertically(LEGEND_HEIGHT);
+    draw_legend(&legend, scenario, runs).map_err(e)?;
+    let cells = grid.split_evenly((3, 3));
+    let t_end = scenario.duration;
+    for (panel, area) in PANELS.iter().zip(cells.iter()) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for r in runs {
+            for s in &r.samples {
+                let v = (panel.value)(s);
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        if !lo.is_finite() || !hi.is_finite() {
+            lo = -1.0;
+            hi = 1.0;
+        }
+        let span = (hi - lo).max(1e-3 * hi.abs().max(lo.abs())).max(1e-6);
+        let (lo, hi) = (lo - 0.08 * span, hi + 0.08 * span);
+        let mut chart = ChartBuilder::on(area)
+            .caption(panel.title, ("sans-serif", 22).into_font())
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(85)
+            .build_cartesian_2d(0.0..t_end, lo..hi)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(panel.ylabel)
+            .label_style(("sans-serif", 16).into_font())
+            .axis_desc_style(("sans-serif", 18).into_font())
+            .light_line_style(RGBColor(235, 235, 235))
+            .x_labels(8)
+            .y_labels(7)
+            .y_label_formatter(&|v| {
+                if v.abs() < 1e-12 {
+                    "0".into()
+                } else if v.abs() >= 0.01 && v.abs() < 1000.0 {
+                    format!("{v:.3}")
+                        .trim_end_matches('0')
+                        .trim_end_matches('.')
+                        .to_string()
+                } else {
+                    format!("{v:.1e}")
+                }
+            })
+            .draw()
+            .map_err(e)?;
+        if let Some(g) = &scenario.gust {
+            let shade = gust_shade();
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(g.start.min(t_end), lo), (g.end.min(t_end), hi)],
+                    shade,
+                )))
+                .map_err(e)?;
+        }
+        for (k, r) in runs.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let style = colour.stroke_width(2);
+            chart
+                .draw_series(LineSeries::new(
+                    r.samples.iter().map(|s| (s.t, (panel.value)(s))),
+                    style,
+                ))
+                .map_err(e)?;
+            let bad: Vec<(f64, f64)> = r
+                .samples
+                .iter()
+                .filter(|s| s.status != 0)
+                .map(|s| (s.t, (panel.value)(s)))
+                .collect();
+            if !bad.is_empty() {
+                chart
+                    .draw_series(
+                        bad.into_iter()
+                            .map(|p| Circle::new(p, 3, RGBColor(220, 0, 0).filled())),
+                    )
+                    .map_err(e)?;
+            }
+        }
+    }
+    Ok(())
+}

@@ -61,7 +61,8 @@ gust = "none"
     for a in 0..3 {
         assert!(m.max_abs_rate[a] <= 1.0 + STATE_SLACK, "rate {a}: {m:?}");
     }
-    assert!(m.max_angle_error[0] <= 0.2 + 1e-9 && m.max_angle_error[2] <= 0.2 + 1e-9);
+    // Monotone approach: no overshoot beyond the initial offset.
+    assert!(m.max_angle_error.iter().all(|e| *e <= 0.2 + 1e-9), "{m:?}");
     assert!(m.omega_sq_range[0] >= 0.0 && m.omega_sq_range[1] <= m.omega_max_sq);
     // x(N) = 0 with N = 4 at Ts = 0.1 s: the linear model is at rest after 0.4 s; the nonlinear
     // plant (gyroscopic and Euler coupling) needs a few more samples to enter the 0.01 rad band.
@@ -173,11 +174,11 @@ gust = "none"
     let unaware = &r.runs[1].metrics;
     // The gust (−1.095, +0.140) rad/s² lies inside the parameter box ±1.5: always feasible.
     assert_eq!(measured.infeasible_steps, 0, "{measured:?}");
-    // Offset-free: the measured gust is cancelled (mean |angle| over the gust's last 1 s… the
-    // window is the last HOLD_WINDOW s clipped to the gust: [1, 4] s here).
+    // Offset-free: the measured gust is cancelled (mean |angle| over the gust's last quarter,
+    // [3.25, 4] s here).
     let hold = measured.gust_hold_error.unwrap();
     let offset = unaware.gust_hold_error.unwrap();
-    assert!(hold < 1e-3, "measured gust: hold error {hold}");
+    assert!(hold < 1e-6, "measured gust: hold error {hold}");
     assert!(
         offset > 3.0 * hold,
         "unaware controller should show an offset: {offset} vs {hold}"

@@ -8,9 +8,10 @@
 //! - `recovery_time`: with a gust, the time after the gust ends until all angles stay within the
 //!   band to the end of the run; `None` if never.
 //! - `gust_hold_error`: with a gust, max over the axes of the mean |angle| over the last
-//!   [`HOLD_WINDOW`] s of the gust window (the offset while the gust blows).
-//! - `steady_state_error`: max over the axes of the mean |angle| over the last [`HOLD_WINDOW`] s
-//!   of the run.
+//!   window of the gust (the offset while the gust blows); the window is [`HOLD_WINDOW`] s or a
+//!   quarter of the gust's length, whichever is shorter.
+//! - `steady_state_error`: max over the axes of the mean |angle| over the last
+//!   min([`HOLD_WINDOW`], duration / 4) s of the run.
 //! - `peak_input`: max |U2|, |U3| (N) and |U4| (N·m) actually applied (after saturation).
 //! - `saturated_steps`: samples where the mixer clipped some Ωi² to [0, Ωmax²].
 //! - `infeasible_steps`: samples where the controller had no feasible control (fallback used).
@@ -26,8 +27,13 @@ use super::scenario::Scenario;
 use super::Run;
 use super::Sample;
 
-/// Length (s) of the windows over which the hold and steady-state errors are averaged.
+/// Longest window (s) over which the hold and steady-state errors are averaged; shorter runs
+/// and gusts use a quarter of their length (see the module docs).
 pub const HOLD_WINDOW: f64 = 10.0;
+
+fn window(length: f64) -> f64 {
+    HOLD_WINDOW.min(length / 4.0)
+}
 
 /// Accumulated during the simulation, at every RK4 sub-step.
 #[derive(Clone, Debug)]
@@ -152,7 +158,7 @@ impl Metrics {
                     .flatten(),
                 Some(mean_abs_max(
                     samples,
-                    (g.end.min(end) - HOLD_WINDOW).max(g.start),
+                    g.end.min(end) - window(g.end.min(end) - g.start),
                     g.end.min(end),
                 )),
             ),
@@ -167,7 +173,7 @@ impl Metrics {
             settling_time,
             recovery_time,
             gust_hold_error,
-            steady_state_error: mean_abs_max(samples, end - HOLD_WINDOW, end),
+            steady_state_error: mean_abs_max(samples, end - window(end), end),
             peak_input: raw.peak_applied,
             peak_commanded_input: raw.peak_commanded,
             omega_sq_range: [raw.min_omega_sq, raw.max_omega_sq],
@@ -267,7 +273,7 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
     );
     let _ = writeln!(
         s,
-        "Initial state {:?}, {} s{}. Angles φ / θ / ψ in rad; settling band ±{} rad; peak input U2 / U3 (N) / U4 (N m) applied after rotor saturation; errors averaged over the last {HOLD_WINDOW} s.\n",
+        "Initial state {:?}, {} s{}. Angles φ / θ / ψ in rad; settling band ±{} rad; peak input U2 / U3 (N) / U4 (N m) applied after rotor saturation; steady-state error: mean |angle| over the last {} s, error in gust: over the gust's last {} s.\n",
         scenario.initial_state,
         scenario.duration,
         match &scenario.gust {
@@ -277,7 +283,13 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
             ),
             None => ", no wind".into(),
         },
-        scenario.band()
+        scenario.band(),
+        window(scenario.duration),
+        scenario
+            .gust
+            .as_ref()
+            .map(|g| window(g.end.min(scenario.duration) - g.start))
+            .unwrap_or(0.0)
     );
     let gust = scenario.gust.is_some();
     let _ = write!(

@@ -503,6 +503,7 @@ fn fly(scenario: &Scenario, prep: &mut Prepared) -> Result<(Vec<Sample>, metrics
     let mut last: Vec<f64> = vec![0.0; nu];
     let mut samples = Vec::new();
     let mut raw = metrics::Raw::new(params.omega_max_sq());
+    raw.record_state(&plant.x);
     for k in 0..steps {
         let t = k as f64 * ts;
         let mut measured = plant.x;
@@ -693,9 +694,12 @@ pub fn simulate_cli(
         &Generated::default(),
         &SimOptions { progress, plots },
     )?;
-    println!("{}", report.markdown);
+    // write! rather than println!: a closed pipe (`| head`) is not a panic.
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{}", report.markdown);
     for f in &report.files {
-        println!("wrote {}", f.display());
+        let _ = writeln!(out, "wrote {}", f.display());
     }
     Ok(report)
 }

@@ -61,53 +61,70 @@ pub fn plot(scenario: &Scenario, runs: &[Run], svg: &Path, png: &Path) -> Result
 struct Panel {
     title: &'static str,
     ylabel: &'static str,
+    /// Smallest half-height of the y axis, so that a signal that stays at 0 shows as a flat
+    /// line on a sensible scale rather than as rounding noise.
+    min_half_span: f64,
     value: fn(&super::Sample) -> f64,
 }
+
+/// Smallest half-height of the angle and rate axes (rad, rad/s).
+const MIN_HALF_SPAN_STATE: f64 = 0.01;
+/// Smallest half-height of the input axes (N, N m).
+const MIN_HALF_SPAN_INPUT: f64 = 0.001;
 
 const PANELS: [Panel; 9] = [
     Panel {
         title: "roll angle φ",
         ylabel: "φ (rad)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[0],
     },
     Panel {
         title: "pitch angle θ",
         ylabel: "θ (rad)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[2],
     },
     Panel {
         title: "yaw angle ψ",
         ylabel: "ψ (rad)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[4],
     },
     Panel {
         title: "roll rate",
         ylabel: "dφ/dt (rad/s)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[1],
     },
     Panel {
         title: "pitch rate",
         ylabel: "dθ/dt (rad/s)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[3],
     },
     Panel {
         title: "yaw rate",
         ylabel: "dψ/dt (rad/s)",
+        min_half_span: MIN_HALF_SPAN_STATE,
         value: |s| s.x[5],
     },
     Panel {
         title: "roll input U2 (applied)",
         ylabel: "U2 (N)",
+        min_half_span: MIN_HALF_SPAN_INPUT,
         value: |s| s.applied[1],
     },
     Panel {
         title: "pitch input U3 (applied)",
         ylabel: "U3 (N)",
+        min_half_span: MIN_HALF_SPAN_INPUT,
         value: |s| s.applied[2],
     },
     Panel {
         title: "yaw input U4 (applied)",
         ylabel: "U4 (N m)",
+        min_half_span: MIN_HALF_SPAN_INPUT,
         value: |s| s.applied[3],
     },
 ];
@@ -201,8 +218,9 @@ where
             lo = -1.0;
             hi = 1.0;
         }
-        let span = (hi - lo).max(1e-3 * hi.abs().max(lo.abs())).max(1e-6);
-        let (lo, hi) = (lo - 0.08 * span, hi + 0.08 * span);
+        let mid = 0.5 * (lo + hi);
+        let half = (0.5 * (hi - lo)).max(panel.min_half_span);
+        let (lo, hi) = (mid - 1.08 * half, mid + 1.08 * half);
         let mut chart = ChartBuilder::on(area)
             .caption(panel.title, ("sans-serif", 22).into_font())
             .margin(12)
@@ -218,12 +236,19 @@ where
             .axis_desc_style(("sans-serif", 18).into_font())
             .light_line_style(RGBColor(235, 235, 235))
             .x_labels(8)
+            .x_label_formatter(&|v| {
+                if (v - v.round()).abs() < 1e-9 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v:.1}")
+                }
+            })
             .y_labels(7)
             .y_label_formatter(&|v| {
                 if v.abs() < 1e-12 {
                     "0".into()
-                } else if v.abs() >= 0.01 && v.abs() < 1000.0 {
-                    format!("{v:.3}")
+                } else if v.abs() >= 1e-3 && v.abs() < 1000.0 {
+                    format!("{v:.4}")
                         .trim_end_matches('0')
                         .trim_end_matches('.')
                         .to_string()

@@ -72,9 +72,11 @@ gust = "none"
 }
 
 #[test]
-fn evaluators_agree_in_the_loop_and_rotors_saturate_physically() {
+fn evaluators_agree_in_the_loop_and_rotor_limits_hold() {
     // The paper's five-input problem at Ts = 0.5 s: |U2| <= 5.61 in the box but the rotors only
-    // give U1°/2 = 2.81 N, so large commands are clipped by the mixer.
+    // give U1°/2 = 2.81 N at hover thrust; whatever is commanded, the applied input must stay
+    // inside what the rotors can produce. (The mixer's clipping itself is unit-tested in
+    // sim::plant; these controllers never command that much from feasible states.)
     let text = format!(
         r#"
 name = "agree"
@@ -334,4 +336,56 @@ fn scenario_files_parse_and_start_feasible() {
         }
     }
     assert!(n >= 6, "expected the figure scenarios in scenarios/");
+}
+
+/// Every scenario file (scenarios/*.toml and scenarios/preliminary/*.toml) whose problems are
+/// present runs, and its closed loops hold the physical limits: no step without a feasible
+/// control (every controller knows the gust it meets, or meets none), |rate| <= 1 rad/s up to
+/// STATE_SLACK, rotor speeds within [0, Ωmax²]. Artifacts are cached in the target directory.
+#[test]
+fn scenario_files_run_and_hold_the_limits() {
+    let cache = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sim-scenarios");
+    let mut ran = 0;
+    for dir in ["scenarios", "scenarios/preliminary"] {
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("toml"))
+            .collect();
+        paths.sort();
+        for path in paths {
+            let Ok(s) = Scenario::load(&path) else {
+                continue; // problem files in scenarios/preliminary
+            };
+            if let Some(c) = s.controllers.iter().find(|c| !s.problem_path(c).exists()) {
+                eprintln!(
+                    "skip {}: {} not present",
+                    path.display(),
+                    s.problem_path(c).display()
+                );
+                continue;
+            }
+            let r = run_scenario(&s, &cache, &Generated::default(), &SimOptions::default())
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            for run in &r.runs {
+                let m = &run.metrics;
+                let what = format!("{} / {}", path.display(), run.label);
+                let gust_unknown =
+                    s.gust.is_some() && run.gust == tessera::sim::scenario::GustKnowledge::None;
+                if !gust_unknown {
+                    assert_eq!(m.infeasible_steps, 0, "{what}: {m:?}");
+                }
+                assert!(
+                    m.max_abs_rate.iter().all(|r| *r <= 1.0 + STATE_SLACK),
+                    "{what}: {m:?}"
+                );
+                assert!(m.omega_sq_range[0] >= 0.0 && m.omega_sq_range[1] <= m.omega_max_sq);
+            }
+            ran += 1;
+        }
+    }
+    assert!(
+        ran >= 2,
+        "m1_available and the preliminary figure 8 always run"
+    );
 }

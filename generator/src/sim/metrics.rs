@@ -15,8 +15,9 @@
 //! - `peak_input`: max |U2|, |U3| (N) and |U4| (N·m) actually applied (after saturation).
 //! - `saturated_steps`: samples where the mixer clipped some Ωi² to [0, Ωmax²].
 //! - `infeasible_steps`: samples where the controller had no feasible control (fallback used).
-//! - `eval_time_mean_us`, `eval_time_max_us`: wall-clock time of one control evaluation
-//!   (θ → u, including nothing else); the only non-deterministic numbers.
+//! - `eval_time_mean_us`, `eval_time_median_us`, `eval_time_max_us`: wall-clock time of one
+//!   control evaluation (θ → u, nothing else); the only non-deterministic numbers. The Markdown
+//!   table shows median / max (the mean is skewed by scheduler hiccups on a loaded machine).
 
 use std::fmt::Write as _;
 
@@ -108,6 +109,7 @@ pub struct Metrics {
     pub infeasible_steps: usize,
     pub first_infeasible_time: Option<f64>,
     pub eval_time_mean_us: f64,
+    pub eval_time_median_us: f64,
     pub eval_time_max_us: f64,
 }
 
@@ -140,6 +142,16 @@ fn mean_abs_max(samples: &[Sample], from: f64, to: f64) -> f64 {
     (0..3)
         .map(|a| w.iter().map(|s| s.x[2 * a].abs()).sum::<f64>() / w.len() as f64)
         .fold(0.0, f64::max)
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 impl Metrics {
@@ -183,6 +195,7 @@ impl Metrics {
             infeasible_steps: raw.infeasible_steps,
             first_infeasible_time: raw.first_infeasible,
             eval_time_mean_us: 1e6 * evals.iter().sum::<f64>() / evals.len().max(1) as f64,
+            eval_time_median_us: 1e6 * median(evals),
             eval_time_max_us: 1e6 * evals.iter().copied().fold(0.0, f64::max),
         }
     }
@@ -273,7 +286,7 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
     );
     let _ = writeln!(
         s,
-        "Initial state {:?}, {} s{}. Angles φ / θ / ψ in rad; settling band ±{} rad; peak input U2 / U3 (N) / U4 (N m) applied after rotor saturation; steady-state error: mean |angle| over the last {} s, error in gust: over the gust's last {} s.\n",
+        "Initial state {:?}, {} s{}. Angles φ / θ / ψ in rad; settling band ±{} rad; peak input U2 / U3 (N) / U4 (N m) applied after rotor saturation; steady-state error: mean |angle| over the last {} s{}; evaluation times are wall clock.\n",
         scenario.initial_state,
         scenario.duration,
         match &scenario.gust {
@@ -285,11 +298,13 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
         },
         scenario.band(),
         window(scenario.duration),
-        scenario
-            .gust
-            .as_ref()
-            .map(|g| window(g.end.min(scenario.duration) - g.start))
-            .unwrap_or(0.0)
+        match &scenario.gust {
+            Some(g) => format!(
+                ", error in gust: over the gust's last {} s",
+                window(g.end.min(scenario.duration) - g.start)
+            ),
+            None => String::new(),
+        }
     );
     let gust = scenario.gust.is_some();
     let _ = write!(
@@ -299,7 +314,9 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
     if gust {
         s.push_str(" error in gust | recovery after gust |");
     }
-    s.push_str(" peak input | saturated steps | infeasible steps | eval time mean / max (µs) |\n|");
+    s.push_str(
+        " peak input | saturated steps | infeasible steps | eval time median / max (µs) |\n|",
+    );
     let cols = if gust { 12 } else { 10 };
     for _ in 0..cols {
         s.push_str("---|");
@@ -334,7 +351,7 @@ pub fn metrics_markdown(scenario: &Scenario, runs: &[Run]) -> String {
             m.saturated_steps,
             m.infeasible_steps,
             m.steps,
-            m.eval_time_mean_us,
+            m.eval_time_median_us,
             m.eval_time_max_us
         );
     }

@@ -389,3 +389,63 @@ fn scenario_files_run_and_hold_the_limits() {
         "m1_available and the preliminary figure 8 always run"
     );
 }
+
+#[test]
+fn simulate_command_writes_csv_metrics_and_plots_and_caches_artifacts() {
+    let dir = out_dir("cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let scenario = dir.join("cli.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"cli\"\ntitle = \"CLI test\"\nduration = 2.0\ninitial_state = [0.1, 0, 0, 0, 0, 0]\n[gust]\nvelocity = [0, 1, 0]\nstart = 0.5\nend = 1.5\n[[controllers]]\nlabel = \"tree\"\nproblem = \"{}\"\nevaluator = \"tree\"\ngust = \"none\"\n",
+            problem("quadrotor_m1_torques_ts01_n4_xN0.toml")
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let bin = env!("CARGO_BIN_EXE_tessera");
+    let run = || {
+        std::process::Command::new(bin)
+            .args([
+                "simulate",
+                scenario.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
+    let first = run();
+    let stderr = String::from_utf8_lossy(&first.stderr).to_string();
+    assert!(first.status.success(), "{stderr}");
+    assert!(String::from_utf8_lossy(&first.stdout).contains("| controller |"));
+    let csv = std::fs::read_to_string(out.join("cli_trajectory.csv")).unwrap();
+    assert!(csv.starts_with("controller,t,phi,dphi"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cli_metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["runs"][0]["metrics"]["infeasible_steps"], 0);
+    assert!(std::fs::read_to_string(out.join("cli.svg"))
+        .unwrap()
+        .contains("<svg"));
+    assert!(std::fs::read(out.join("cli.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    let second = run();
+    assert!(second.status.success());
+    assert!(
+        String::from_utf8_lossy(&second.stderr).contains("(cached)"),
+        "second run re-synthesised"
+    );
+    // A bad scenario: exit code 2 and the field named.
+    std::fs::write(
+        &scenario,
+        "name = \"cli\"\nduration = 2.0\ninitial_state = [0.1]\n",
+    )
+    .unwrap();
+    let bad = run();
+    assert_eq!(bad.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&bad.stderr).to_string();
+    assert!(e.contains("error:") && e.contains("controllers"), "{e}");
+}

@@ -449,3 +449,17 @@ fn simulate_command_writes_csv_metrics_and_plots_and_caches_artifacts() {
     let e = String::from_utf8_lossy(&bad.stderr).to_string();
     assert!(e.contains("error:") && e.contains("controllers"), "{e}");
 }
+
+#[test]
+fn fixed_gust_on_a_problem_without_one_is_an_error() {
+    let s = Scenario::parse(&format!("name = \"x\"\nduration = 1\ninitial_state = [0,0,0,0,0,0]\n[[controllers]]\nlabel = \"a\"\nproblem = \"{}\"\nevaluator = \"oracle\"\ngust = \"fixed\"\n", problem("quadrotor_m1_torques_ts01_n4_xN0.toml"))).unwrap();
+    let e = run_scenario(
+        &s,
+        &out_dir("fixed"),
+        &Generated::default(),
+        &SimOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("affine term") && e.contains("_gust"), "{e}");
+}

@@ -132,8 +132,11 @@ impl Controller for OracleController {
     }
 }
 
+/// A boxed control function θ ↦ u.
+pub type ControlFn = Box<dyn FnMut(&[f64]) -> Result<Vec<f64>, NoControl>>;
+
 /// A closure as a controller: the hook for compiled generated controllers.
-pub struct FnController(Box<dyn FnMut(&[f64]) -> Result<Vec<f64>, NoControl>>);
+pub struct FnController(pub ControlFn);
 
 impl Controller for FnController {
     fn control(&mut self, theta: &[f64]) -> Result<Vec<f64>, NoControl> {
@@ -264,6 +267,26 @@ fn problem_continuous(problem: &Problem) -> bool {
                 .and_then(|m| m.continuous)
         })
         .unwrap_or(false)
+}
+
+/// True if some mode's affine term (as written in the file) is non-zero on φ̇ or θ̇, where a
+/// fixed gust acceleration enters.
+fn has_rate_offset(problem: &Problem) -> bool {
+    let s = &problem.spec;
+    let mut cs: Vec<&Vec<f64>> = Vec::new();
+    if let Some(c) = s.system.as_ref().and_then(|sys| sys.c.as_ref()) {
+        cs.push(c);
+    }
+    for m in s.modes.iter().flatten() {
+        if let Some(c) = &m.c {
+            cs.push(c);
+        }
+    }
+    cs.iter().any(|c| {
+        [1usize, 3]
+            .iter()
+            .any(|&i| c.get(i).is_some_and(|v| *v != 0.0))
+    })
 }
 
 /// The map w = (EᵀE)⁻¹Eᵀ a from the wind acceleration a = [0, αφ, 0, αθ, 0, αψ] (continuous
@@ -425,6 +448,9 @@ fn prepare(
     let wind_map = match spec.gust {
         GustKnowledge::Measured => Some(wind_map(&problem)?),
         GustKnowledge::None | GustKnowledge::Fixed => {
+            if spec.gust == GustKnowledge::Fixed && !has_rate_offset(&problem) {
+                return Err("gust = \"fixed\" but the problem's affine term c is zero on the roll and pitch rates: it carries no gust; use the `_gust` problem, or gust = \"none\"".into());
+            }
             if c.nw() > 0 {
                 return Err(format!(
                     "the problem has {} measured parameter entries; set gust = \"measured\"",

@@ -242,6 +242,10 @@ struct Prepared {
     ntheta: usize,
 }
 
+/// Singular values of E below this (times its largest entry) count as zero in the
+/// pseudo-inverse that measures w.
+pub const WIND_MAP_RANK_TOLERANCE: f64 = 1e-12;
+
 /// Largest relative residual accepted when expressing the plant's roll/pitch gust acceleration
 /// through the problem's parameter columns E (continuous time): above it the parameter does not
 /// model the gust the plant applies.
@@ -289,9 +293,11 @@ fn has_rate_offset(problem: &Problem) -> bool {
     })
 }
 
-/// The map w = (EᵀE)⁻¹Eᵀ a from the wind acceleration a = [0, αφ, 0, αθ, 0, αψ] (continuous
-/// time, the plant's τw/I) to the problem's measured parameter w, with E the problem's
-/// continuous-time parameter columns. Checks that E can represent roll and pitch gusts.
+/// The map w = E⁺ a (pseudo-inverse) from the wind acceleration a = [0, αφ, 0, αθ, 0, αψ]
+/// (continuous time, the plant's τw/I) to the problem's measured parameter w, with E the
+/// problem's continuous-time parameter columns: whatever units w has (acceleration, torque, a
+/// force at a lever), as long as it enters linearly, ẋ = … + E w, it is measured exactly. Checks
+/// that E can represent roll and pitch gusts.
 fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
     let params = problem.spec.parameters.as_deref().unwrap_or(&[]);
     if params.is_empty() {
@@ -322,11 +328,13 @@ fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
     }
     let nw = cols.len();
     let e = DMatrix::from_fn(6, nw, |i, j| cols[j][i]);
-    let gram = e.transpose() * &e;
-    let inv = gram
-        .try_inverse()
-        .ok_or("the parameter columns E are linearly dependent; w is not determined by the gust")?;
-    let map = inv * e.transpose();
+    // Pseudo-inverse: entries of w that do not act on the dynamics (a zero column, e.g. a
+    // vertical force) are measured as 0.
+    let scale = e.iter().fold(0.0_f64, |m, v| m.max(v.abs())).max(1.0);
+    let map = e
+        .clone()
+        .pseudo_inverse(WIND_MAP_RANK_TOLERANCE * scale)
+        .map_err(|m| format!("cannot invert the parameter columns E: {m}"))?;
     for (axis, row) in [("roll", 1usize), ("pitch", 3usize)] {
         let mut a = DVector::zeros(6);
         a[row] = 1.0;

@@ -234,6 +234,40 @@ mod tests {
     use super::*;
 
     #[test]
+    fn rk4_is_exact_on_the_decoupled_double_integrator_and_has_the_gyroscopic_term() {
+        let p = QuadrotorParams::default();
+        // Constant roll torque from rest: φ = ½ (l/Ixx) U2 t², RK4 exact on a polynomial of
+        // degree 2. Without rotor inertia: a roll command makes Ωr ≠ 0 (Ω2 + Ω4 ≠ Ω1 + Ω3), and
+        // the gyroscopic term then couples roll into pitch (≈ 7e-9 rad here).
+        let no_jr = QuadrotorParams {
+            jr: 0.0,
+            ..p.clone()
+        };
+        let mut plant = Plant::new(no_jr.clone(), [0.0; 6]);
+        let act = no_jr.actuate(&[p.hover_thrust, 0.1, 0.0, 0.0]);
+        for _ in 0..100 {
+            plant.rk4(0.005, &act, &[0.0; 3]);
+        }
+        let expect = 0.5 * 42.0 * 0.1 * 0.5f64.powi(2);
+        assert!(
+            (plant.x[0] - expect).abs() < 1e-12,
+            "{} vs {expect}",
+            plant.x[0]
+        );
+        // Gyroscopic coupling: pitch rate and a yaw command (Ωr ≠ 0) accelerate roll by
+        // sg (Jr/Ixx) θ̇ Ωr.
+        let act = p.actuate(&[p.hover_thrust, 0.0, 0.0, 0.1]);
+        assert!(act.omega_r.abs() > 1.0);
+        let plant = Plant::new(p.clone(), [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]);
+        let d = plant.derivative(&plant.x, &act, &[0.0; 3]);
+        let expect = p.sg * p.jr / p.ixx * 0.5 * act.omega_r;
+        assert!(
+            (d[1] - expect).abs() < 1e-12 && expect.abs() > 1e-3,
+            "{d:?}"
+        );
+    }
+
+    #[test]
     fn mixer_inverts_and_gust_matches_the_model_page() {
         let p = QuadrotorParams::default();
         let u = [5.615, 0.3, -0.2, 0.05];

@@ -75,10 +75,7 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
 
 /// Adds the search tree (within the budget of `options.tree`).
 fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    artifact.tree = Some(build_tree(
-        &artifact,
-        &options.tree.clone().unwrap_or_default(),
-    )?);
+    artifact.tree = Some(build_tree(&artifact, &options.tree.clone().unwrap_or_default())?);
     Ok(artifact)
 }
 

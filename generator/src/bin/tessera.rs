@@ -205,9 +205,11 @@ fn main() -> ExitCode {
             output,
             no_plots,
             quiet,
-        } => tessera::sim::simulate_cli(&scenario, &output, !no_plots, !quiet)
-            .map(|_| ())
-            .map_err(|e| input(e.to_string())),
+        } => {
+            tessera::sim::simulate_cli(&scenario, &output, &shipped::registry(), !no_plots, !quiet)
+                .map(|_| ())
+                .map_err(|e| input(e.to_string()))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -215,6 +217,64 @@ fn main() -> ExitCode {
             eprintln!("error: {}", f.message);
             ExitCode::from(f.code)
         }
+    }
+}
+
+/// The controllers under generated/, compiled in (feature `shipped`, via generated/registry.rs),
+/// so that `tessera simulate` (`evaluator = "generated"`) and the demo fly exactly the code
+/// that ships.
+mod shipped {
+    use tessera::sim::{Generated, NoControl};
+
+    pub struct Shipped {
+        pub name: &'static str,
+        pub problem_hash: &'static str,
+        pub evaluate: fn(&[f64]) -> Result<Vec<f64>, NoControl>,
+    }
+
+    #[cfg(feature = "shipped")]
+    macro_rules! shipped_controller {
+        ($m:ident) => {
+            Shipped {
+                name: $m::ARTIFACT_NAME,
+                problem_hash: $m::PROBLEM_HASH,
+                evaluate: |t| {
+                    let theta: [f64; $m::NTHETA] = t.try_into().map_err(|_| {
+                        NoControl::Error(format!(
+                            "θ has {} entries, {} expects {}",
+                            t.len(),
+                            $m::ARTIFACT_NAME,
+                            $m::NTHETA
+                        ))
+                    })?;
+                    match $m::evaluate(&theta) {
+                        Ok(u) => Ok(u.to_vec()),
+                        Err($m::EvalError::Outside) => Err(NoControl::Outside),
+                        Err($m::EvalError::NonFinite) => Err(NoControl::NonFinite),
+                    }
+                },
+            }
+        };
+    }
+    #[cfg(feature = "shipped")]
+    include!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../generated/registry.rs"
+    ));
+    #[cfg(not(feature = "shipped"))]
+    pub const SHIPPED: &[Shipped] = &[];
+
+    /// The shipped controllers under their artifact names.
+    pub fn registry() -> Generated {
+        let mut g = Generated::default();
+        for s in SHIPPED {
+            g.register(s.name, s.evaluate);
+        }
+        g
+    }
+
+    pub fn find(name: &str) -> Option<&'static Shipped> {
+        SHIPPED.iter().find(|s| s.name == name)
     }
 }
 

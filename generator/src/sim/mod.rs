@@ -713,21 +713,18 @@ pub fn run_scenario(
     })
 }
 
-/// `tessera simulate SCENARIO -o DIR`: loads the scenario, runs it (no generated controllers
-/// are compiled into the CLI), prints the Markdown table and the files written.
+/// `tessera simulate SCENARIO -o DIR`: loads the scenario, runs it with the generated
+/// controllers the binary was built with (`generated`), prints the Markdown table and the files
+/// written.
 pub fn simulate_cli(
     scenario: &Path,
     out_dir: &Path,
+    generated: &Generated,
     plots: bool,
     progress: bool,
 ) -> Result<Report, SimError> {
     let s = Scenario::load(scenario)?;
-    let report = run_scenario(
-        &s,
-        out_dir,
-        &Generated::default(),
-        &SimOptions { progress, plots },
-    )?;
+    let report = run_scenario(&s, out_dir, generated, &SimOptions { progress, plots })?;
     // write! rather than println!: a closed pipe (`| head`) is not a panic.
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();

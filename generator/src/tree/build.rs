@@ -113,6 +113,8 @@ struct Builder<'a> {
     /// lies in the region (the radius over the largest half-width of the box).
     region_centre: Vec<Vec<f64>>,
     region_radius: Vec<f64>,
+    /// Memo of [`Builder::global_sides`].
+    global_cache: std::sync::Mutex<std::collections::HashMap<(u32, u32), (bool, bool)>>,
     box_rows: Vec<Side>,
     artifact: &'a Artifact,
 }
@@ -201,6 +203,15 @@ impl Builder<'_> {
         if left && right && self.ball_straddles(r, hp, cell) {
             return (true, true);
         }
+        if left && right && !cell.is_empty() {
+            // The region as a whole on one side is that side within any cell too; cached, as
+            // the same pairs come back in every node below.
+            match self.global_sides(r, h) {
+                (true, false) => return (true, false),
+                (false, true) => return (false, true),
+                _ => {}
+            }
+        }
         if left && right {
             let mut all: Vec<Side> = rows.clone();
             all.extend_from_slice(cell);
@@ -234,6 +245,24 @@ impl Builder<'_> {
             }
         }
         (left || !right, right)
+    }
+
+    /// [`Self::classify`] of region `r` against hyperplane `h` without a cell (the root's answer),
+    /// memoised.
+    fn global_sides(&self, r: u32, h: u32) -> (bool, bool) {
+        if let Some(v) = self
+            .global_cache
+            .lock()
+            .ok()
+            .and_then(|c| c.get(&(r, h)).copied())
+        {
+            return v;
+        }
+        let v = self.classify(r, h, &[], &(vec![-1.0; self.p], vec![1.0; self.p]));
+        if let Ok(mut c) = self.global_cache.lock() {
+            c.insert((r, h), v);
+        }
+        v
     }
 
     /// Exact "both sides" without an LP: the region's inscribed ball lies in the cell and the
@@ -585,6 +614,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         region_box: Vec::new(),
         region_law,
         region_centre: centres,
+        global_cache: Default::default(),
         region_radius: artifact
             .regions
             .iter()
@@ -794,7 +824,8 @@ fn choose_split(
         hi - hp.so > EXTENT_TOLERANCE && hp.so - lo > EXTENT_TOLERANCE
     });
     // Rank the candidates by the cheap tests (undecided regions placed by their centre: an
-    // optimistic estimate), then classify only the best few exactly by LP.
+    // optimistic estimate), then classify them exactly by LP in that order, a batch of
+    // SPLIT_CANDIDATES_EXACT at a time, until a batch holds a split that makes progress.
     if cands.len() > SPLIT_CANDIDATES_EXACT {
         let mut estimated: Vec<((usize, usize, u32), u32)> = cands
             .par_iter()
@@ -821,33 +852,40 @@ fn choose_split(
             })
             .collect();
         estimated.sort_unstable();
-        cands = estimated
-            .into_iter()
-            .take(SPLIT_CANDIDATES_EXACT)
-            .map(|(_, h)| h)
-            .collect();
+        cands = estimated.into_iter().map(|(_, h)| h).collect();
     }
-    let scored: Vec<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = cands
-        .par_iter()
-        .map(|&h| {
-            let mut left = Vec::new();
-            let mut right = Vec::new();
-            for &r in regions {
-                let (l, rt) = b.classify(r, h, path, &cell_box);
-                if l {
-                    left.push(r);
+    let progress = |s: &((usize, usize, usize, u32), Vec<u32>, Vec<u32>)| {
+        let ((laws, worst, _, _), left, right) = s;
+        (*laws, *worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty()
+    };
+    let mut best: Option<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = None;
+    for batch in cands.chunks(SPLIT_CANDIDATES_EXACT) {
+        let scored: Vec<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = batch
+            .par_iter()
+            .map(|&h| {
+                let mut left = Vec::new();
+                let mut right = Vec::new();
+                for &r in regions {
+                    let (l, rt) = b.classify(r, h, path, &cell_box);
+                    if l {
+                        left.push(r);
+                    }
+                    if rt {
+                        right.push(r);
+                    }
                 }
-                if rt {
-                    right.push(r);
-                }
-            }
-            let laws = b.count_laws(&left).max(b.count_laws(&right));
-            let worst = left.len().max(right.len());
-            ((laws, worst, left.len() + right.len(), h), left, right)
-        })
-        .collect();
-    let best = scored.into_iter().min_by_key(|s| s.0)?;
-    let ((laws, worst, _, h), left, right) = best;
+                let laws = b.count_laws(&left).max(b.count_laws(&right));
+                let worst = left.len().max(right.len());
+                ((laws, worst, left.len() + right.len(), h), left, right)
+            })
+            .collect();
+        let batch_best = scored.into_iter().filter(progress).min_by_key(|s| s.0);
+        if batch_best.is_some() {
+            best = batch_best;
+            break;
+        }
+    }
+    let ((laws, worst, _, h), left, right) = best?;
     if (laws, worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty() {
         Some((h, left, right))
     } else {

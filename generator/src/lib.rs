@@ -21,6 +21,8 @@ pub mod linalg;
 #[cfg(feature = "synthesis")]
 pub mod lp;
 #[cfg(feature = "synthesis")]
+pub mod model;
+#[cfg(feature = "synthesis")]
 pub mod mpqp;
 #[cfg(feature = "synthesis")]
 pub mod oracle;

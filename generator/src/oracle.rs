@@ -157,7 +157,12 @@ impl PwaOracle {
         for len in 1..=n {
             let count = m.pow(len as u32);
             let level: Vec<ParametricQp> = (0..count)
-                .map(|code| ParametricQp::from_cftoc_sequence(c, &decode(code, m, len)))
+                .map(|code| {
+                    let seq = decode(code, m, len);
+                    let mut qp = ParametricQp::from_cftoc_sequence(c, &seq);
+                    qp.add_measured_parameters(c, &seq);
+                    qp
+                })
                 .collect();
             prefixes.push(level);
         }
@@ -533,17 +538,18 @@ impl ParametricQp {
     }
 
     /// Measured parameters (θ = [x(0); w]): adds E_σk·w to the right-hand side of the dynamics
-    /// equality rows x(k+1) − A x(k) − B u(k) = c (the first N·nx rows, as `from_cftoc` builds
-    /// them; `sequence` gives the mode per step, mode 0 where it is short) and extends θ, its box
-    /// and the θ-only cost (x(0)ᵀQx(0) does not involve w). A no-op without parameters.
+    /// equality rows x(k+1) − A x(k) − B u(k) = c (the first n_h·nx rows, as `from_cftoc` and
+    /// `from_cftoc_sequence` build them, with n_h = `sequence.len()` steps, at most the horizon:
+    /// `sequence` gives the mode per step, so a prefix QP passes its prefix) and extends θ, its
+    /// box and the θ-only cost (x(0)ᵀQx(0) does not involve w). A no-op without parameters.
     pub(crate) fn add_measured_parameters(&mut self, c: &Cftoc, sequence: &[usize]) {
         let (nx, nw) = (c.nx(), c.nw());
         if nw == 0 {
             return;
         }
         let np = nx + nw;
-        for k in 0..c.horizon {
-            let e = c.e_matrix(sequence.get(k).copied().unwrap_or(0));
+        for (k, &mode) in sequence.iter().enumerate().take(c.horizon) {
+            let e = c.e_matrix(mode);
             for i in 0..nx {
                 let Some(row) = self.rows.get_mut(k * nx + i) else {
                     return;

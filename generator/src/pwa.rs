@@ -257,13 +257,13 @@ pub fn solve_pwa(c: &Cftoc, options: &SolverOptions) -> Result<PwaSolution, Solv
         )));
     }
     report.regions_before_pruning = all.len();
-    let scale = c
-        .domain
-        .min
+    // The parameter box is θ = [x(0); w]: the domain and the measured parameters' ranges.
+    let (tmin, tmax) = (c.theta_min(), c.theta_max());
+    let scale = tmin
         .iter()
-        .chain(c.domain.max.iter())
+        .chain(tmax.iter())
         .fold(1.0_f64, |m, v| m.max(v.abs()));
-    let (keep, stats) = prune_dominated(&all, &c.domain.min, &c.domain.max, scale);
+    let (keep, stats) = prune_dominated(&all, &tmin, &tmax, scale);
     report.dominance_candidates = stats.candidates;
     report.dominance_lps = stats.lps;
     let regions: Vec<PwaRegion> = all

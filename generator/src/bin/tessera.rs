@@ -88,6 +88,11 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
     },
+    /// Write a problem file from a physical model (`tessera model quadrotor --help`).
+    Model {
+        #[command(subcommand)]
+        model: tessera::model::ModelCommand,
+    },
 }
 
 /// An error with its exit code.
@@ -144,6 +149,9 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
+        Command::Model { model } => tessera::model::run(&model)
+            .map(|line| println!("{line}"))
+            .map_err(|e| input(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -369,6 +377,20 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
         "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}",
         s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored
     ));
+    if let Some(w) = &a.solver.pwa {
+        line(format!(
+            "PWA:           {} modes, horizon {}; sequences {} total, {} pruned by prefix, {} infeasible, {} feasible ({} prefix LPs)",
+            w.modes, w.horizon, w.sequences_total, w.sequences_pruned, w.sequences_infeasible, w.sequences_feasible, w.prefix_lps
+        ));
+        line(format!(
+            "PWA regions:   {} before pruning, {} after ({} dominated; {} candidate pairs, {} LPs)",
+            w.regions_before_pruning,
+            w.regions_after_pruning,
+            w.regions_dominated,
+            w.dominance_candidates,
+            w.dominance_lps
+        ));
+    }
     match &a.tree {
         Some(t) => {
             let t = &t.stats;

@@ -1,0 +1,110 @@
+//! PWA synthesis acceptance checks (issue 3): the classic two-mode benchmark and the quadrotor
+//! (M = 3) synthesised and verified against the independent PWA oracle. Sample counts are
+//! CI-sized; `tessera verify OUT.json --samples 100000` runs the full check (docs/pwa.md).
+
+use std::path::PathBuf;
+
+use tessera::artifact::Artifact;
+use tessera::problem::{self, Problem};
+use tessera::synth::{synthesize, SynthOptions};
+use tessera::verify::{verify, VerifyOptions};
+
+/// Largest accepted |u_explicit − u_online| (absolute), as the issue requires.
+const MAX_INPUT_ERROR: f64 = 1e-6;
+/// Largest accepted relative gap between the explicit and the online optimal value.
+const MAX_VALUE_GAP: f64 = 1e-6;
+
+fn problem(name: &str) -> Problem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../problems")
+        .join(format!("{name}.toml"));
+    problem::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn synth(p: &Problem) -> Artifact {
+    synthesize(p, &SynthOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name))
+}
+
+fn assert_verified(a: &Artifact, p: &Problem, samples: usize) {
+    let r = verify(
+        a,
+        p,
+        &VerifyOptions {
+            samples,
+            max_input_error: MAX_INPUT_ERROR,
+            max_value_gap: MAX_VALUE_GAP,
+            ..Default::default()
+        },
+    );
+    assert!(
+        r.passed,
+        "{}: verification failed: {:?}",
+        p.name, r.failures
+    );
+    assert_eq!(r.holes, 0, "{}: holes", p.name);
+    assert_eq!(r.oracle_failures, 0, "{}: oracle failures", p.name);
+    assert!(
+        r.max_input_error <= MAX_INPUT_ERROR,
+        "{}: input error {}",
+        p.name,
+        r.max_input_error
+    );
+    assert!(
+        r.max_value_gap <= MAX_VALUE_GAP,
+        "{}: value gap {}",
+        p.name,
+        r.max_value_gap
+    );
+    assert!(
+        r.random_feasible >= samples,
+        "{}: only {} feasible samples",
+        p.name,
+        r.random_feasible
+    );
+}
+
+fn assert_report_consistent(a: &Artifact) {
+    let w = a
+        .solver
+        .pwa
+        .as_ref()
+        .expect("a PWA artifact has a PWA report");
+    assert_eq!(
+        w.sequences_pruned + w.sequences_infeasible + w.sequences_feasible,
+        w.sequences_total
+    );
+    assert_eq!(
+        w.regions_after_pruning + w.regions_dominated,
+        w.regions_before_pruning
+    );
+    assert_eq!(w.regions_after_pruning, a.regions.len());
+    assert!(a.overlapping);
+    assert!(a.regions.iter().all(|r| r.mode_sequence.len() == w.horizon));
+}
+
+#[test]
+fn two_mode_benchmark_n3_and_n4_verify() {
+    for n in [3, 4] {
+        let p = problem(&format!("pwa_two_mode_n{n}"));
+        let a = synth(&p);
+        assert_report_consistent(&a);
+        let w = a.solver.pwa.as_ref().unwrap();
+        assert_eq!(w.sequences_total, 1 << n);
+        assert_verified(&a, &p, 3_000);
+    }
+}
+
+#[test]
+fn two_mode_synthesis_is_deterministic() {
+    let p = problem("pwa_two_mode_n3");
+    assert_eq!(synth(&p).to_json(), synth(&p).to_json());
+}
+
+#[test]
+fn quadrotor_m3_torques_verifies() {
+    let p = problem("quadrotor_m3_torques_ts05");
+    let a = synth(&p);
+    assert_report_consistent(&a);
+    assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
+    assert_verified(&a, &p, 1_000);
+}

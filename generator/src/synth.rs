@@ -25,6 +25,9 @@ pub struct SynthOptions {
     pub tolerances: Option<Tolerances>,
     /// Search-tree budget (default: [`TreeOptions::default`]).
     pub tree: Option<TreeOptions>,
+    /// Do not build the search tree (the artifact's `tree` stays `None`; evaluators fall back
+    /// to the region list). For timing the solver alone and for large PWA artifacts.
+    pub skip_tree: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -75,7 +78,13 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
 
 /// Adds the search tree (within the budget of `options.tree`).
 fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    artifact.tree = Some(build_tree(&artifact, &options.tree.clone().unwrap_or_default())?);
+    if options.skip_tree {
+        return Ok(artifact);
+    }
+    artifact.tree = Some(build_tree(
+        &artifact,
+        &options.tree.clone().unwrap_or_default(),
+    )?);
     Ok(artifact)
 }
 

@@ -46,6 +46,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Do not build the search tree (evaluators use the region list).
+        #[arg(long)]
+        no_tree: bool,
     },
     /// Describe an artifact.
     Info {
@@ -118,6 +121,7 @@ fn main() -> ExitCode {
             region_limit,
             full_sequence,
             quiet,
+            no_tree,
         } => synth(
             &problem,
             &output,
@@ -125,6 +129,7 @@ fn main() -> ExitCode {
             region_limit,
             full_sequence,
             quiet,
+            no_tree,
         ),
         Command::Info { artifact, json } => info(&artifact, json),
         Command::Eval {
@@ -202,6 +207,7 @@ fn synth(
     region_limit: Option<usize>,
     full_sequence: bool,
     quiet: bool,
+    no_tree: bool,
 ) -> Result<(), Failure> {
     if let Some(t) = time_limit {
         if !(t.is_finite() && t > 0.0) {
@@ -222,6 +228,7 @@ fn synth(
         time_limit_seconds: time_limit,
         region_limit,
         keep_full_sequence: full_sequence,
+        skip_tree: no_tree,
         ..tessera::synth::SynthOptions::default()
     };
     let start = Instant::now();

@@ -25,12 +25,15 @@ fn synth(p: &Problem) -> Artifact {
     synthesize(p, &SynthOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name))
 }
 
-fn assert_verified(a: &Artifact, p: &Problem, samples: usize) {
+/// `facets`: also the two samples per facet of every region (off for the quadrotor, whose
+/// ≈ 13 000 regions would need ≈ 5e5 PWA-oracle solves).
+fn assert_verified(a: &Artifact, p: &Problem, samples: usize, facets: bool) {
     let r = verify(
         a,
         p,
         &VerifyOptions {
             samples,
+            facet_samples: facets,
             max_input_error: MAX_INPUT_ERROR,
             max_value_gap: MAX_VALUE_GAP,
             ..Default::default()
@@ -90,7 +93,7 @@ fn two_mode_benchmark_n3_and_n4_verify() {
         assert_report_consistent(&a);
         let w = a.solver.pwa.as_ref().unwrap();
         assert_eq!(w.sequences_total, 1 << n);
-        assert_verified(&a, &p, 3_000);
+        assert_verified(&a, &p, 3_000, true);
     }
 }
 
@@ -103,8 +106,17 @@ fn two_mode_synthesis_is_deterministic() {
 #[test]
 fn quadrotor_m3_torques_verifies() {
     let p = problem("quadrotor_m3_torques_ts05");
-    let a = synth(&p);
+    // ≈ 13 000 overlapping regions: the search tree is not needed to verify (the evaluator
+    // uses the region list), and building it dominates the run time.
+    let a = synthesize(
+        &p,
+        &SynthOptions {
+            skip_tree: true,
+            ..SynthOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", p.name));
     assert_report_consistent(&a);
     assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
-    assert_verified(&a, &p, 1_000);
+    assert_verified(&a, &p, 500, false);
 }

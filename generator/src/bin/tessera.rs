@@ -82,6 +82,10 @@ enum Command {
         /// Largest accepted |u_explicit − u_online| (absolute).
         #[arg(long, default_value_t = verify::DEFAULT_MAX_INPUT_ERROR, allow_negative_numbers = true)]
         tolerance: f64,
+        /// Random samples only: skip the two samples per facet of every region (for artifacts
+        /// with many regions, e.g. PWA ones, where they dominate the run time).
+        #[arg(long)]
+        no_facets: bool,
         #[arg(long)]
         json: bool,
     },
@@ -144,13 +148,14 @@ fn main() -> ExitCode {
             samples,
             seed,
             tolerance,
+            no_facets,
             json,
         } => run_verify(
             &artifact,
             problem.as_deref(),
-            samples,
-            seed,
+            (samples, seed),
             tolerance,
+            !no_facets,
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
@@ -567,9 +572,9 @@ fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<
 fn run_verify(
     path: &Path,
     problem: Option<&Path>,
-    samples: usize,
-    seed: u64,
+    (samples, seed): (usize, u64),
     tolerance: f64,
+    facet_samples: bool,
     json: bool,
 ) -> Result<(), Failure> {
     if !(tolerance.is_finite() && tolerance > 0.0) {
@@ -586,6 +591,7 @@ fn run_verify(
         samples,
         seed,
         max_input_error: tolerance,
+        facet_samples,
         ..VerifyOptions::default()
     };
     let r = verify::verify(&a, &problem, &options);

@@ -118,5 +118,5 @@ fn quadrotor_m3_torques_verifies() {
     .unwrap_or_else(|e| panic!("{}: {e}", p.name));
     assert_report_consistent(&a);
     assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
-    assert_verified(&a, &p, 500, false);
+    assert_verified(&a, &p, 300, false);
 }

@@ -403,18 +403,65 @@ pub fn prune_dominated(
     };
     let prep: Vec<&Prepared> = prepared.iter().map(|(p, _)| p).collect();
     // Candidates R' for each R, most promising (lowest value at R's centre) first.
+    //
+    // R' can contain R only if its bounding box contains R's in every dimension. The boxes are
+    // kept flat, and per dimension the regions are sorted by their lower and by their upper
+    // bound, so each R scans only the regions that pass its most selective single bound (a
+    // prefix or a suffix found by binary search) instead of all n: the same candidate set as
+    // the plain all-pairs filter, found in far fewer than n² box tests when n is large.
+    let p = dmin.len();
+    let lo: Vec<f64> = prep.iter().flat_map(|q| q.lo.iter().copied()).collect();
+    let hi: Vec<f64> = prep.iter().flat_map(|q| q.hi.iter().copied()).collect();
+    let mut ids = std::collections::BTreeMap::new();
+    let seq_id: Vec<usize> = regions
+        .iter()
+        .map(|r| {
+            let next = ids.len();
+            *ids.entry(r.sequence.as_slice()).or_insert(next)
+        })
+        .collect();
+    let sorted_by = |bound: &[f64], d: usize| -> (Vec<usize>, Vec<f64>) {
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.sort_by(|&a, &b| {
+            bound[a * p + d]
+                .total_cmp(&bound[b * p + d])
+                .then(a.cmp(&b))
+        });
+        let vals = idx.iter().map(|&o| bound[o * p + d]).collect();
+        (idx, vals)
+    };
+    let by_lo: Vec<(Vec<usize>, Vec<f64>)> = (0..p).map(|d| sorted_by(&lo, d)).collect();
+    let by_hi: Vec<(Vec<usize>, Vec<f64>)> = (0..p).map(|d| sorted_by(&hi, d)).collect();
     let candidates: Vec<Vec<usize>> = (0..n)
         .into_par_iter()
         .map(|r| {
             let pr = prep[r];
             let jr = pr.value(&pr.center);
             let tol_v = VALUE_TOLERANCE * jr.abs().max(1.0);
-            let mut list: Vec<(f64, usize)> = (0..n)
-                .filter(|&o| o != r && regions[o].sequence != regions[r].sequence)
+            let (rlo, rhi) = (&lo[r * p..(r + 1) * p], &hi[r * p..(r + 1) * p]);
+            // The most selective bound: R' needs lo'[d] ≤ lo[d] + tol (a prefix of by_lo[d])
+            // and hi'[d] ≥ hi[d] − tol (a suffix of by_hi[d]).
+            let mut scan: &[usize] = &[];
+            let mut best = usize::MAX;
+            for d in 0..p {
+                let k = by_lo[d].1.partition_point(|&v| v <= rlo[d] + tol_c);
+                if k < best {
+                    best = k;
+                    scan = &by_lo[d].0[..k];
+                }
+                let s = by_hi[d].1.partition_point(|&v| v < rhi[d] - tol_c);
+                if n - s < best {
+                    best = n - s;
+                    scan = &by_hi[d].0[s..];
+                }
+            }
+            let mut list: Vec<(f64, usize)> = scan
+                .iter()
+                .copied()
+                .filter(|&o| o != r && seq_id[o] != seq_id[r])
                 .filter(|&o| {
-                    let po = prep[o];
-                    (0..pr.lo.len())
-                        .all(|i| po.lo[i] <= pr.lo[i] + tol_c && po.hi[i] >= pr.hi[i] - tol_c)
+                    let (olo, ohi) = (&lo[o * p..(o + 1) * p], &hi[o * p..(o + 1) * p]);
+                    (0..p).all(|i| olo[i] <= rlo[i] + tol_c && ohi[i] >= rhi[i] - tol_c)
                 })
                 .filter(|&o| prep[o].violation(&pr.center) <= tol_c)
                 .filter_map(|o| {

@@ -342,7 +342,7 @@ pub fn discretize(
     b: &DMatrix<f64>,
     c: &DVector<f64>,
     ts: f64,
-) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f64>), ModelError> {
+) -> Result<crate::linalg::Discrete, ModelError> {
     crate::linalg::discretize_zoh(a, b, c, ts)
         .map_err(|e| ModelError::new("--ts", format!("zero-order hold failed: {e}")))
 }

@@ -120,3 +120,22 @@ fn quadrotor_m3_torques_verifies() {
     assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
     assert_verified(&a, &p, 300, false);
 }
+
+/// Measured parameters end to end on a PWA problem: θ = [x; w] in the artifact, the dominance
+/// pruning and the PWA oracle (which ignored w before), verified over the whole range of w.
+#[test]
+fn two_mode_with_measured_disturbance_verifies() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../problems/pwa_two_mode_n3.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("horizon = 3", "horizon = 2")
+        .replace("name = \"pwa_two_mode_n3\"", "name = \"pwa_two_mode_w\"")
+        + "\n[[parameters]]\nname = \"w\"\nE = [[0], [1]]\nmin = [-0.5]\nmax = [0.5]\n";
+    let p = problem::parse_toml(&text).unwrap();
+    let a = synth(&p);
+    assert_report_consistent(&a);
+    assert_eq!(a.dimensions.ntheta, 3);
+    assert_eq!(a.dimensions.theta_names, ["x1", "x2", "w"]);
+    assert_eq!((a.domain.min[2], a.domain.max[2]), (-0.5, 0.5));
+    assert_verified(&a, &p, 2_000, true);
+}

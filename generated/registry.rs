@@ -2,10 +2,18 @@
 // Every controller under generated/, for the tessera binary (feature `shipped`).
 
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/double_integrator_n10.rs"));
-include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_n4_xN0.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts01.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts01_gust.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_gust.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_wind.rs"));
 
 /// (artifact name, problem hash, evaluator) of every shipped controller.
 pub const SHIPPED: &[Shipped] = &[
     shipped_controller!(double_integrator_n10),
-    shipped_controller!(quadrotor_m1_paper_ts05_n4_xn0),
+    shipped_controller!(quadrotor_m1_paper_ts01),
+    shipped_controller!(quadrotor_m1_paper_ts01_gust),
+    shipped_controller!(quadrotor_m1_paper_ts05),
+    shipped_controller!(quadrotor_m1_paper_ts05_gust),
+    shipped_controller!(quadrotor_m1_paper_ts05_wind),
 ];

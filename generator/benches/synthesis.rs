@@ -176,7 +176,7 @@ fn run_case(case: &Case, args: &Args) -> Outcome {
     let options = SynthOptions {
         progress: false,
         time_limit_seconds: Some(args.time_limit),
-        no_tree: true,
+        skip_tree: true,
         ..SynthOptions::default()
     };
     let mut last = None;

@@ -47,6 +47,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Do not build the search tree (evaluators use the region list).
+        #[arg(long)]
+        no_tree: bool,
     },
     /// Describe an artifact.
     Info {
@@ -80,6 +83,10 @@ enum Command {
         /// Largest accepted |u_explicit − u_online| (absolute).
         #[arg(long, default_value_t = verify::DEFAULT_MAX_INPUT_ERROR, allow_negative_numbers = true)]
         tolerance: f64,
+        /// Random samples only: skip the two samples per facet of every region (for artifacts
+        /// with many regions, e.g. PWA ones, where they dominate the run time).
+        #[arg(long)]
+        no_facets: bool,
         #[arg(long)]
         json: bool,
     },
@@ -132,6 +139,11 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Write a problem file from a physical model (`tessera model quadrotor --help`).
+    Model {
+        #[command(subcommand)]
+        model: tessera::model::ModelCommand,
+    },
 }
 
 /// An error with its exit code.
@@ -162,6 +174,7 @@ fn main() -> ExitCode {
             region_limit,
             full_sequence,
             quiet,
+            no_tree,
         } => synth(
             &problem,
             &output,
@@ -169,6 +182,7 @@ fn main() -> ExitCode {
             region_limit,
             full_sequence,
             quiet,
+            no_tree,
         ),
         Command::Info { artifact, json } => info(&artifact, json),
         Command::Eval {
@@ -183,13 +197,14 @@ fn main() -> ExitCode {
             samples,
             seed,
             tolerance,
+            no_facets,
             json,
         } => run_verify(
             &artifact,
             problem.as_deref(),
-            samples,
-            seed,
+            (samples, seed),
             tolerance,
+            !no_facets,
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
@@ -210,6 +225,9 @@ fn main() -> ExitCode {
                 .map(|_| ())
                 .map_err(|e| input(e.to_string()))
         }
+        Command::Model { model } => tessera::model::run(&model)
+            .map(|line| println!("{line}"))
+            .map_err(|e| input(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -300,7 +318,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
         "== tessera demo: the built-in quadrotor example ({})",
         problem.display()
     );
-    synth(&problem, output, None, None, false, false)?;
+    synth(&problem, output, None, None, false, false, false)?;
     let name = load_problem(&problem)?.name;
     let artifact = output.join(format!("{name}.json"));
     println!("\n== tessera info {}", artifact.display());
@@ -312,9 +330,9 @@ fn demo(output: &Path) -> Result<(), Failure> {
     run_verify(
         &artifact,
         Some(&problem),
-        DEMO_SAMPLES,
-        verify::DEFAULT_SEED,
+        (DEMO_SAMPLES, verify::DEFAULT_SEED),
         verify::DEFAULT_MAX_INPUT_ERROR,
+        true,
         false,
     )
 }
@@ -387,6 +405,7 @@ fn synth(
     region_limit: Option<usize>,
     full_sequence: bool,
     quiet: bool,
+    no_tree: bool,
 ) -> Result<(), Failure> {
     if let Some(t) = time_limit {
         if !(t.is_finite() && t > 0.0) {
@@ -407,6 +426,7 @@ fn synth(
         time_limit_seconds: time_limit,
         region_limit,
         keep_full_sequence: full_sequence,
+        skip_tree: no_tree,
         ..tessera::synth::SynthOptions::default()
     };
     let start = Instant::now();
@@ -562,6 +582,20 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
         "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}",
         s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored
     ));
+    if let Some(w) = &a.solver.pwa {
+        line(format!(
+            "PWA:           {} modes, horizon {}; sequences {} total, {} pruned by prefix, {} infeasible, {} feasible ({} prefix LPs)",
+            w.modes, w.horizon, w.sequences_total, w.sequences_pruned, w.sequences_infeasible, w.sequences_feasible, w.prefix_lps
+        ));
+        line(format!(
+            "PWA regions:   {} before pruning, {} after ({} dominated; {} candidate pairs, {} LPs)",
+            w.regions_before_pruning,
+            w.regions_after_pruning,
+            w.regions_dominated,
+            w.dominance_candidates,
+            w.dominance_lps
+        ));
+    }
     match &a.tree {
         Some(t) => {
             let t = &t.stats;
@@ -731,9 +765,9 @@ fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<
 fn run_verify(
     path: &Path,
     problem: Option<&Path>,
-    samples: usize,
-    seed: u64,
+    (samples, seed): (usize, u64),
     tolerance: f64,
+    facet_samples: bool,
     json: bool,
 ) -> Result<(), Failure> {
     if !(tolerance.is_finite() && tolerance > 0.0) {
@@ -750,6 +784,7 @@ fn run_verify(
         samples,
         seed,
         max_input_error: tolerance,
+        facet_samples,
         ..VerifyOptions::default()
     };
     let r = verify::verify(&a, &problem, &options);

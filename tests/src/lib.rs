@@ -424,3 +424,264 @@ pub fn facet_states(artifact: &Artifact, delta: f64, seed: u64) -> Vec<Vec<f64>>
     }
     out
 }
+
+/// Shared by the evaluation benchmark (`benches/evaluate.rs`) and `examples/evalcount.rs`: the
+/// C controllers of `generated/` (compiled by `build.rs`), and the fixed state sets.
+pub mod evalbench {
+    use std::ffi::c_int;
+    use tessera::artifact::Artifact;
+    use tessera::evaluate::{evaluate, Evaluation};
+    use tessera::rng::SplitMix64;
+    use std::hint::black_box;
+
+    /// One controller of `generated/` compiled from C (double as checked in, float emitted by
+    /// `build.rs`).
+    pub struct CController {
+        pub artifact: &'static str,
+        pub c_name: &'static str,
+        pub ntheta: usize,
+        pub nu: usize,
+        pub double: unsafe extern "C" fn(*const f64, *mut f64) -> c_int,
+        pub float: unsafe extern "C" fn(*const f32, *mut f32) -> c_int,
+    }
+
+    include!(concat!(env!("OUT_DIR"), "/c_controllers.rs"));
+
+    impl CController {
+        pub fn find(artifact: &str) -> Option<&'static CController> {
+            C_CONTROLLERS.iter().find(|c| c.artifact == artifact)
+        }
+        /// `<name>_evaluate` in double; `theta.len()` must be `ntheta`, `u.len()` `nu`.
+        #[inline]
+        pub fn eval_double(&self, theta: &[f64], u: &mut [f64]) -> i32 {
+            assert!(theta.len() == self.ntheta && u.len() == self.nu);
+            // SAFETY: the lengths are the C function's array sizes, checked above.
+            unsafe { (self.double)(theta.as_ptr(), u.as_mut_ptr()) }
+        }
+        /// `<name>_f32_evaluate` in float.
+        #[inline]
+        pub fn eval_float(&self, theta: &[f32], u: &mut [f32]) -> i32 {
+            assert!(theta.len() == self.ntheta && u.len() == self.nu);
+            // SAFETY: as above.
+            unsafe { (self.float)(theta.as_ptr(), u.as_mut_ptr()) }
+        }
+    }
+
+    /// Feasible states in the benchmark set.
+    pub const INSIDE: usize = 10_000;
+    /// Infeasible states (outside the feasible set, within the domain widened by 10 %).
+    pub const OUTSIDE: usize = 1_000;
+    pub const SEED: u64 = 0x7e55_e7a0_e7a1;
+
+    /// The fixed benchmark states of an artifact: `INSIDE` states drawn uniformly from the
+    /// feasible set (rejection from the domain box, by sequential search) and `OUTSIDE` states
+    /// drawn uniformly from the box widened by 10 % on each side that lie in no region, shuffled
+    /// together with `SplitMix64(SEED)`. Deterministic. Panics when fewer than 1 in 10 000
+    /// draws are feasible (then rejection is the wrong sampler).
+    pub fn bench_states(artifact: &Artifact) -> Vec<Vec<f64>> {
+        let mut rng = SplitMix64::new(SEED);
+        let (lo, hi) = (&artifact.domain.min, &artifact.domain.max);
+        let draw = |rng: &mut SplitMix64, widen: f64| -> Vec<f64> {
+            lo.iter()
+                .zip(hi)
+                .map(|(l, h)| {
+                    let w = h - l;
+                    l - widen * w + (1.0 + 2.0 * widen) * w * rng.uniform()
+                })
+                .collect()
+        };
+        let feasible = |t: &[f64]| matches!(evaluate(artifact, t), Ok(Evaluation::Ok { .. }));
+        let mut out = Vec::with_capacity(INSIDE + OUTSIDE);
+        let mut tries = 0usize;
+        while out.len() < INSIDE {
+            tries += 1;
+            assert!(tries < 10_000 * INSIDE, "{}: feasible set too small for rejection sampling", artifact.name);
+            let t = draw(&mut rng, 0.0);
+            if feasible(&t) {
+                out.push(t);
+            }
+        }
+        let mut outside = 0;
+        while outside < OUTSIDE {
+            let t = draw(&mut rng, 0.1);
+            if !feasible(&t) {
+                out.push(t);
+                outside += 1;
+            }
+        }
+        for i in (1..out.len()).rev() {
+            out.swap(i, rng.below(i + 1));
+        }
+        out
+    }
+
+    /// The states file the peers' harnesses read: `count ntheta` on the first line, then one
+    /// state a line, entries in Rust's shortest round-trip exponent form (`1.5e0`; `strtod` reads it).
+    pub fn write_states(path: &std::path::Path, states: &[Vec<f64>]) -> std::io::Result<()> {
+        use std::fmt::Write as _;
+        let n = states.first().map_or(0, |s| s.len());
+        let mut s = format!("{} {}\n", states.len(), n);
+        for t in states {
+            let row: Vec<String> = t.iter().map(|x| format!("{x:e}")).collect();
+            writeln!(s, "{}", row.join(" ")).unwrap();
+        }
+        std::fs::write(path, s)
+    }
+
+    /// Reads the file of [`write_states`].
+    pub fn read_states(path: &std::path::Path) -> Vec<Vec<f64>> {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut lines = text.lines();
+        let head: Vec<usize> = lines.next().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+        let states: Vec<Vec<f64>> = lines
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(states.len(), head[0]);
+        states
+    }
+
+    /// Loads `generated/<file>` (relative to `tests/`).
+    pub fn load(file: &str) -> Artifact {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+        Artifact::from_json(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+            .unwrap()
+    }
+
+    /// The controllers of `generated/` compiled by `include_controller!`, f64 and f32. To bench
+    /// another one, add a line (path relative to `tests/`); its C is picked up by `build.rs`.
+    macro_rules! rust_controllers {
+        ($($m64:ident, $m32:ident: $file:tt;)*) => {
+            $(
+                tessera_macros::include_controller!($file, name = $m64);
+                tessera_macros::include_controller!($file, name = $m32, precision = f32);
+            )*
+            /// (file relative to `tests/`, f64 loop, f32 loop): each loop evaluates every state
+            /// of a flat slice (`NTHETA` entries a state) and returns the number of OK results.
+            pub static RUST_CONTROLLERS: &[(&str, fn(&[f64]) -> usize, fn(&[f32]) -> usize)] = &[$(
+                ($file,
+                 |flat| {
+                     let mut ok = 0;
+                     for t in flat.chunks_exact($m64::NTHETA) {
+                         let theta: [f64; $m64::NTHETA] = t.try_into().unwrap();
+                         ok += black_box($m64::evaluate(black_box(&theta))).is_ok() as usize;
+                     }
+                     ok
+                 },
+                 |flat| {
+                     let mut ok = 0;
+                     for t in flat.chunks_exact($m32::NTHETA) {
+                         let theta: [f32; $m32::NTHETA] = t.try_into().unwrap();
+                         ok += black_box($m32::evaluate(black_box(&theta))).is_ok() as usize;
+                     }
+                     ok
+                 }),
+            )*];
+        };
+    }
+
+    rust_controllers! {
+        di10_64, di10_32: "../generated/double_integrator_n10.json";
+        quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_n4_xN0.json";
+    }
+
+    /// What is timed.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum Impl {
+        /// generated C, double (`generated/<name>.c`)
+        CDouble,
+        /// generated C, float (emitted by `build.rs`)
+        CFloat,
+        /// `include_controller!`, f64
+        RustF64,
+        /// `include_controller!`, f32
+        RustF32,
+        /// `tessera::tree::evaluate_tree`
+        Tree,
+        /// `tessera::evaluate::evaluate` (sequential search over the regions)
+        Sequential,
+    }
+
+    impl Impl {
+        pub const ALL: [Impl; 6] = [Impl::CDouble, Impl::CFloat, Impl::RustF64, Impl::RustF32, Impl::Tree, Impl::Sequential];
+        pub fn label(self) -> &'static str {
+            match self {
+                Impl::CDouble => "c_double",
+                Impl::CFloat => "c_float",
+                Impl::RustF64 => "rust_f64",
+                Impl::RustF32 => "rust_f32",
+                Impl::Tree => "tree",
+                Impl::Sequential => "sequential",
+            }
+        }
+        pub fn parse(s: &str) -> Option<Impl> {
+            Impl::ALL.into_iter().find(|i| i.label() == s)
+        }
+    }
+
+    /// One controller with its benchmark states.
+    pub struct BenchSet {
+        pub file: &'static str,
+        pub artifact: Artifact,
+        pub states: Vec<Vec<f64>>,
+        pub flat64: Vec<f64>,
+        pub flat32: Vec<f32>,
+        pub c: &'static CController,
+        rust: (fn(&[f64]) -> usize, fn(&[f32]) -> usize),
+    }
+
+    impl BenchSet {
+        /// Every controller of [`RUST_CONTROLLERS`], with [`bench_states`] (or the states of
+        /// `states` when given).
+        pub fn new(file: &'static str, states: Option<Vec<Vec<f64>>>) -> BenchSet {
+            let &(file, r64, r32) = RUST_CONTROLLERS.iter().find(|r| r.0 == file).expect("file in RUST_CONTROLLERS");
+            let artifact = load(file);
+            let c = CController::find(&artifact.name)
+                .unwrap_or_else(|| panic!("{}: no C compiled by build.rs", artifact.name));
+            let states = states.unwrap_or_else(|| bench_states(&artifact));
+            let flat64: Vec<f64> = states.iter().flatten().copied().collect();
+            let flat32 = flat64.iter().map(|&x| x as f32).collect();
+            BenchSet { file, artifact, states, flat64, flat32, c, rust: (r64, r32) }
+        }
+
+        /// Evaluates the first `n` states with `imp`; returns how many were OK.
+        pub fn run(&self, imp: Impl, n: usize) -> usize {
+            let nt = self.artifact.dimensions.ntheta;
+            let f64s = &self.flat64[..n * nt];
+            let f32s = &self.flat32[..n * nt];
+            let mut ok = 0;
+            match imp {
+                Impl::CDouble => {
+                    let mut u = vec![0.0f64; self.c.nu];
+                    for t in f64s.chunks_exact(nt) {
+                        ok += (black_box(self.c.eval_double(black_box(t), &mut u)) == 0) as usize;
+                    }
+                }
+                Impl::CFloat => {
+                    let mut u = vec![0.0f32; self.c.nu];
+                    for t in f32s.chunks_exact(nt) {
+                        ok += (black_box(self.c.eval_float(black_box(t), &mut u)) == 0) as usize;
+                    }
+                }
+                Impl::RustF64 => ok = (self.rust.0)(f64s),
+                Impl::RustF32 => ok = (self.rust.1)(f32s),
+                Impl::Tree => {
+                    let tree = self.artifact.tree.as_ref().unwrap();
+                    for t in f64s.chunks_exact(nt) {
+                        ok += matches!(
+                            black_box(tessera::tree::evaluate_tree(tree, nt, black_box(t))),
+                            Ok(Evaluation::Ok { .. })
+                        ) as usize;
+                    }
+                }
+                Impl::Sequential => {
+                    for t in f64s.chunks_exact(nt) {
+                        ok += matches!(black_box(evaluate(&self.artifact, black_box(t))), Ok(Evaluation::Ok { .. }))
+                            as usize;
+                    }
+                }
+            }
+            ok
+        }
+    }
+}

@@ -5,7 +5,7 @@
 # Cortex-M4F flash bytes from bench/arm-size.sh. See docs/benchmarks.md, "Evaluation speed".
 #
 #   bash bench/peers/eval_compare.sh [--out DIR] [--only NAME,...] [--no-ppopt] [--no-daqp]
-#        [--no-callgrind] [--no-arm] [--ppopt-timeout S] [--reps K]
+#        [--no-callgrind] [--no-arm] [--ppopt-timeout S] [--ppopt-algorithm A] [--reps K]
 #
 # Environment: PPOPT_UPOP_TEMPLATE=path to src/ppopt/upop/lib_upop/upop_cpp_template.py from
 # PPOPT's GitHub repository (not shipped on PyPI; without it PPOPT's C++ export cannot run and
@@ -15,7 +15,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 target="${CARGO_TARGET_DIR:-$root/target}"
 out="$target/evalbench"
-only="" ppopt=1 daqp=1 callgrind=1 arm=1 ppopt_timeout=900 reps=5
+only="" ppopt=1 daqp=1 callgrind=1 arm=1 ppopt_timeout=900 reps=5 ppopt_alg=graph
 while [ $# -gt 0 ]; do
     case "$1" in
         --out) out="$2"; shift 2 ;;
@@ -26,6 +26,7 @@ while [ $# -gt 0 ]; do
         --no-arm) arm=0; shift ;;
         --ppopt-timeout) ppopt_timeout="$2"; shift 2 ;;
         --reps) reps="$2"; shift 2 ;;
+        --ppopt-algorithm) ppopt_alg="$2"; shift 2 ;;
         *) echo "unknown argument $1" >&2; exit 2 ;;
     esac
 done
@@ -73,6 +74,10 @@ for line in "${controllers[@]}"; do
         done
     fi
 
+    # Tessera's answers on the states, to check the peers against
+    tail -n +2 "$st" | tr ' ' ',' > "$out/$name.states.csv"
+    "$tessera" eval "$root/tests/$file" --points "$out/$name.states.csv" > "$out/$name.tessera.csv"
+
     problem="$root/problems/$name.toml"
     if [ -f "$problem" ]; then
         "$tessera" mpqp "$problem" -o "$out/$name.mpqp.json" >/dev/null
@@ -99,6 +104,9 @@ for line in "${controllers[@]}"; do
             log "$name $r"
             dns[$mode]=$(sed -n 's/.*ns_per_state=\([0-9.]*\).*/\1/p' <<<"$r")
             flags=$(grep -o 'exit[-+0-9]*=[0-9]*' <<<"$r" | tr '\n' ' ' | sed 's/ $//')
+            DAQP_BENCH_DUMP="$out/$name.daqp_$mode.dump" "$out/daqp_bench" "$out/$name.daqp.txt" "$st" "$count_states" "$mode" 1 >/dev/null
+            check=$(python3 "$here/eval/check_peer.py" "$out/$name.tessera.csv" "$out/$name.daqp_$mode.dump")
+            log "$name daqp $mode vs Tessera: $check"
             if [ "$callgrind" = 1 ]; then
                 dins[$mode]=$(count "$count_states" "$out/daqp_bench" "$out/$name.daqp.txt" "$st" @N@ "$mode" 1)
             else
@@ -110,7 +118,7 @@ for line in "${controllers[@]}"; do
             else
                 ns=${dns[$mode]} ins=${dins[$mode]}
             fi
-            emit "{\"controller\": \"$name\", \"impl\": \"daqp_$mode\", \"ns\": $ns, \"instr\": $ins, \"note\": \"exit flags: $flags\"}"
+            emit "{\"controller\": \"$name\", \"impl\": \"daqp_$mode\", \"ns\": $ns, \"instr\": $ins, \"note\": \"exit flags $flags; vs Tessera: $check\"}"
         done
         unset dns dins
     fi
@@ -118,7 +126,7 @@ for line in "${controllers[@]}"; do
     if [ "$ppopt" = 1 ]; then
         bash "$here/setup.sh" >/dev/null
         py="$here/.venv/bin/python"
-        args=()
+        args=(--algorithm "$ppopt_alg" --cache "$out/$name.ppopt_$ppopt_alg.pickle")
         [ -n "${PPOPT_UPOP_TEMPLATE:-}" ] && args+=(--upop-template "$PPOPT_UPOP_TEMPLATE")
         log "$name: solving with PPOPT (graph, timeout $ppopt_timeout s)"
         pj=$("$py" "$here/eval/ppopt_eval.py" "$out/$name.mpqp.json" "$st" "$out/$name.ppopt" \
@@ -146,9 +154,12 @@ PY
                     log "$name $r"
                     ns=$(sed -n 's/.*ns_per_state=\([0-9.]*\).*/\1/p' <<<"$r")
                     loc=$(sed -n 's/.*located=\([0-9]*\).*/\1/p' <<<"$r")
+                    UPOP_BENCH_DUMP="$out/$name.upop_$mode.dump" UPOP_BENCH_NU="$nu" "$out/$name.upop_bench" "$st" "$count_states" "$mode" 1 >/dev/null
+                    check=$(python3 "$here/eval/check_peer.py" "$out/$name.tessera.csv" "$out/$name.upop_$mode.dump")
+                    log "$name upop $mode vs Tessera: $check"
                     ins=null
                     [ "$callgrind" = 1 ] && ins=$(count "$count_states" "$out/$name.upop_bench" "$st" @N@ "$mode" 1)
-                    emit "{\"controller\": \"$name\", \"impl\": \"upop_$mode\", \"ns\": $ns, \"instr\": $ins, \"note\": \"$loc located\"}"
+                    emit "{\"controller\": \"$name\", \"impl\": \"upop_$mode\", \"ns\": $ns, \"instr\": $ins, \"note\": \"$loc located; vs Tessera: $check\"}"
                 done
             fi
         fi

@@ -13,7 +13,9 @@
  *             (hot - warm) / N is the cost of a solve started at the answer: a lower bound for
  *             any warm start.
  * Prints: mode, N, best ns per state over REPS passes, and the exit flag counts of the last pass.
- * Only the first N states are solved (N = 0 gives the fixed cost for instruction counts). */
+ * Only the first N states are solved (N = 0 gives the fixed cost for instruction counts).
+ * With DAQP_BENCH_DUMP=FILE, an extra untimed pass writes `exitflag z_1 ... z_nu` for each state (the
+ * first nu entries of z are the controller's outputs), for checking against Tessera. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -70,10 +72,13 @@ int main(int argc, char **argv) {
     int flag = setup_daqp(&qp, &work, NULL);
     if (flag < 0) { fprintf(stderr, "setup_daqp failed: %d\n", flag); return 1; }
 
+    const char *dump_path = getenv("DAQP_BENCH_DUMP");
+    FILE *dump = NULL;
     int flags[16];
     double best = 1e300, checksum = 0;
-    for (int r = 0; r < reps; r++) {
+    for (int r = 0; r < reps + (dump_path != NULL); r++) {
         memset(flags, 0, sizeof flags);
+        if (r == reps) dump = fopen(dump_path, "w"); /* an extra, untimed pass */
         double t0 = now_ns();
         for (int k = 0; k < N; k++) {
             const double *th = states + (size_t)k * p;
@@ -90,15 +95,24 @@ int main(int argc, char **argv) {
             }
             for (int s = 0; s < solves; s++) {
                 if (cold) daqp_deactivate_constraints(&work);
-                daqp_update_ldp(DAQP_UPDATE_v | DAQP_UPDATE_d, &work, &qp);
-                daqp_solve(&res, &work);
+                /* A negative flag: infeasibility found while forming the LDP (e.g. a row of A
+                 * that is zero with b + B theta < 0); that is the solve's answer. */
+                int uf = daqp_update_ldp(DAQP_UPDATE_v | DAQP_UPDATE_d, &work, &qp);
+                if (uf < 0) res.exitflag = uf;
+                else daqp_solve(&res, &work);
             }
             int e = res.exitflag;
+            if (dump) {
+                fprintf(dump, "%d", e);
+                for (int i = 0; i < nu; i++) fprintf(dump, " %.17g", x[i]);
+                fprintf(dump, "\n");
+            }
             flags[(e + 8) & 15]++;
             if (e > 0) checksum += x[0];
         }
         double dt = now_ns() - t0;
-        if (dt < best) best = dt;
+        if (dump) { fclose(dump); dump = NULL; }
+        else if (dt < best) best = dt;
     }
     printf("daqp %s N=%d ns_per_state=%.1f", mode, N, N > 0 ? best / N : 0.0);
     for (int e = -8; e < 8; e++)

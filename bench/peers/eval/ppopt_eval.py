@@ -63,6 +63,7 @@ def main():
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--upop-template")
     ap.add_argument("--python-states", type=int, default=0)
+    ap.add_argument("--cache", help="pickle of the PPOPT solution: loaded when present, else written")
     a = ap.parse_args()
     os.makedirs(a.outdir, exist_ok=True)
     out = {"mpqp": a.mpqp}
@@ -75,18 +76,28 @@ def main():
     def timeout(*_):
         raise TimeoutError(f"PPOPT {a.algorithm} did not finish in {a.timeout} s")
 
-    signal.signal(signal.SIGALRM, timeout)
-    signal.alarm(int(a.timeout))
-    t0 = time.perf_counter()
-    try:
-        sol = solve_mpqp(program, mpqp_algorithm[a.algorithm])
-    except TimeoutError as e:
-        out["error"] = str(e)
-        print(json.dumps(out))
-        return
-    finally:
-        signal.alarm(0)
-    out["solve_s"] = time.perf_counter() - t0
+    import pickle
+
+    if a.cache and os.path.exists(a.cache):
+        with open(a.cache, "rb") as fh:
+            sol, out["solve_s"] = pickle.load(fh)
+        out["cached"] = a.cache
+    else:
+        signal.signal(signal.SIGALRM, timeout)
+        signal.alarm(int(a.timeout))
+        t0 = time.perf_counter()
+        try:
+            sol = solve_mpqp(program, mpqp_algorithm[a.algorithm])
+        except TimeoutError as e:
+            out["error"] = str(e)
+            print(json.dumps(out))
+            return
+        finally:
+            signal.alarm(0)
+        out["solve_s"] = time.perf_counter() - t0
+        if a.cache:
+            with open(a.cache, "wb") as fh:
+                pickle.dump((sol, out["solve_s"]), fh)
     out["algorithm"] = a.algorithm
     out["regions"] = len(sol.critical_regions)
     out["gurobi_calls"] = sum(gurobi.values())

@@ -11,7 +11,8 @@
 //       nooverlap  UPOP::locate_no_overlap + UPOP::evaluate_region (first region that contains
 //                  theta, what point_location presumably meant for this solution).
 // evaluate_region writes all x_dim = nz entries of z (PPOPT's solution is the whole z, not u).
-// Prints the best ns per state over REPS passes and how many states were located.
+// Prints the best ns per state over REPS passes and how many states were located. With
+// UPOP_BENCH_DUMP=FILE, an extra untimed pass writes `1 z_1 ... z_nu` (located) or `-1` per state.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -41,8 +42,12 @@ int main(int argc, char **argv) {
     int located = 0;
     UPOP::float_ out[UPOP::x_dim];
     volatile double sink = 0;
-    for (int r = 0; r < reps; r++) {
+    const char *dump_path = std::getenv("UPOP_BENCH_DUMP");
+    int nu = std::getenv("UPOP_BENCH_NU") ? std::atoi(std::getenv("UPOP_BENCH_NU")) : 1;
+    FILE *dump = nullptr;
+    for (int r = 0; r < reps + (dump_path != nullptr); r++) {
         located = 0;
+        if (r == reps) dump = std::fopen(dump_path, "w");
         double t0 = now_ns();
         for (int k = 0; k < N; k++) {
             UPOP::float_ *th = &st[(size_t)k * nt];
@@ -51,10 +56,18 @@ int main(int argc, char **argv) {
                 UPOP::evaluate_region(id, th, out);
                 located++;
                 sink = sink + out[0];
+                if (dump) {
+                    std::fprintf(dump, "1");
+                    for (int i = 0; i < nu && i < UPOP::x_dim; i++) std::fprintf(dump, " %.17g", (double)out[i]);
+                    std::fprintf(dump, "\n");
+                }
+            } else if (dump) {
+                std::fprintf(dump, "-1\n");
             }
         }
         double dt = now_ns() - t0;
-        if (dt < best) best = dt;
+        if (dump) { std::fclose(dump); dump = nullptr; }
+        else if (dt < best) best = dt;
     }
     std::printf("upop %s N=%d ns_per_state=%.1f located=%d\n", argv[3], N, N > 0 ? best / N : 0.0, located);
     return 0;

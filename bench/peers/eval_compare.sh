@@ -15,7 +15,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 target="${CARGO_TARGET_DIR:-$root/target}"
 out="$target/evalbench"
-only="" ppopt=1 daqp=1 callgrind=1 arm=1 ppopt_timeout=900 reps=5 ppopt_alg=graph
+only="" ppopt=1 daqp=1 callgrind=1 arm=1 ppopt_timeout=900 reps=5 ppopt_alg=graph,geometric
 while [ $# -gt 0 ]; do
     case "$1" in
         --out) out="$2"; shift 2 ;;
@@ -126,27 +126,37 @@ for line in "${controllers[@]}"; do
     if [ "$ppopt" = 1 ]; then
         bash "$here/setup.sh" >/dev/null
         py="$here/.venv/bin/python"
-        args=(--algorithm "$ppopt_alg" --cache "$out/$name.ppopt_$ppopt_alg.pickle")
+        args=()
         [ -n "${PPOPT_UPOP_TEMPLATE:-}" ] && args+=(--upop-template "$PPOPT_UPOP_TEMPLATE")
-        log "$name: solving with PPOPT (graph, timeout $ppopt_timeout s)"
-        pj=$("$py" "$here/eval/ppopt_eval.py" "$out/$name.mpqp.json" "$st" "$out/$name.ppopt" \
-                --timeout "$ppopt_timeout" "${args[@]}" 2> "$out/$name.ppopt.log" | tail -1) || true
-        echo "$pj" > "$out/$name.ppopt.json"
-        log "$name ppopt: $pj"
+        # The first algorithm whose region count is Tessera's is used (PPOPT 1.6.12's graph
+        # algorithm returns 1 region for the quadrotor, whose terminal constraint is an equality).
+        pj="" pnote=""
+        for alg in ${ppopt_alg//,/ }; do
+            log "$name: solving with PPOPT ($alg, timeout $ppopt_timeout s)"
+            pj=$("$py" "$here/eval/ppopt_eval.py" "$out/$name.mpqp.json" "$st" "$out/$name.ppopt_$alg" \
+                    --algorithm "$alg" --cache "$out/$name.ppopt_$alg.pickle" --timeout "$ppopt_timeout" \
+                    "${args[@]}" 2> "$out/$name.ppopt_$alg.log" | tail -1) || true
+            echo "$pj" > "$out/$name.ppopt_$alg.json"
+            log "$name ppopt $alg: $pj"
+            pr=$(python3 -c "import json,sys; print(json.loads(sys.argv[1] or '{}').get('regions', ''))" "$pj")
+            if [ "$pr" = "$regions" ]; then break; fi
+            pnote="$pnote PPOPT $alg: ${pr:-no} regions (not used);"
+        done
+        hppdir="$out/$name.ppopt_$alg"
         err=$(python3 -c "import json,sys; d=json.loads(sys.argv[1] or '{}'); print(d.get('error') or ('' if d else 'ppopt_eval.py failed, see $out/$name.ppopt.log'))" "$pj")
         if [ -n "$err" ]; then
             emit "{\"controller\": \"$name\", \"impl\": \"upop_nooverlap\", \"error\": $(python3 -c 'import json,sys; print(json.dumps(sys.argv[1]))' "$err")}"
         else
-            python3 - "$pj" "$name" >> "$results" <<'PY'
+            python3 - "$pj" "$name" "$pnote" >> "$results" <<'PY'
 import json, sys
 d, name = json.loads(sys.argv[1]), sys.argv[2]
-note = (f"PPOPT {d['algorithm']}: {d['regions']} regions; {d['python_located']} of {d['python_states']} located; "
+note = sys.argv[3] + (f" PPOPT {d['algorithm']}: {d['regions']} regions; {d['python_located']} of {d['python_states']} located; "
         f"empty Python call {d['python_call_overhead_ns']:.0f} ns")
 print(json.dumps({"controller": name, "impl": "ppopt_python", "ns": d["python_locate_ns"], "note": note}))
 if "cpp_error" in d:
     print(json.dumps({"controller": name, "impl": "upop_nooverlap", "error": "PPOPT C++ export: " + d["cpp_error"]}))
 PY
-            hpp="$out/$name.ppopt/upop.hpp"
+            hpp="$hppdir/upop.hpp"
             if [ -f "$hpp" ]; then
                 g++ -std=c++17 -O2 -include limits -DUPOP_HPP="\"$hpp\"" "$here/eval/upop_bench.cpp" -o "$out/$name.upop_bench"
                 for mode in nooverlap public; do

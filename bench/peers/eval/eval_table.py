@@ -29,19 +29,18 @@ UNIT = {"ns": 1.0, "µs": 1e3, "us": 1e3, "ms": 1e6, "s": 1e9}
 
 
 def parse_divan(path):
-    """{(impl, controller): median ns per iteration}."""
+    """{(impl, controller): median ns per iteration} from divan's tree table."""
     out, group = {}, None
-    row = re.compile(r"^[│├╰─\s]*([A-Za-z0-9_]+)\s+([\d.]+)\s*(ns|µs|us|ms|s)\s*│\s*([\d.]+)\s*(ns|µs|us|ms|s)\s*│\s*([\d.]+)\s*(ns|µs|us|ms|s)")
-    head = re.compile(r"^[├╰]─\s*([A-Za-z0-9_]+)\s*│?\s*$")
+    t = r"([\d.]+)\s*(ns|µs|us|ms|s)\s*│"
+    row = re.compile(r"^[│\s]+[├╰]─\s*([A-Za-z0-9_]+)\s+" + t + r"\s*" + t + r"\s*" + t)
     for line in open(path, encoding="utf-8"):
-        line = line.rstrip()
-        m = row.match(line)
-        if m and group and line.startswith("│"):
-            out[(group, m.group(1))] = float(m.group(6)) * UNIT[m.group(7)]
+        m = re.match(r"^[├╰]─\s*([A-Za-z0-9_]+)\s", line)
+        if m:
+            group = m.group(1)
             continue
-        m2 = re.match(r"^[├╰]─\s*([A-Za-z0-9_]+)\s", line)
-        if m2:
-            group = m2.group(1)
+        m = row.match(line)
+        if m and group:
+            out[(group, m.group(1))] = float(m.group(6)) * UNIT[m.group(7)]
     return out
 
 

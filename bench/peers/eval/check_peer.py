@@ -4,7 +4,7 @@
 
 TESSERA_EVAL.csv: `tessera eval ARTIFACT --points STATES.csv` (status,u1,...). PEER_DUMP: one
 line a state, `flag z_1 ... z_nu`, flag > 0 meaning solved/located. Prints
-`status mismatches M of N, max |du| D` (D over the states both solved).
+`status mismatches M of N, max Δu D` (D over the states both solved).
 """
 import sys
 
@@ -18,4 +18,4 @@ for t, p in zip(tess, peer):
         mis += 1
     elif tok:
         maxd = max([maxd] + [abs(float(a) - float(b)) for a, b in zip(t[1:], p[1:])])
-print(f"status mismatches {mis} of {len(tess)}, max |du| {maxd:.1e}")
+print(f"status mismatches {mis} of {len(tess)}, max Δu {maxd:.1e}")

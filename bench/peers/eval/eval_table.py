@@ -72,6 +72,7 @@ def main():
         print("| evaluator | ns / eval | instructions / eval | × generated C (ns) | × generated C (instr) |")
         print("| --- | ---: | ---: | ---: | ---: |")
         base = res.get((ctrl, "c_double"), {})
+        notes = []
         for key, label in ROWS:
             r = res.get((ctrl, key))
             if not r:
@@ -79,8 +80,13 @@ def main():
             ns, ins = r.get("ns"), r.get("instr")
             rn = f"{ns / base['ns']:.1f}" if ns and base.get("ns") else "–"
             ri = f"{ins / base['instr']:.1f}" if ins and base.get("instr") else "–"
-            note = f" ({r['note']})" if r.get("note") else ""
-            print(f"| {label}{note} | {fmt(ns, 1)} | {fmt(ins)} | {rn} | {ri} |")
+            if r.get("note"):
+                notes.append(f"{len(notes) + 1}. " + r["note"].replace("|du|", "Δu").strip())
+                label += f" [{len(notes)}]"
+            print(f"| {label} | {fmt(ns, 1)} | {fmt(ins)} | {rn} | {ri} |")
+        if notes:
+            print()
+            print("\n".join(notes))
         fails = [(k, v["error"]) for (cc, k), v in res.items() if cc == ctrl and v.get("error")]
         for k, e in fails:
             print(f"\n- {k}: not measured: {e}")

@@ -25,7 +25,12 @@ fn main() {
     jsons.sort();
 
     let mut build = cc::Build::new();
-    build.std("c99").opt_level(2).warnings(false).include(&generated).include(&out);
+    build
+        .std("c99")
+        .opt_level(2)
+        .warnings(false)
+        .include(&generated)
+        .include(&out);
     let mut decls = String::new();
     let mut table = String::new();
     let mut any = false;
@@ -35,7 +40,10 @@ fn main() {
         let artifact = match Artifact::from_json(&text) {
             Ok(a) if a.tree.is_some() => a,
             _ => {
-                println!("cargo:warning=skipping {} (not a readable artifact with a tree)", json.display());
+                println!(
+                    "cargo:warning=skipping {} (not a readable artifact with a tree)",
+                    json.display()
+                );
                 continue;
             }
         };

@@ -18,7 +18,12 @@ use tessera_tests::evalbench::{BenchSet, Impl, RUST_CONTROLLERS};
 
 fn sets() -> &'static Vec<BenchSet> {
     static SETS: OnceLock<Vec<BenchSet>> = OnceLock::new();
-    SETS.get_or_init(|| RUST_CONTROLLERS.iter().map(|r| BenchSet::new(r.0, None)).collect())
+    SETS.get_or_init(|| {
+        RUST_CONTROLLERS
+            .iter()
+            .map(|r| BenchSet::new(r.0, None))
+            .collect()
+    })
 }
 
 fn names() -> Vec<&'static str> {
@@ -28,7 +33,9 @@ fn names() -> Vec<&'static str> {
 fn bench(bencher: Bencher, name: &str, imp: Impl) {
     let set = sets().iter().find(|s| s.artifact.name == name).unwrap();
     let n = set.states.len();
-    bencher.counter(ItemsCount::new(n)).bench(|| set.run(imp, n));
+    bencher
+        .counter(ItemsCount::new(n))
+        .bench(|| set.run(imp, n));
 }
 
 #[divan::bench(args = names())]

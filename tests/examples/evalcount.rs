@@ -24,18 +24,33 @@ fn set_by_name(name: &str, states: Option<Vec<Vec<f64>>>) -> BenchSet {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+    match args
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .as_slice()
+    {
         ["list"] => {
             for r in RUST_CONTROLLERS {
                 let a = tessera_tests::evalbench::load(r.0);
-                println!("{} {} {} {} {}", a.name, r.0, a.regions.len(), a.dimensions.ntheta, a.dimensions.nout);
+                println!(
+                    "{} {} {} {} {}",
+                    a.name,
+                    r.0,
+                    a.regions.len(),
+                    a.dimensions.ntheta,
+                    a.dimensions.nout
+                );
             }
         }
         ["states", name, file] => {
             let set = set_by_name(name, None);
             write_states(Path::new(file), &set.states).unwrap();
             let ok = set.run(Impl::Sequential, set.states.len());
-            eprintln!("{name}: {} states ({ok} feasible) -> {file}", set.states.len());
+            eprintln!(
+                "{name}: {} states ({ok} feasible) -> {file}",
+                set.states.len()
+            );
         }
         ["run", imp, name, file, n] => {
             let imp = Impl::parse(imp).expect("IMPL");

@@ -429,10 +429,10 @@ pub fn facet_states(artifact: &Artifact, delta: f64, seed: u64) -> Vec<Vec<f64>>
 /// C controllers of `generated/` (compiled by `build.rs`), and the fixed state sets.
 pub mod evalbench {
     use std::ffi::c_int;
+    use std::hint::black_box;
     use tessera::artifact::Artifact;
     use tessera::evaluate::{evaluate, Evaluation};
     use tessera::rng::SplitMix64;
-    use std::hint::black_box;
 
     /// One controller of `generated/` compiled from C (double as checked in, float emitted by
     /// `build.rs`).
@@ -495,7 +495,11 @@ pub mod evalbench {
         let mut tries = 0usize;
         while out.len() < INSIDE {
             tries += 1;
-            assert!(tries < 10_000 * INSIDE, "{}: feasible set too small for rejection sampling", artifact.name);
+            assert!(
+                tries < 10_000 * INSIDE,
+                "{}: feasible set too small for rejection sampling",
+                artifact.name
+            );
             let t = draw(&mut rng, 0.0);
             if feasible(&t) {
                 out.push(t);
@@ -530,9 +534,15 @@ pub mod evalbench {
 
     /// Reads the file of [`write_states`].
     pub fn read_states(path: &std::path::Path) -> Vec<Vec<f64>> {
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut lines = text.lines();
-        let head: Vec<usize> = lines.next().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+        let head: Vec<usize> = lines
+            .next()
+            .unwrap()
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
         let states: Vec<Vec<f64>> = lines
             .filter(|l| !l.trim().is_empty())
             .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
@@ -544,8 +554,10 @@ pub mod evalbench {
     /// Loads `generated/<file>` (relative to `tests/`).
     pub fn load(file: &str) -> Artifact {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
-        Artifact::from_json(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-            .unwrap()
+        Artifact::from_json(
+            &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+        )
+        .unwrap()
     }
 
     /// The controllers of `generated/` compiled by `include_controller!`, f64 and f32. To bench
@@ -603,7 +615,14 @@ pub mod evalbench {
     }
 
     impl Impl {
-        pub const ALL: [Impl; 6] = [Impl::CDouble, Impl::CFloat, Impl::RustF64, Impl::RustF32, Impl::Tree, Impl::Sequential];
+        pub const ALL: [Impl; 6] = [
+            Impl::CDouble,
+            Impl::CFloat,
+            Impl::RustF64,
+            Impl::RustF32,
+            Impl::Tree,
+            Impl::Sequential,
+        ];
         pub fn label(self) -> &'static str {
             match self {
                 Impl::CDouble => "c_double",
@@ -634,14 +653,25 @@ pub mod evalbench {
         /// Every controller of [`RUST_CONTROLLERS`], with [`bench_states`] (or the states of
         /// `states` when given).
         pub fn new(file: &'static str, states: Option<Vec<Vec<f64>>>) -> BenchSet {
-            let &(file, r64, r32) = RUST_CONTROLLERS.iter().find(|r| r.0 == file).expect("file in RUST_CONTROLLERS");
+            let &(file, r64, r32) = RUST_CONTROLLERS
+                .iter()
+                .find(|r| r.0 == file)
+                .expect("file in RUST_CONTROLLERS");
             let artifact = load(file);
             let c = CController::find(&artifact.name)
                 .unwrap_or_else(|| panic!("{}: no C compiled by build.rs", artifact.name));
             let states = states.unwrap_or_else(|| bench_states(&artifact));
             let flat64: Vec<f64> = states.iter().flatten().copied().collect();
             let flat32 = flat64.iter().map(|&x| x as f32).collect();
-            BenchSet { file, artifact, states, flat64, flat32, c, rust: (r64, r32) }
+            BenchSet {
+                file,
+                artifact,
+                states,
+                flat64,
+                flat32,
+                c,
+                rust: (r64, r32),
+            }
         }
 
         /// Evaluates the first `n` states with `imp`; returns how many were OK.
@@ -676,8 +706,10 @@ pub mod evalbench {
                 }
                 Impl::Sequential => {
                     for t in f64s.chunks_exact(nt) {
-                        ok += matches!(black_box(evaluate(&self.artifact, black_box(t))), Ok(Evaluation::Ok { .. }))
-                            as usize;
+                        ok += matches!(
+                            black_box(evaluate(&self.artifact, black_box(t))),
+                            Ok(Evaluation::Ok { .. })
+                        ) as usize;
                     }
                 }
             }

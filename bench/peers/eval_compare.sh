@@ -133,6 +133,7 @@ for line in "${controllers[@]}"; do
         pj="" pnote=""
         for alg in ${ppopt_alg//,/ }; do
             log "$name: solving with PPOPT ($alg, timeout $ppopt_timeout s)"
+            rm -f "$out/$name.ppopt_$alg/upop.hpp"   # no stale export from an earlier run
             pj=$("$py" "$here/eval/ppopt_eval.py" "$out/$name.mpqp.json" "$st" "$out/$name.ppopt_$alg" \
                     --algorithm "$alg" --cache "$out/$name.ppopt_$alg.pickle" --timeout "$ppopt_timeout" \
                     "${args[@]}" 2> "$out/$name.ppopt_$alg.log" | tail -1) || true

@@ -6,7 +6,7 @@
 1. Solves the raw mpQP (`tessera mpqp PROBLEM -o MPQP.json`) with PPOPT (the mapping and solver
    routing of ../ppopt_run.py; default algorithm `graph`) in this process, with a timeout.
 2. Exports the solution as C++ with `ppopt.upop.linear_code_gen.generate_code_cpp(solution,
-   'double')` into OUTDIR/upop.hpp (timed by upop_bench.cpp). PPOPT 1.6.12's wheel and sdist on
+   'double')` into OUTDIR/upop.hpp (timed by upop_bench.cpp). PPOPT 1.6.12's wheel (and the 1.4.0 sdist) on
    PyPI do not contain `ppopt/upop/lib_upop/` (the C++ template `upop_cpp_template.py` that
    generate_code_cpp imports), so the export fails with ModuleNotFoundError unless
    --upop-template names a copy of `src/ppopt/upop/lib_upop/upop_cpp_template.py` from PPOPT's

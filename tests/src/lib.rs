@@ -594,7 +594,7 @@ pub mod evalbench {
 
     rust_controllers! {
         di10_64, di10_32: "../generated/double_integrator_n10.json";
-        quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_n4_xN0.json";
+        quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_gust.json";
     }
 
     /// What is timed.

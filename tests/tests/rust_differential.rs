@@ -57,7 +57,8 @@ controllers! {
     di2_64, di2_32: "fixtures/double_integrator_n2.json";
     di5_64, di5_32: "fixtures/double_integrator_n5.json";
     di10_64, di10_32: "../generated/double_integrator_n10.json";
-    quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_n4_xN0.json";
+    quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_gust.json";
+    quad_wind_64, quad_wind_32: "../generated/quadrotor_m1_paper_ts05_wind.json";
 }
 
 fn load(file: &str) -> Artifact {

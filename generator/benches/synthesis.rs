@@ -33,6 +33,10 @@ const FILES: &[&str] = &[
     "quadrotor_m1_paper_ts05_n4_xN0.toml",
 ];
 
+/// The search tree is timed only up to this many regions (its build grows faster than the
+/// solve; the column is empty above).
+const TREE_TIMING_MAX_REGIONS: usize = 700;
+
 /// Random mpQPs: (seed, nθ, n, m).
 const RANDOM: &[(u64, usize, usize, usize)] = &[
     (1, 4, 5, 20),
@@ -204,12 +208,15 @@ fn run_case(case: &Case, args: &Args) -> Outcome {
         spent += dt;
         last = Some(artifact);
     }
-    let tree_ms = last.as_ref().and_then(|a| {
-        let t0 = Instant::now();
-        let tree = tessera::tree::build_tree(a, &Default::default()).ok()?;
-        std::hint::black_box(&tree);
-        Some(t0.elapsed().as_secs_f64() * 1e3)
-    });
+    let tree_ms = last
+        .as_ref()
+        .filter(|a| a.regions.len() <= TREE_TIMING_MAX_REGIONS)
+        .and_then(|a| {
+            let t0 = Instant::now();
+            let tree = tessera::tree::build_tree(a, &Default::default()).ok()?;
+            std::hint::black_box(&tree);
+            Some(t0.elapsed().as_secs_f64() * 1e3)
+        });
     Outcome::Timed {
         regions: regions.unwrap_or(0),
         times_ms,
@@ -296,7 +303,7 @@ fn main() {
                 tree_ms,
             } => {
                 let (min, median) = min_median(times_ms);
-                let tree = tree_ms.map_or("failed".to_string(), |t| format!("{t:.2}"));
+                let tree = tree_ms.map_or("-".to_string(), |t| format!("{t:.2}"));
                 println!(
                     "| {} | {regions} | {} | {min:.2} | {median:.2} | {tree} | |",
                     case.name,

@@ -43,7 +43,7 @@ use serde::Serialize;
 
 use crate::artifact::{Artifact, ArtifactKind, Region};
 use crate::evaluate::{self, Evaluation};
-use crate::oracle::{self, Online, OracleError, OracleResult};
+use crate::oracle::{Online, OracleError, OracleResult};
 use crate::problem::{Problem, ProblemKind};
 use crate::rng::SplitMix64;
 

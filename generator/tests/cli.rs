@@ -379,3 +379,33 @@ fn bad_problem_files_are_input_errors_that_name_the_field() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("horizn"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_demo_flies_the_shipped_generated_code() {
+    let dir = temp_dir("demo");
+    let o = run(&["demo", "-o", &dir.to_string_lossy()]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let out = stdout(&o);
+    assert_eq!(
+        out.matches("byte-identical to generated/").count(),
+        2,
+        "{out}"
+    );
+    assert_eq!(
+        out.matches("verified against the online QP: PASSED")
+            .count(),
+        2,
+        "{out}"
+    );
+    assert!(
+        out.contains("(generated, fixed)") && out.contains("(generated, measured)"),
+        "{out}"
+    );
+    for f in [
+        "demo_fig6_m1_gust.png",
+        "demo_fig6_m1_gust_metrics.md",
+        "c/quadrotor_m1_paper_ts05_gust.c",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+}

@@ -259,7 +259,10 @@ fn checked_in_files_are_reproducible() {
         );
         checked += 1;
     }
-    assert_eq!(checked, 12, "the 12 generated quadrotor files");
+    assert_eq!(
+        checked, 13,
+        "the 13 generated quadrotor files (problems/generate_quadrotor.sh)"
+    );
 }
 
 /// The CLI: bad options exit with 2 and name the option; no panic.

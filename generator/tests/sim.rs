@@ -338,6 +338,57 @@ fn scenario_files_parse_and_start_feasible() {
     assert!(n >= 6, "expected the figure scenarios in scenarios/");
 }
 
+/// Problems whose scenarios the test below skips, and why. The paper-literal M = 3 / M = 5 ones
+/// cannot be synthesised yet (`paper_literal_m3_still_fails` keeps that honest: it fails once the
+/// solver is fixed, and then they belong back in); the M = 3 / M = 5 torque variants synthesise
+/// (13 k / 98 k regions) but take minutes to hours, and their search trees longer.
+const NOT_IN_CI: &[(&str, &str)] = &[
+    (
+        "quadrotor_m3_paper_ts05.toml",
+        "does not synthesise (unresolved degeneracy, docs/pwa.md)",
+    ),
+    (
+        "quadrotor_m3_paper_ts05_gust.toml",
+        "does not synthesise (docs/pwa.md)",
+    ),
+    (
+        "quadrotor_m5_paper_ts05.toml",
+        "does not synthesise (docs/pwa.md)",
+    ),
+    (
+        "quadrotor_m5_paper_ts05_gust.toml",
+        "does not synthesise (docs/pwa.md)",
+    ),
+    (
+        "quadrotor_m3_torques_ts05.toml",
+        "13 k regions: too slow for CI",
+    ),
+    (
+        "quadrotor_m3_torques_ts05_wind.toml",
+        "13 k regions: too slow for CI",
+    ),
+    (
+        "quadrotor_m5_torques_ts05.toml",
+        "98 k regions: too slow for CI",
+    ),
+];
+
+#[test]
+fn paper_literal_m3_still_fails() {
+    let p = tessera::problem::load(&root().join("problems/quadrotor_m3_paper_ts05.toml")).unwrap();
+    let options = tessera::synth::SynthOptions {
+        skip_tree: true,
+        ..Default::default()
+    };
+    match tessera::synth::synthesize(&p, &options) {
+        Err(e) => assert!(e.to_string().contains("degeneracy"), "{e}"),
+        Ok(a) => panic!(
+            "the paper-literal M = 3 now synthesises ({} regions): take it out of NOT_IN_CI, add it to generated/manifest.toml and the demo",
+            a.regions.len()
+        ),
+    }
+}
+
 /// Every scenario file (scenarios/*.toml and scenarios/preliminary/*.toml) whose problems are
 /// present runs, and its closed loops hold the physical limits: no step without a feasible
 /// control (every controller knows the gust it meets, or meets none), |rate| <= 1 rad/s up to
@@ -357,6 +408,17 @@ fn scenario_files_run_and_hold_the_limits() {
             let Ok(s) = Scenario::load(&path) else {
                 continue; // problem files in scenarios/preliminary
             };
+            if let Some(c) = s.controllers.iter().find(|c| {
+                let file = c.problem.file_name().and_then(|f| f.to_str()).unwrap_or("");
+                NOT_IN_CI.iter().any(|(p, _)| *p == file)
+            }) {
+                let why = NOT_IN_CI
+                    .iter()
+                    .find(|(p, _)| c.problem.ends_with(p))
+                    .map_or("", |(_, w)| *w);
+                eprintln!("skip {}: {} {why}", path.display(), c.problem.display());
+                continue;
+            }
             if let Some(c) = s.controllers.iter().find(|c| !s.problem_path(c).exists()) {
                 eprintln!(
                     "skip {}: {} not present",
@@ -364,6 +426,15 @@ fn scenario_files_run_and_hold_the_limits() {
                     s.problem_path(c).display()
                 );
                 continue;
+            }
+            // The shipped generated controllers are compiled into the `tessera` binary only
+            // (the demo's CLI test flies them); here their artifacts go through the tree.
+            let mut s = s;
+            for c in &mut s.controllers {
+                if c.evaluator == tessera::sim::scenario::EvaluatorKind::Generated {
+                    c.evaluator = tessera::sim::scenario::EvaluatorKind::Tree;
+                    c.generated = None;
+                }
             }
             let r = run_scenario(&s, &cache, &Generated::default(), &SimOptions::default())
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -296,45 +296,157 @@ mod shipped {
     }
 }
 
-/// The problem `cargo run --release` solves when no subcommand is given, built into the binary so
-/// the demo runs from any directory.
-const DEMO_PROBLEM: (&str, &str) = (
-    "quadrotor_m1_torques_ts01_n4_xN0.toml",
-    include_str!("../../../problems/quadrotor_m1_torques_ts01_n4_xN0.toml"),
-);
-/// Feasible random samples of the demo's verification.
-const DEMO_SAMPLES: usize = 5000;
+/// The flagship demo (`cargo run --release` with no subcommand): the scenario and the problems it
+/// flies, built into the binary so that it runs from any directory.
+const DEMO_SCENARIO: &str = include_str!("../../../scenarios/demo.toml");
+/// (problem file, its text, the generated Rust checked in under generated/ and compiled into this
+/// binary through generated/registry.rs).
+const DEMO_CONTROLLERS: &[(&str, &str, &str)] = &[
+    (
+        "quadrotor_m1_paper_ts05_gust.toml",
+        include_str!("../../../problems/quadrotor_m1_paper_ts05_gust.toml"),
+        include_str!("../../../generated/quadrotor_m1_paper_ts05_gust.rs"),
+    ),
+    (
+        "quadrotor_m1_paper_ts05_wind.toml",
+        include_str!("../../../problems/quadrotor_m1_paper_ts05_wind.toml"),
+        include_str!("../../../generated/quadrotor_m1_paper_ts05_wind.rs"),
+    ),
+];
+/// Feasible random samples of the demo's verification of each controller.
+const DEMO_SAMPLES: usize = 1000;
 
+/// Synthesises the demo's controllers, emits their C and Rust, checks the Rust against the copy
+/// compiled into this binary, verifies them against the online oracle, and flies the figure-6
+/// gust scenario with the compiled generated code.
 fn demo(output: &Path) -> Result<(), Failure> {
-    std::fs::create_dir_all(output).map_err(|e| {
+    use tessera::sim::scenario::{EvaluatorKind, Scenario};
+    let started = Instant::now();
+    std::fs::create_dir_all(output.join("c")).map_err(|e| {
         input(format!(
             "cannot create output directory `{}`: {e}",
             output.display()
         ))
     })?;
-    let problem = output.join(DEMO_PROBLEM.0);
-    write_file(&problem, DEMO_PROBLEM.1)?;
+    println!("Tessera demo: the paper's quadrotor (M = 1, Ts = 0.5 s, five inputs) in the figure-6 wind gust");
+    println!("output: {}\n", output.display());
+    let mut shipped_ok = Vec::new();
+    for (i, (file, text, shipped_rust)) in DEMO_CONTROLLERS.iter().enumerate() {
+        let problem_path = output.join(file);
+        write_file(&problem_path, text)?;
+        let problem = load_problem(&problem_path)?;
+        println!(
+            "[{}/{}] {}: synthesising",
+            i + 1,
+            DEMO_CONTROLLERS.len(),
+            problem.name
+        );
+        let t0 = Instant::now();
+        let options = tessera::synth::SynthOptions {
+            progress: std::io::stderr().is_terminal(),
+            ..Default::default()
+        };
+        let artifact = tessera::synth::synthesize(&problem, &options)
+            .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+        let json = output.join(format!("{}.json", artifact.name));
+        write_file(&json, &artifact.to_json())?;
+        let tree = artifact.tree.as_ref().map(|t| &t.stats);
+        println!(
+            "      {} regions, search tree depth {}, worst case {} comparisons, {} B (f32) in {:.2} s -> {}",
+            artifact.regions.len(),
+            tree.map_or(0, |t| t.depth),
+            tree.map_or(0, |t| t.worst_case_comparisons),
+            tree.map_or(0, |t| t.bytes_f32),
+            t0.elapsed().as_secs_f64(),
+            json.display()
+        );
+        let c = tessera::emit::c::emit_c(&artifact, &Default::default())
+            .map_err(|e| input(e.to_string()))?;
+        write_file(&output.join("c").join(format!("{}.h", c.name)), &c.header)?;
+        write_file(&output.join("c").join(format!("{}.c", c.name)), &c.source)?;
+        let rust = tessera::emit::rust::emit_rust_file(&artifact, &Default::default())
+            .map_err(|e| input(e.to_string()))?;
+        let rs = output.join(format!("{}.rs", artifact.name));
+        write_file(&rs, &rust)?;
+        let same = rust == *shipped_rust;
+        println!(
+            "      C -> {}/c/{}.{{h,c}}, Rust -> {}: {}",
+            output.display(),
+            c.name,
+            rs.display(),
+            if same {
+                "byte-identical to generated/, compiled into this binary: the simulation flies it"
+            } else {
+                "DIFFERS from the copy in generated/ (stale: run `cargo run --release -- generate`); the simulation uses the tree evaluator"
+            }
+        );
+        shipped_ok.push((
+            problem.name.clone(),
+            same && shipped::find(&artifact.name).is_some(),
+        ));
+        let report = verify::verify(
+            &artifact,
+            &problem,
+            &VerifyOptions {
+                samples: DEMO_SAMPLES,
+                ..Default::default()
+            },
+        );
+        println!(
+            "      verified against the online QP: {} ({} states, max |u - u_online| {:.1e}, {} holes)",
+            if report.passed { "PASSED" } else { "FAILED" },
+            report.samples_tested,
+            report.max_input_error,
+            report.holes
+        );
+        if !report.passed {
+            return Err(Failure {
+                code: 1,
+                message: format!(
+                    "verification of `{}` failed: {:?}",
+                    problem.name, report.failures
+                ),
+            });
+        }
+    }
+    let mut scenario = Scenario::parse(DEMO_SCENARIO)
+        .map_err(|e| input(format!("built-in demo scenario: {e}")))?;
+    scenario.base_dir = output.to_path_buf();
+    for c in &mut scenario.controllers {
+        let file = c.problem.file_name().map(PathBuf::from).unwrap_or_default();
+        let stem = file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        c.problem = file;
+        if !shipped_ok.iter().any(|(n, ok)| *n == stem && *ok) {
+            c.evaluator = EvaluatorKind::Tree;
+            c.generated = None;
+        }
+    }
     println!(
-        "== tessera demo: the built-in quadrotor example ({})",
-        problem.display()
+        "\n[sim] {} s closed loop, nonlinear plant (RK4), gust from 25 s to 125 s",
+        scenario.duration
     );
-    synth(&problem, output, None, None, false, false, false)?;
-    let name = load_problem(&problem)?.name;
-    let artifact = output.join(format!("{name}.json"));
-    println!("\n== tessera info {}", artifact.display());
-    info(&artifact, false)?;
-    println!(
-        "\n== tessera verify {} --samples {DEMO_SAMPLES}",
-        artifact.display()
-    );
-    run_verify(
-        &artifact,
-        Some(&problem),
-        (DEMO_SAMPLES, verify::DEFAULT_SEED),
-        verify::DEFAULT_MAX_INPUT_ERROR,
-        true,
-        false,
+    let report = tessera::sim::run_scenario(
+        &scenario,
+        output,
+        &shipped::registry(),
+        &tessera::sim::SimOptions {
+            progress: true,
+            plots: true,
+        },
     )
+    .map_err(|e| input(e.to_string()))?;
+    println!("\n{}", report.markdown);
+    for f in &report.files {
+        println!("wrote {}", f.display());
+    }
+    println!(
+        "\ndemo finished in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn generate(manifest: &Path, check: bool) -> Result<(), Failure> {

@@ -19,6 +19,15 @@
 //! Internally every problem (CFTOC or raw mpQP) becomes a [`ParametricQp`]: rows
 //! `a·v ≤ rhs + bθ·θ` (some equalities) and a cost `½vᵀHv + (q + Qθ·θ)ᵀv`, the θ-only part of the
 //! cost being added back afterwards so that [`OracleResult::Optimal::cost`] is the true cost.
+//!
+//! Answers are certified before they are returned: clarabel's point is polished to an exact
+//! active-set solution (`polish`); if that fails, the same sparse QP is solved densely by the
+//! Goldfarb–Idnani method of [`crate::qp`] (`dense_answer`, a different algorithm on the
+//! non-condensed form, so still independent of the mpQP solver); only if that gives no verdict
+//! either is clarabel's point kept, and then only when it is feasible to `POLISH_FEASIBILITY`
+//! (else the phase-1 LP decides feasibility). This matters next to the boundary of the feasible
+//! set of ill-conditioned problems (the paper's five-input quadrotor, cond ≈ 5e8), where an
+//! interior-point "solution" can be infeasible by 1e-7 and 1e-6 cheaper than the true optimum.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{

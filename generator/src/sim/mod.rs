@@ -18,7 +18,7 @@
 //! with `evaluator = "generated"` and `generated = "NAME"` then calls it. For a module `quad`
 //! produced by `tessera_macros::include_controller!("generated/quad.json", name = quad)`:
 //!
-//! ```ignore
+//! ```text
 //! let mut generated = tessera::sim::Generated::default();
 //! generated.register("quad_m3", |theta: &[f64]| {
 //!     let t: [f64; quad::NTHETA] = theta.try_into().map_err(|_| {

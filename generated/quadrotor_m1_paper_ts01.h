@@ -21,12 +21,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       225
- * Search tree:   depth 11, 599 nodes, 300 leaves, 32 hyperplanes,
- *                225 distinct laws, at most 1 candidates per leaf
- * Worst case:    19 comparisons, 144 multiply-adds per evaluation,
+ * Search tree:   depth 8, 125 nodes, 63 leaves, 24 hyperplanes,
+ *                45 distinct laws, at most 1 candidates per leaf
+ * Worst case:    16 comparisons, 126 multiply-adds per evaluation,
  *                of which 8 boundary checks (what saying "outside" costs)
- * Tables:        71705 bytes of static const data in this file's precision
- *                (tree tables: 71705 bytes with double, 39309 with float)
+ * Tables:        15009 bytes of static const data in this file's precision
+ *                (tree tables: 15009 bytes with double, 8037 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

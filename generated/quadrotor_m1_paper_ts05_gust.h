@@ -21,12 +21,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       125
- * Search tree:   depth 9, 249 nodes, 125 leaves, 41 hyperplanes,
- *                125 distinct laws, at most 1 candidates per leaf
- * Worst case:    18 comparisons, 138 multiply-adds per evaluation,
- *                of which 9 boundary checks (what saying "outside" costs)
- * Tables:        39546 bytes of static const data in this file's precision
- *                (tree tables: 39546 bytes with double, 20898 with float)
+ * Search tree:   depth 6, 53 nodes, 27 leaves, 26 hyperplanes,
+ *                27 distinct laws, at most 1 candidates per leaf
+ * Worst case:    17 comparisons, 132 multiply-adds per evaluation,
+ *                of which 11 boundary checks (what saying "outside" costs)
+ * Tables:        9510 bytes of static const data in this file's precision
+ *                (tree tables: 9510 bytes with double, 5002 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

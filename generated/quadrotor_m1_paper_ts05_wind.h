@@ -23,12 +23,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       125
- * Search tree:   depth 9, 249 nodes, 125 leaves, 45 hyperplanes,
- *                125 distinct laws, at most 1 candidates per leaf
- * Worst case:    22 comparisons, 216 multiply-adds per evaluation,
- *                of which 13 boundary checks (what saying "outside" costs)
- * Tables:        50990 bytes of static const data in this file's precision
- *                (tree tables: 50990 bytes with double, 26870 with float)
+ * Search tree:   depth 6, 53 nodes, 27 leaves, 30 hyperplanes,
+ *                27 distinct laws, at most 1 candidates per leaf
+ * Worst case:    21 comparisons, 208 multiply-adds per evaluation,
+ *                of which 15 boundary checks (what saying "outside" costs)
+ * Tables:        12510 bytes of static const data in this file's precision
+ *                (tree tables: 12510 bytes with double, 6570 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

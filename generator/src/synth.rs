@@ -168,6 +168,13 @@ fn package(
             mode_sequence: sequence.clone(),
         })
         .collect::<Vec<_>>();
+    let bound: Vec<f64> = mpqp
+        .theta_min
+        .iter()
+        .zip(mpqp.theta_max.iter())
+        .map(|(l, h)| l.abs().max(h.abs()))
+        .collect();
+    let regions = snap_laws(regions, &bound);
     let (problem_json, problem_hash) = problem_identity(problem);
     Artifact {
         schema_version: SCHEMA_VERSION,
@@ -205,6 +212,37 @@ fn package(
         regions,
         tree: None,
     }
+}
+
+/// Two regions' first-input laws are taken to be one law when their outputs differ by at most
+/// this · max(1, |offset|) anywhere in the domain box. Different active sets often give the same
+/// law (a saturated input, the unconstrained LQ law), and the solver reproduces it only to its
+/// accuracy (≈ 1e-10–1e-9 on the paper's quadrotor, cond(H) ≈ 5e8). Snapping them to one
+/// representative, the first in canonical order, lets the tree store each law once; the error it
+/// admits is two orders below the 1e-6 that `tessera verify` checks against the online optimum.
+pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
+
+/// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`].
+fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
+    let same = |a: &AffineLaw, b: &AffineLaw| {
+        a.offset.iter().enumerate().all(|(k, off)| {
+            let gain: f64 = a.gain[k]
+                .iter()
+                .zip(&b.gain[k])
+                .zip(bound)
+                .map(|((x, y), m)| (x - y).abs() * m)
+                .sum();
+            gain + (off - b.offset[k]).abs() <= LAW_SNAP_TOLERANCE * off.abs().max(1.0)
+        })
+    };
+    let mut representatives: Vec<AffineLaw> = Vec::new();
+    for r in &mut regions {
+        match representatives.iter().find(|l| same(l, &r.law)) {
+            Some(l) => r.law = l.clone(),
+            None => representatives.push(r.law.clone()),
+        }
+    }
+    regions
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {

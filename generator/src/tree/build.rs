@@ -39,8 +39,8 @@ pub const IMPLIED_TOLERANCE: f64 = 1e-11;
 /// relative to max(1, |offset|)).
 pub const SAME_HYPERPLANE_TOLERANCE: f64 = 1e-10;
 /// Two laws merge when their outputs differ by at most this · max(1, |offset|) anywhere in the
-/// domain box.
-pub const LAW_MERGE_TOLERANCE: f64 = 1e-11;
+/// bounding box of the region that takes the other's law.
+pub const LAW_MERGE_TOLERANCE: f64 = 1e-10;
 /// A region row is a facet of the feasible set when no region reaches beyond it by more than
 /// this (scaled box; below the evaluator's containment tolerance, so a state of K is never cut).
 pub const OUTER_TOLERANCE: f64 = 1e-10;
@@ -559,26 +559,6 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .collect();
     drop(add);
 
-    // Laws.
-    let bound: Vec<f64> = lo
-        .iter()
-        .zip(hi)
-        .map(|(l, h)| l.abs().max(h.abs()))
-        .collect();
-    let mut laws: Vec<AffineLaw> = Vec::new();
-    let region_law: Vec<u32> = artifact
-        .regions
-        .iter()
-        .map(
-            |r| match laws.iter().position(|l| laws_merge(l, &r.law, &bound)) {
-                Some(i) => i as u32,
-                None => {
-                    laws.push(r.law.clone());
-                    (laws.len() - 1) as u32
-                }
-            },
-        )
-        .collect();
     let mut values: Vec<QuadraticValue> = Vec::new();
     let region_value: Vec<Option<u32>> = artifact
         .regions
@@ -612,7 +592,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         hps,
         region_rows,
         region_box: Vec::new(),
-        region_law,
+        region_law: Vec::new(),
         region_centre: centres,
         global_cache: Default::default(),
         region_radius: artifact
@@ -633,6 +613,34 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .into_iter()
         .map(|b| b.unwrap_or_else(|| (vec![-1.0; p], vec![1.0; p])))
         .collect();
+    // Laws: a region takes an earlier law when the two differ by at most LAW_MERGE_TOLERANCE
+    // anywhere in the region's bounding box (laws computed from different active sets that are
+    // the same law up to rounding merge; the error this admits stays far below the differential
+    // tests' 1e-9).
+    let mut laws: Vec<AffineLaw> = Vec::new();
+    let region_law: Vec<u32> = artifact
+        .regions
+        .iter()
+        .enumerate()
+        .map(|(r, region)| {
+            let (blo, bhi) = &builder.region_box[r];
+            let bound: Vec<f64> = (0..p)
+                .map(|i| {
+                    let a = centre[i] + half[i] * blo[i];
+                    let z = centre[i] + half[i] * bhi[i];
+                    a.abs().max(z.abs())
+                })
+                .collect();
+            match laws.iter().position(|l| laws_merge(l, &region.law, &bound)) {
+                Some(i) => i as u32,
+                None => {
+                    laws.push(region.law.clone());
+                    (laws.len() - 1) as u32
+                }
+            }
+        })
+        .collect();
+    builder.region_law = region_law;
     let b = &builder;
 
     struct Pending {

@@ -1,7 +1,7 @@
 //! Differential and compile tests of the generated C (`tessera::emit::c`).
 //!
-//! Controllers: the fixtures in `tests/fixtures/` and two artifacts synthesised here from
-//! `problems/double_integrator_n10.toml` (83 regions) and `problems/pwa_two_mode_n3.toml`
+//! Controllers: the fixtures in `tests/fixtures/`, every controller checked in under
+//! `generated/`, and an artifact synthesised here from `problems/pwa_two_mode_n3.toml`
 //! (overlapping PWA). Each is emitted in double and in float, compiled by the system C compiler
 //! (`$CC`, default `cc`) into a shared library with `-std=c99 -O2`, loaded with `dlopen` and
 //! called through FFI. On 100 000 random states (the domain widened by 10 %), on states ±δ off
@@ -54,17 +54,21 @@ fn artifacts() -> &'static [(String, Artifact)] {
     static ARTIFACTS: OnceLock<Vec<(String, Artifact)>> = OnceLock::new();
     ARTIFACTS.get_or_init(|| {
         let mut out = Vec::new();
-        let mut files: Vec<PathBuf> = std::fs::read_dir(fixtures_dir())
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "json"))
-            .collect();
-        files.sort();
-        for f in files {
-            let a = Artifact::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
-            out.push((format!("fixture {}", f.display()), a));
+        // The fixtures, and every controller checked in under generated/ (what ships).
+        let generated = Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated");
+        for (kind, dir) in [("fixture", fixtures_dir()), ("generated", generated)] {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|e| e == "json"))
+                .collect();
+            files.sort();
+            for f in files {
+                let a = Artifact::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
+                out.push((format!("{kind} {}", f.display()), a));
+            }
         }
-        for name in ["double_integrator_n10", "pwa_two_mode_n3"] {
+        for name in ["pwa_two_mode_n3"] {
             let path = Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("../problems")
                 .join(format!("{name}.toml"));
@@ -444,7 +448,7 @@ fn call_site_in_docs_compiles() {
     let snippet = &body[..body.find("```").unwrap()];
     let (_, artifact) = artifacts()
         .iter()
-        .find(|(label, _)| label.ends_with("double_integrator_n10"))
+        .find(|(label, _)| label.ends_with("double_integrator_n10.json"))
         .unwrap();
     let dir = out_dir().join("docs");
     let options = COptions {

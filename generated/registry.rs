@@ -8,7 +8,7 @@ include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_t
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_gust.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_wind.rs"));
 
-/// (artifact name, problem hash, evaluator) of every shipped controller.
+/// (artifact name, evaluator) of every shipped controller.
 pub const SHIPPED: &[Shipped] = &[
     shipped_controller!(double_integrator_n10),
     shipped_controller!(quadrotor_m1_paper_ts01),

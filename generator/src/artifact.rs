@@ -83,6 +83,21 @@ impl AffineLaw {
             .map(|(row, g)| dot(row, theta) + g)
             .collect()
     }
+
+    /// Whether the two laws' outputs differ by at most `tol · max(1, |offset|)` (per output)
+    /// everywhere in the box |θ_i| ≤ `bound[i]`; laws of different shapes never are.
+    pub fn within(&self, other: &AffineLaw, bound: &[f64], tol: f64) -> bool {
+        self.offset.len() == other.offset.len()
+            && self.offset.iter().enumerate().all(|(k, off)| {
+                let gain: f64 = self.gain[k]
+                    .iter()
+                    .zip(&other.gain[k])
+                    .zip(bound)
+                    .map(|((x, y), m)| (x - y).abs() * m)
+                    .sum();
+                gain + (off - other.offset[k]).abs() <= tol * off.abs().max(1.0)
+            })
+    }
 }
 
 /// J(θ) = θᵀ·quadratic·θ + linearᵀθ + constant: the optimal cost on the region.

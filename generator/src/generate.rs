@@ -148,7 +148,7 @@ fn render_registry(dir: &Path, files: &[GeneratedFile]) -> GeneratedFile {
             "include!(concat!(env!(\"CARGO_MANIFEST_DIR\"), \"/../generated/{n}.rs\"));\n"
         ));
     }
-    text.push_str("\n/// (artifact name, problem hash, evaluator) of every shipped controller.\n");
+    text.push_str("\n/// (artifact name, evaluator) of every shipped controller.\n");
     text.push_str("pub const SHIPPED: &[Shipped] = &[\n");
     for n in &names {
         let m = crate::emit::rust::module_name(n);

@@ -203,12 +203,7 @@ impl PwaOracle {
     ) -> Result<(OracleResult, Option<Vec<usize>>), OracleError> {
         let first = &self.full()[0];
         first.check_theta(theta)?;
-        let tol = first.domain_tolerance();
-        let inside = theta
-            .iter()
-            .zip(first.theta_min.iter().zip(&first.theta_max))
-            .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol);
-        if !inside {
+        if !first.in_domain(theta) {
             return Ok((OracleResult::OutsideDomain, None));
         }
         let mut best: Option<(OracleResult, f64, usize)> = None;
@@ -296,10 +291,6 @@ impl Online {
             Self::Qp(q) => q.nout,
             Self::Pwa(w) => w.nout(),
         }
-    }
-
-    pub fn is_pwa(&self) -> bool {
-        matches!(self, Self::Pwa(_))
     }
 
     pub fn solve_at(&self, theta: &[f64]) -> Result<OracleResult, OracleError> {
@@ -654,20 +645,20 @@ impl ParametricQp {
         Ok(())
     }
 
-    pub fn solve_at(&self, theta: &[f64]) -> Result<OracleResult, OracleError> {
-        self.solve_at_shifted(theta, 0.0)
+    /// θ within the domain box, to [`DOMAIN_TOLERANCE`] scaled as documented there.
+    fn in_domain(&self, theta: &[f64]) -> bool {
+        let tol = self.domain_tolerance();
+        theta
+            .iter()
+            .zip(self.theta_min.iter().zip(&self.theta_max))
+            .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol)
     }
 
     /// Solves at θ with every inequality row's right-hand side moved by
     /// `shift · max(1, |rhs_i(θ)|)`: shift < 0 tightens, shift > 0 relaxes. Equalities are kept.
     pub fn solve_at_shifted(&self, theta: &[f64], shift: f64) -> Result<OracleResult, OracleError> {
         self.check_theta(theta)?;
-        let tol = self.domain_tolerance();
-        let inside = theta
-            .iter()
-            .zip(self.theta_min.iter().zip(&self.theta_max))
-            .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol);
-        if !inside {
+        if !self.in_domain(theta) {
             return Ok(OracleResult::OutsideDomain);
         }
         let theta_v = DVector::from_column_slice(theta);

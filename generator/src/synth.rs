@@ -224,20 +224,12 @@ pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
 
 /// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`].
 fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
-    let same = |a: &AffineLaw, b: &AffineLaw| {
-        a.offset.iter().enumerate().all(|(k, off)| {
-            let gain: f64 = a.gain[k]
-                .iter()
-                .zip(&b.gain[k])
-                .zip(bound)
-                .map(|((x, y), m)| (x - y).abs() * m)
-                .sum();
-            gain + (off - b.offset[k]).abs() <= LAW_SNAP_TOLERANCE * off.abs().max(1.0)
-        })
-    };
     let mut representatives: Vec<AffineLaw> = Vec::new();
     for r in &mut regions {
-        match representatives.iter().find(|l| same(l, &r.law)) {
+        match representatives
+            .iter()
+            .find(|l| l.within(&r.law, bound, LAW_SNAP_TOLERANCE))
+        {
             Some(l) => r.law = l.clone(),
             None => representatives.push(r.law.clone()),
         }

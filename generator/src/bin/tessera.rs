@@ -246,7 +246,6 @@ mod shipped {
 
     pub struct Shipped {
         pub name: &'static str,
-        pub problem_hash: &'static str,
         pub evaluate: fn(&[f64]) -> Result<Vec<f64>, NoControl>,
     }
 
@@ -255,7 +254,6 @@ mod shipped {
         ($m:ident) => {
             Shipped {
                 name: $m::ARTIFACT_NAME,
-                problem_hash: $m::PROBLEM_HASH,
                 evaluate: |t| {
                     let theta: [f64; $m::NTHETA] = t.try_into().map_err(|_| {
                         NoControl::Error(format!(

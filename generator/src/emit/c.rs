@@ -169,16 +169,7 @@ const C_KEYWORDS: &[&str] = &[
 /// before a leading digit or underscore (identifiers starting with `_` are reserved at file
 /// scope), `_c` after a keyword.
 pub fn c_name(artifact_name: &str) -> String {
-    let mut s: String = artifact_name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let mut s = super::identifier_chars(artifact_name);
     if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit() || c == '_') {
         s.insert_str(0, "c_");
     }

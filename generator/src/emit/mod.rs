@@ -13,6 +13,21 @@ pub mod c;
 
 use crate::artifact::{Artifact, SearchTree, TreeNode};
 
+/// An artifact name folded to identifier characters: ASCII letters lower-cased and digits kept,
+/// everything else an underscore. Each emitter adds its language's rules on top.
+pub(crate) fn identifier_chars(artifact_name: &str) -> String {
+    artifact_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
 /// The tree, checked against every promise the generated code relies on: indices in range,
 /// children after their parent (so the descent terminates), dimensions, finite numbers.
 #[cfg_attr(not(any(feature = "emit-rust", feature = "emit-c")), allow(dead_code))]

@@ -115,16 +115,7 @@ pub enum EmitError {
 /// The artifact's name as a module identifier: lower case, every other character an underscore,
 /// a leading underscore before a digit, a trailing one after a keyword.
 pub fn module_name(artifact_name: &str) -> String {
-    let mut s: String = artifact_name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let mut s = super::identifier_chars(artifact_name);
     if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
         s.insert(0, '_');
     }

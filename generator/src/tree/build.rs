@@ -181,25 +181,7 @@ impl Builder<'_> {
     ) -> (bool, bool) {
         let hp = &self.hps[h as usize];
         let rows = &self.region_rows[r as usize];
-        if rows.contains(&(h, false)) {
-            return (true, false);
-        }
-        if rows.contains(&(h, true)) {
-            return (false, true);
-        }
-        // Interval of h over box(region) ∩ box(cell).
-        let (rlo, rhi) = &self.region_box[r as usize];
-        let (clo, chi) = cell_box;
-        let (mut lo, mut hi) = (0.0, 0.0);
-        for i in 0..self.p {
-            let l = rlo[i].max(clo[i]);
-            let u = rhi[i].min(chi[i]);
-            let (a, b) = (hp.sn[i] * l, hp.sn[i] * u);
-            lo += a.min(b);
-            hi += a.max(b);
-        }
-        let mut right = hi - hp.so > EXTENT_TOLERANCE;
-        let mut left = hp.so - lo > EXTENT_TOLERANCE;
+        let (mut left, mut right) = self.classify_cheap(r, h, cell_box);
         if left && right && self.ball_straddles(r, hp, cell) {
             return (true, true);
         }
@@ -439,21 +421,6 @@ impl Builder<'_> {
     }
 }
 
-fn laws_merge(a: &AffineLaw, b: &AffineLaw, bound: &[f64]) -> bool {
-    a.offset.iter().enumerate().all(|(k, off)| {
-        let Some(other) = b.offset.get(k) else {
-            return false;
-        };
-        let gain: f64 = a.gain[k]
-            .iter()
-            .zip(&b.gain[k])
-            .zip(bound)
-            .map(|((x, y), m)| (x - y).abs() * m)
-            .sum();
-        gain + (off - other).abs() <= LAW_MERGE_TOLERANCE * off.abs().max(1.0)
-    })
-}
-
 /// Builds the search tree of an artifact (which must pass [`Artifact::check`]).
 pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTree, TreeError> {
     artifact
@@ -631,7 +598,10 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                     a.abs().max(z.abs())
                 })
                 .collect();
-            match laws.iter().position(|l| laws_merge(l, &region.law, &bound)) {
+            match laws
+                .iter()
+                .position(|l| l.within(&region.law, &bound, LAW_MERGE_TOLERANCE))
+            {
                 Some(i) => i as u32,
                 None => {
                     laws.push(region.law.clone());

@@ -218,6 +218,14 @@ pub struct SolverStats {
     pub degenerate_resolutions: usize,
     /// Facet pieces thinner than the coverage tolerance left unexplored (a certificate gap bound).
     pub slivers_ignored: usize,
+    /// Facet pieces left uncovered because every region met beyond them was thinner than the
+    /// solver's `min_radius` (lower-dimensional to the LPs' accuracy). Omitted when zero.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub thin_pieces_skipped: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

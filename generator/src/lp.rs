@@ -136,6 +136,8 @@ struct Core {
     w: Vec<f64>,
     d: Vec<f64>,
     xtmp: Vec<f64>,
+    /// Slots whose edge improves the objective only by rounding noise (see [`Core::run`]).
+    skip: Vec<bool>,
     iterations: usize,
 }
 
@@ -269,6 +271,8 @@ impl Core {
         let mut since = 0usize;
         let mut degen = 0usize;
         let mut bland = false;
+        self.skip.clear();
+        self.skip.resize(n, false);
         loop {
             if self.iterations >= max_iter {
                 return CoreStatus::Failed;
@@ -290,11 +294,12 @@ impl Core {
                 self.u[slot] = u;
                 let bi = self.basis[slot];
                 let pseudo = bi >= m;
-                let eligible = if pseudo {
-                    u.abs() > p.dtol
-                } else {
-                    !p.eq[bi] && u < -p.dtol
-                };
+                let eligible = !self.skip[slot]
+                    && if pseudo {
+                        u.abs() > p.dtol
+                    } else {
+                        !p.eq[bi] && u < -p.dtol
+                    };
                 if !eligible {
                     continue;
                 }
@@ -356,15 +361,26 @@ impl Core {
                 }
                 let al = dot(&p.a[j * n..j * n + n], &self.d);
                 self.alpha[j] = al;
-                if al > ptol {
-                    any = true;
+                // Rows with a pivot below ptol may not enter, but they still bound the step:
+                // on the long edges of thin polytopes t·al would otherwise exceed the
+                // feasibility tolerance.
+                if al > 0.0 {
                     let t = (self.slack[j] + p.ftol) / al;
                     if t < tmax {
                         tmax = t;
                     }
+                    any |= al > ptol;
                 }
             }
             if !any {
+                // An edge that gains |u| while moving ‖d‖ ≥ |u|/LP_PIVOT_TOL is dual-degenerate
+                // noise, not a ray (in phase 1 it cannot be one: the stop row blocks any real
+                // descent of s). Price again without it; if nothing else improves, the basis
+                // is optimal to the pivot tolerance.
+                if self.u[slot].abs() <= ptol {
+                    self.skip[slot] = true;
+                    continue;
+                }
                 if fresh {
                     return CoreStatus::Unbounded;
                 }
@@ -376,12 +392,23 @@ impl Core {
                 continue;
             }
             let tmax = tmax.max(0.0);
-            // Pass 2: largest pivot (or smallest index under Bland) within the Harris bound.
+            // Pass 2: largest pivot (or smallest index under Bland) within the Harris bound,
+            // among the rows with a pivot above ptol; a smaller pivot only if no such row
+            // blocks within the bound (the final check and the fallback guard that case).
             let mut enter = usize::MAX;
             let mut best_al = 0.0;
+            let mut tiny = usize::MAX;
+            let mut best_tiny = 0.0;
             for j in 0..m {
                 let al = self.alpha[j];
-                if al <= ptol || self.slack[j] > tmax * al {
+                if al <= 0.0 || self.slack[j] > tmax * al {
+                    continue;
+                }
+                if al <= ptol {
+                    if al > best_tiny {
+                        best_tiny = al;
+                        tiny = j;
+                    }
                     continue;
                 }
                 if Some(j) == stop_row {
@@ -396,6 +423,9 @@ impl Core {
                     best_al = al;
                     enter = j;
                 }
+            }
+            if enter == usize::MAX {
+                enter = tiny;
             }
             if enter == usize::MAX {
                 return CoreStatus::Failed;
@@ -421,6 +451,7 @@ impl Core {
             self.in_basis[enter] = true;
             self.basis[slot] = enter;
             self.update_inverse(n, slot, &p.a[enter * n..enter * n + n]);
+            self.skip.iter_mut().for_each(|v| *v = false);
             self.iterations += 1;
             since += 1;
             fresh = false;

@@ -225,13 +225,7 @@ pub fn solve_pwa(c: &Cftoc, options: &SolverOptions) -> Result<PwaSolution, Solv
             continue;
         }
         report.sequences_feasible += 1;
-        let k = &sol.counters;
-        counters.facets += k.facets;
-        counters.qps += k.qps;
-        counters.lps += k.lps;
-        counters.lower_dimensional += k.lower_dimensional;
-        counters.degenerate += k.degenerate;
-        counters.slivers += k.slivers;
+        counters.add(&sol.counters);
         let worse = conditioning.as_ref().is_none_or(|(w, _)| {
             sol.conditioning.hessian_condition_before > w.hessian_condition_before
         });

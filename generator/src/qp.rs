@@ -42,7 +42,9 @@ pub struct QpSolution {
     pub objective: f64,
 }
 
-/// Primal feasibility tolerance on normalised rows (a distance), times `1 + max_i |b_i|/‖a_i‖`.
+/// Primal feasibility tolerance on normalised rows (a distance), per row times `1 + |b_i|/‖a_i‖`.
+/// Per row, not relative to the largest right-hand side: a far-away bound (the rotor-speed rows
+/// of the paper's quadrotor reach 1e7 after scaling) must not loosen the rows that are active.
 pub const QP_FEAS_TOL: f64 = 1e-9;
 /// A candidate row is linearly dependent on the active rows when the part of `Jᵀn` outside the
 /// active span is below `QP_DEP_TOL · ‖Jᵀn‖` (a sine of an angle in the H⁻¹ metric).
@@ -202,7 +204,6 @@ impl DenseQp {
             scale[i] = nrm;
             maxnorm = maxnorm.max(nrm);
         }
-        let mut bmax = 0.0f64;
         for i in 0..m {
             let is_eq = i < meq;
             if b[i] == f64::INFINITY && !is_eq {
@@ -220,15 +221,14 @@ impl DenseQp {
                 an[i * n + k] = a[(i, k)] / scale[i];
             }
             bn[i] = b[i] / scale[i];
-            bmax = bmax.max(bn[i].abs());
         }
-        let ftol = QP_FEAS_TOL * (1.0 + bmax);
+        let ftol: Vec<f64> = bn.iter().map(|v| QP_FEAS_TOL * (1.0 + v.abs())).collect();
         for i in 0..m {
             if scale[i] <= QP_ZERO_ROW_TOL * maxnorm || scale[i] == 0.0 {
                 let bad = if i < meq {
-                    b[i].abs() > ftol
+                    b[i].abs() > QP_FEAS_TOL
                 } else {
-                    b[i] < -ftol
+                    b[i] < -QP_FEAS_TOL
                 };
                 if bad {
                     return infeasible();
@@ -247,9 +247,9 @@ impl DenseQp {
             let s = bn[e] - dot(row, &gi.x);
             gi.compute_step(row);
             if gi.dependent() {
-                if s.abs() > 10.0 * ftol {
+                if s.abs() > 10.0 * ftol[e] {
                     // a_e is a combination of earlier equalities with inconsistent right side.
-                    if gi.certify_infeasible(&an, &bn, e, meq, ftol) {
+                    if gi.certify_infeasible(&an, &bn, e, meq) {
                         return infeasible();
                     }
                     return Dense::Fallback;
@@ -269,13 +269,13 @@ impl DenseQp {
             }
             // Most violated inactive inequality.
             let mut p = usize::MAX;
-            let mut worst = -ftol;
+            let mut worst = 0.0;
             for i in meq..m {
                 if !live[i] || gi.is_active[i] {
                     continue;
                 }
                 let s = bn[i] - dot(&an[i * n..i * n + n], &gi.x);
-                if s < worst {
+                if s < -ftol[i] && s < worst {
                     worst = s;
                     p = i;
                 }
@@ -315,7 +315,7 @@ impl DenseQp {
                     -s / gi.z_dot_n()
                 };
                 if !t1.is_finite() && !t2.is_finite() {
-                    if gi.certify_infeasible(&an, &bn, p, meq, ftol) {
+                    if gi.certify_infeasible(&an, &bn, p, meq) {
                         return infeasible();
                     }
                     return Dense::Fallback;
@@ -349,9 +349,9 @@ impl DenseQp {
             }
             let s = bn[i] - dot(&an[i * n..i * n + n], &gi.x);
             let bad = if i < meq {
-                s.abs() > 10.0 * ftol
+                s.abs() > 10.0 * ftol[i]
             } else {
-                s < -10.0 * ftol
+                s < -10.0 * ftol[i]
             };
             if bad {
                 return Dense::Fallback;
@@ -561,10 +561,12 @@ impl GoldfarbIdnani {
 
     /// Farkas check for the last computed step of row p: y_p = 1, y_k = −r_k on the active set
     /// gives Σ y_i a_i ≈ 0 with y ≥ 0 on inequalities and bᵀy < 0.
-    fn certify_infeasible(&self, an: &[f64], bn: &[f64], p: usize, meq: usize, ftol: f64) -> bool {
+    fn certify_infeasible(&self, an: &[f64], bn: &[f64], p: usize, meq: usize) -> bool {
         let n = self.n;
         let mut res: Vec<f64> = an[p * n..p * n + n].to_vec();
         let mut by = bn[p];
+        // The certificate's bᵀy must be negative beyond the rounding of its own terms.
+        let mut bscale = bn[p].abs();
         let mut ysum = 1.0;
         for k in 0..self.q {
             let i = self.act[k];
@@ -577,6 +579,7 @@ impl GoldfarbIdnani {
                 res[c] += y * an[i * n + c];
             }
             by += y * bn[i];
+            bscale += (y * bn[i]).abs();
             ysum += y.abs();
         }
         if p < meq {
@@ -584,7 +587,7 @@ impl GoldfarbIdnani {
             by = -by.abs();
         }
         let rmax = res.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        rmax <= QP_KKT_TOL * ysum && by < -ftol
+        rmax <= QP_KKT_TOL * ysum && by < -QP_FEAS_TOL * (1.0 + bscale)
     }
 }
 

@@ -204,6 +204,7 @@ fn package(
                 lower_dimensional_dropped: c.lower_dimensional,
                 degenerate_resolutions: c.degenerate,
                 slivers_ignored: c.slivers,
+                thin_pieces_skipped: c.thin_pieces,
             },
             tolerances: tolerances.as_map(),
             conditioning,

@@ -339,25 +339,26 @@ fn scenario_files_parse_and_start_feasible() {
 }
 
 /// Problems whose scenarios the test below skips, and why. The paper-literal M = 3 / M = 5 ones
-/// cannot be synthesised yet (`paper_literal_m3_still_fails` keeps that honest: it fails once the
-/// solver is fixed, and then they belong back in); the M = 3 / M = 5 torque variants synthesise
-/// (13 k / 98 k regions) but take minutes to hours, and their search trees longer.
+/// synthesise now but do not verify yet (`paper_literal_m3_synthesises_but_misses_better_sequences`
+/// keeps that honest: it fails once they verify, and then they belong back in); the M = 3 / M = 5
+/// torque variants synthesise (13 k / 98 k regions) but take minutes to hours, and their search
+/// trees longer.
 const NOT_IN_CI: &[(&str, &str)] = &[
     (
         "quadrotor_m3_paper_ts05.toml",
-        "does not synthesise (unresolved degeneracy, docs/pwa.md)",
+        "synthesises (9 266 regions) but does not verify: value gap, docs/pwa.md",
     ),
     (
         "quadrotor_m3_paper_ts05_gust.toml",
-        "does not synthesise (docs/pwa.md)",
+        "does not verify (docs/pwa.md)",
     ),
     (
         "quadrotor_m5_paper_ts05.toml",
-        "does not synthesise (docs/pwa.md)",
+        "does not verify (docs/pwa.md)",
     ),
     (
         "quadrotor_m5_paper_ts05_gust.toml",
-        "does not synthesise (docs/pwa.md)",
+        "does not verify (docs/pwa.md)",
     ),
     (
         "quadrotor_m3_torques_ts05.toml",
@@ -374,19 +375,36 @@ const NOT_IN_CI: &[(&str, &str)] = &[
 ];
 
 #[test]
-fn paper_literal_m3_still_fails() {
+fn paper_literal_m3_synthesises_but_misses_better_sequences() {
     let p = tessera::problem::load(&root().join("problems/quadrotor_m3_paper_ts05.toml")).unwrap();
     let options = tessera::synth::SynthOptions {
         skip_tree: true,
         ..Default::default()
     };
-    match tessera::synth::synthesize(&p, &options) {
-        Err(e) => assert!(e.to_string().contains("degeneracy"), "{e}"),
-        Ok(a) => panic!(
-            "the paper-literal M = 3 now synthesises ({} regions): take it out of NOT_IN_CI, add it to generated/manifest.toml and the demo",
-            a.regions.len()
-        ),
-    }
+    let a = tessera::synth::synthesize(&p, &options).unwrap_or_else(|e| panic!("{e}"));
+    // It synthesises since the dense QP/LP fixes (docs/algorithms.md), skipping facet pieces
+    // that only lower-dimensional regions lie behind ...
+    assert!(a.regions.len() > 5_000, "{} regions", a.regions.len());
+    assert!(a.solver.stats.thin_pieces_skipped > 0);
+    // ... and has no holes and no false insides, but at some states the explicit law takes a
+    // region of a worse mode sequence: the better sequence's partition misses that state.
+    let r = tessera::verify::verify(
+        &a,
+        &p,
+        &tessera::verify::VerifyOptions {
+            samples: 100,
+            facet_samples: false,
+            ..Default::default()
+        },
+    );
+    assert_eq!(r.holes, 0, "holes: {:?}", r.failures);
+    assert_eq!(r.false_inside, 0, "false insides: {:?}", r.failures);
+    assert!(
+        !r.passed && r.max_value_gap > 1e-6,
+        "the paper-literal M = 3 now verifies (value gap {:e}, input error {:e}): take it out of NOT_IN_CI, add it to generated/manifest.toml and the demo",
+        r.max_value_gap,
+        r.max_input_error
+    );
 }
 
 /// Every scenario file (scenarios/*.toml and scenarios/preliminary/*.toml) whose problems are

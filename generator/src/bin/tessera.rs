@@ -689,8 +689,8 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
     ));
     let s = &a.solver.stats;
     line(format!(
-        "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}",
-        s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored
+        "solver stats:  facets explored {}, QP solves {}, LP solves {}, lower-dimensional dropped {}, degenerate resolutions {}, slivers ignored {}, thin pieces skipped {}",
+        s.facets_explored, s.qp_solves, s.lp_solves, s.lower_dimensional_dropped, s.degenerate_resolutions, s.slivers_ignored, s.thin_pieces_skipped
     ));
     if let Some(w) = &a.solver.pwa {
         line(format!(

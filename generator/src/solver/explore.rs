@@ -40,16 +40,20 @@ pub struct Counters {
     pub lower_dimensional: usize,
     pub degenerate: usize,
     pub slivers: usize,
+    /// Facet pieces left uncovered because every region beyond them is thinner than
+    /// [`Tolerances::min_radius`] (or the point beyond is degenerate among such regions).
+    pub thin_pieces: usize,
 }
 
 impl Counters {
-    fn add(&mut self, o: &Counters) {
+    pub fn add(&mut self, o: &Counters) {
         self.facets += o.facets;
         self.qps += o.qps;
         self.lps += o.lps;
         self.lower_dimensional += o.lower_dimensional;
         self.degenerate += o.degenerate;
         self.slivers += o.slivers;
+        self.thin_pieces += o.thin_pieces;
     }
 }
 
@@ -92,6 +96,9 @@ struct Piece {
     extra: Vec<(Vec<f64>, f64)>,
     center: Vec<f64>,
     radius: f64,
+    /// Active sets of the regions already subtracted on the way to this piece: the piece lies
+    /// outside them, so meeting one again means the LPs disagree within their tolerances.
+    subtracted: Vec<Vec<usize>>,
 }
 
 impl<'a> Explorer<'a> {
@@ -231,9 +238,13 @@ impl<'a> Explorer<'a> {
                 return Ok(r);
             }
         }
-        Err(SolverError::Numerical(
-            "no full-dimensional critical region found around the interior starting point".into(),
-        ))
+        // Every point tried lies in regions thinner than min_radius only: to the solver's
+        // accuracy the parameter set has no full-dimensional region here (a PWA sequence whose
+        // feasible set is a sliver counts as infeasible, docs/pwa.md).
+        Err(SolverError::Infeasible(format!(
+            "no full-dimensional critical region around the centre of the feasible parameter set (inscribed radius {margin:.1e} in the unit-scaled domain; every region met is thinner than min_radius {:.0e})",
+            self.tol.min_radius
+        )))
     }
 
     /// The region containing θ̃ (`hint`: active sets to try before solving the QP).
@@ -245,6 +256,7 @@ impl<'a> Explorer<'a> {
         cache: &mut Cache,
     ) -> Located {
         let tol = self.tol;
+        let prep = self.prep;
         if let Some(hints) = hint {
             for active in hints {
                 if let Some(region) =
@@ -254,6 +266,10 @@ impl<'a> Explorer<'a> {
                 }
             }
         }
+        // Outside Θ (the domain and the constraints on θ alone) no input is feasible.
+        if prep.theta_set.violation(theta) > tol.contain {
+            return Located::Infeasible;
+        }
         let Some(qp) = &self.qp else {
             // No free variables: a single region, the parameter set itself.
             return match self.region_containing(&[], theta, tol.contain, counters, cache) {
@@ -261,7 +277,6 @@ impl<'a> Explorer<'a> {
                 None => Located::Infeasible,
             };
         };
-        let prep = self.prep;
         let th = DVector::from_column_slice(theta);
         let g = &prep.f + &prep.f_theta * &th;
         let rhs = &prep.b + &prep.b_theta * &th;
@@ -385,6 +400,7 @@ impl<'a> Explorer<'a> {
                 extra: Vec::new(),
                 center: fc,
                 radius: fr,
+                subtracted: Vec::new(),
             }];
             // Regions already met across this facet: subtracted without a new search.
             let mut met: Vec<Arc<CriticalRegion>> = Vec::new();
@@ -401,58 +417,107 @@ impl<'a> Explorer<'a> {
                     counters.slivers += 1;
                     continue;
                 }
-                let mut step = tol.step.min(0.5 * piece.radius);
-                let neighbour = loop {
-                    let point: Vec<f64> = piece
-                        .center
-                        .iter()
-                        .zip(&normal)
-                        .map(|(c, n)| c + step * n)
-                        .collect();
-                    let mut hints: Vec<Vec<usize>> = vec![hint.clone()];
-                    hints.extend(met.iter().map(|r| r.active.clone()));
-                    let located = match met
-                        .iter()
-                        .find(|r| r.poly.violation(&point) <= -tol.contain)
-                    {
-                        Some(r) => Located::Region(r.clone()),
-                        None => self.locate(&point, Some(&hints), &mut counters, &mut cache),
-                    };
-                    match located {
-                        Located::Infeasible => break None,
-                        Located::Unresolved(msg) => {
-                            return Err(SolverError::Degenerate(format!(
-                                "{msg}, beyond a facet of the region with active set {:?}",
-                                self.original_rows(&region.active)
-                            )))
+                // The region beyond the piece (stepping out from its centre, or from other
+                // interior points of the piece when the centre sits on a lower-dimensional
+                // junction of the regions beyond), and the piece minus that region.
+                let mut outcome = None;
+                let mut resolved = false;
+                let mut failure = String::new();
+                'origins: for (origin, reach) in step_origins(&piece, &normal) {
+                    let mut step = tol.step.min(0.5 * reach);
+                    loop {
+                        let point: Vec<f64> = origin
+                            .iter()
+                            .zip(&normal)
+                            .map(|(c, n)| c + step * n)
+                            .collect();
+                        let mut hints: Vec<Vec<usize>> = vec![hint.clone()];
+                        hints.extend(met.iter().map(|r| r.active.clone()));
+                        let located = match met
+                            .iter()
+                            .find(|r| r.poly.violation(&point) <= -tol.contain)
+                        {
+                            Some(r) => Located::Region(r.clone()),
+                            None => self.locate(&point, Some(&hints), &mut counters, &mut cache),
+                        };
+                        match located {
+                            // An interior point of the piece on the boundary of the feasible set:
+                            // by convexity the whole piece is.
+                            Located::Infeasible => {
+                                resolved = true;
+                                break 'origins;
+                            }
+                            // Only lower-dimensional (thinner than min_radius) regions contain
+                            // this point: try the next origin.
+                            Located::Unresolved(msg) => {
+                                failure = format!(
+                                    "{msg}, beyond a facet of the region with active set {:?}",
+                                    self.original_rows(&region.active)
+                                );
+                                continue 'origins;
+                            }
+                            // The region must touch the piece where we stepped from and overlap
+                            // it in positive in-plane radius; otherwise the step jumped over a
+                            // thinner region, or landed in one that meets the facet only in a
+                            // lower-dimensional set at the origin.
+                            Located::Region(r) => {
+                                if piece.subtracted.contains(&r.active) {
+                                    failure = format!(
+                                        "the region with active set {:?} was met again beyond a facet piece of the region with active set {:?} it had been subtracted from",
+                                        self.original_rows(&r.active),
+                                        self.original_rows(&region.active)
+                                    );
+                                    continue 'origins;
+                                } else if r.poly.violation(&origin) <= tol.touch {
+                                    let (rest, lps, progress) =
+                                        self.subtract(region, j, &piece, &r);
+                                    counters.lps += lps;
+                                    if progress {
+                                        outcome = Some((r, rest));
+                                        resolved = true;
+                                        break 'origins;
+                                    }
+                                    // A piece whose recomputed in-plane radius is a sliver has
+                                    // nothing to cover: its recorded radius came from a less
+                                    // accurate LP (clarabel fallback) on a thin region.
+                                    counters.lps += 1;
+                                    if self.piece_radius(region, j, &piece) < tol.sliver {
+                                        counters.slivers += 1;
+                                        resolved = true;
+                                        break 'origins;
+                                    }
+                                    failure = format!(
+                                        "the region with active set {:?} touches a facet of the region with active set {:?} only in a lower-dimensional set",
+                                        self.original_rows(&r.active),
+                                        self.original_rows(&region.active)
+                                    );
+                                } else {
+                                    failure = format!(
+                                        "could not step into the neighbour of a facet of the region with active set {:?} (neighbour thinner than {:.1e})",
+                                        self.original_rows(&region.active),
+                                        tol.step_min
+                                    );
+                                }
+                            }
                         }
-                        Located::Region(r) => {
-                            // The region must touch the piece where we stepped from; otherwise the
-                            // step jumped over a thinner region.
-                            if r.poly.violation(&piece.center) <= tol.touch {
-                                break Some(r);
-                            }
-                            step *= 0.1;
-                            if step < tol.step_min {
-                                return Err(SolverError::Degenerate(format!(
-                                    "could not step into the neighbour of a facet of the region with active set {:?} (neighbour thinner than {:.1e})",
-                                    self.original_rows(&region.active),
-                                    tol.step_min
-                                )));
-                            }
+                        step *= 0.1;
+                        if step < tol.step_min {
+                            break;
                         }
                     }
-                };
-                let Some(neighbour) = neighbour else { continue };
-                let (rest, lps, progress) = self.subtract(region, j, &piece, &neighbour);
-                counters.lps += lps;
-                if !progress {
-                    return Err(SolverError::Degenerate(format!(
-                        "the region with active set {:?} touches a facet of the region with active set {:?} only in a lower-dimensional set",
-                        self.original_rows(&neighbour.active),
-                        self.original_rows(&region.active)
-                    )));
                 }
+                if !resolved {
+                    // Every origin met only regions thinner than min_radius: the piece lies
+                    // against a lower-dimensional sliver of regions. Counted and reported
+                    // (`thin_pieces` in the artifact's statistics); `tessera verify` measures
+                    // whether anything is missing behind it.
+                    let _ = &failure;
+                    counters.thin_pieces += 1;
+                    continue;
+                }
+                let Some((neighbour, rest)) = outcome else {
+                    continue;
+                };
                 pieces.extend(rest);
                 if !met.iter().any(|r| r.active == neighbour.active) {
                     met.push(neighbour.clone());
@@ -478,19 +543,10 @@ impl<'a> Explorer<'a> {
         neighbour: &CriticalRegion,
     ) -> (Vec<Piece>, usize, bool) {
         let tol = self.tol;
-        let p = region.poly.dim;
         let normal = region.poly.row(j);
         let offset = region.poly.b[j];
         // The piece as a polytope: region rows except j, plus its extra rows.
-        let mut base = Polytope::new(p);
-        for r in 0..region.poly.rows() {
-            if r != j {
-                base.push(region.poly.row(r), region.poly.b[r]);
-            }
-        }
-        for (g, h) in &piece.extra {
-            base.push(g, *h);
-        }
+        let base = piece_polytope(region, j, piece);
         let plane = Some((normal, offset));
         let mut lps = 0;
         let mut rest = Vec::new();
@@ -523,25 +579,40 @@ impl<'a> Explorer<'a> {
                     let mut ex = piece.extra.clone();
                     ex.extend(inside.iter().cloned());
                     ex.push((neg, -h));
+                    let mut subtracted = piece.subtracted.clone();
+                    subtracted.push(neighbour.active.clone());
                     rest.push(Piece {
                         extra: ex,
                         center: c,
                         radius: rad,
+                        subtracted,
                     });
                 }
             }
             inside.push((g.to_vec(), h));
         }
-        // Progress: the intersection piece ∩ neighbour must have positive in-plane radius.
+        // Progress: the intersection piece ∩ neighbour must have in-plane radius above the
+        // sliver tolerance (or a tenth of a small piece's). A neighbour that meets the piece
+        // only in a thinner set removes nothing that counts and, on the thin regions of
+        // degenerate PWA sequences, would fragment the facet into thousands of pieces.
         let progress = if inside.is_empty() {
             true
         } else {
             let extra: Vec<(&[f64], f64)> =
                 inside.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
             lps += 1;
-            matches!(base.chebyshev_with(plane, None, &extra), Some((_, rad)) if rad > tol.sliver * 1e-3)
+            let needed = tol.sliver.min(0.1 * piece.radius);
+            matches!(base.chebyshev_with(plane, None, &extra), Some((_, rad)) if rad > needed)
         };
         (rest, lps, progress)
+    }
+
+    /// In-plane Chebyshev radius of a piece, recomputed from its rows (0 if empty).
+    fn piece_radius(&self, region: &CriticalRegion, j: usize, piece: &Piece) -> f64 {
+        let plane = Some((region.poly.row(j), region.poly.b[j]));
+        piece_polytope(region, j, piece)
+            .chebyshev_with(plane, None, &[])
+            .map_or(0.0, |(_, r)| r)
     }
 
     /// Original mpQP row numbers of prepared rows (representatives), for messages and artifacts.
@@ -595,4 +666,46 @@ fn for_each_subset(items: &[usize], size: usize, f: &mut dyn FnMut(&[usize])) {
     }
     let mut cur = Vec::with_capacity(size);
     rec(items, size, 0, &mut cur, f);
+}
+
+/// The rows of a facet piece (to be read inside the facet's hyperplane): the region's rows
+/// except the facet row `j`, plus the piece's extra rows.
+fn piece_polytope(region: &CriticalRegion, j: usize, piece: &Piece) -> Polytope {
+    let mut base = Polytope::new(region.poly.dim);
+    for r in 0..region.poly.rows() {
+        if r != j {
+            base.push(region.poly.row(r), region.poly.b[r]);
+        }
+    }
+    for (g, h) in &piece.extra {
+        base.push(g, *h);
+    }
+    base
+}
+
+/// Points to step out from across a facet piece, with the in-plane distance each keeps from
+/// the piece's boundary: the in-plane Chebyshev centre first, then points half a radius away
+/// from it along the in-plane projections of the coordinate axes (deterministic order).
+fn step_origins(piece: &Piece, normal: &[f64]) -> Vec<(Vec<f64>, f64)> {
+    let mut origins = vec![(piece.center.clone(), piece.radius)];
+    for axis in 0..normal.len() {
+        let mut v: Vec<f64> = normal.iter().map(|n| -n * normal[axis]).collect();
+        v[axis] += 1.0;
+        let norm = dot(&v, &v).sqrt();
+        // Axes nearly normal to the facet give no in-plane direction worth trying.
+        if norm < 0.1 {
+            continue;
+        }
+        for sign in [1.0, -1.0] {
+            let shift = sign * 0.5 * piece.radius / norm;
+            let origin = piece
+                .center
+                .iter()
+                .zip(&v)
+                .map(|(c, d)| c + shift * d)
+                .collect();
+            origins.push((origin, 0.5 * piece.radius));
+        }
+    }
+    origins
 }

@@ -53,7 +53,7 @@ pub struct Tolerances {
     pub sliver: f64,
     /// First outward step across a facet.
     pub step: f64,
-    /// Smallest outward step before giving up on a facet.
+    /// Smallest outward step before stepping from another point of the facet piece.
     pub step_min: f64,
     /// Candidate active sets tried at one degenerate point before giving up.
     pub max_candidates: usize,

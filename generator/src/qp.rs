@@ -898,4 +898,21 @@ mod tests {
         assert!((s.lambda[0] + s.lambda[1] - 1.0).abs() < 1e-12);
         assert!((s.objective + 1.5).abs() < 1e-12);
     }
+
+    /// QP_FEAS_TOL is per row: a far-away bound with a huge right-hand side (the paper
+    /// quadrotor's rotor-speed rows reach 1e7 after scaling) must not loosen the active row.
+    /// With a tolerance relative to max |b_i| (1e-2 here) the 1e-3 violation below was accepted.
+    #[test]
+    fn feasibility_tolerance_is_per_row() {
+        let qp = DenseQp::new(DMatrix::identity(2, 2)).unwrap();
+        let s = qp.solve(
+            &DVector::from_vec(vec![-(1.0 + 1e-3), 0.0]),
+            &DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]),
+            &DVector::from_vec(vec![1.0, 1e7]),
+            0,
+        );
+        assert_eq!(s.status, QpStatus::Optimal);
+        assert!(s.x[0] <= 1.0 + QP_FEAS_TOL, "x1 = {}", s.x[0]);
+        assert!((s.lambda[0] - 1e-3).abs() < 1e-12);
+    }
 }

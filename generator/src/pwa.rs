@@ -171,7 +171,6 @@ fn with_sequence(e: SolverError, s: &[usize]) -> SolverError {
         SolverError::Input(m) => SolverError::Input(tag(m)),
         SolverError::Infeasible(m) => SolverError::Infeasible(tag(m)),
         SolverError::Limit(m) => SolverError::Limit(tag(m)),
-        SolverError::Degenerate(m) => SolverError::Degenerate(tag(m)),
         SolverError::Numerical(m) => SolverError::Numerical(tag(m)),
     }
 }

@@ -222,7 +222,7 @@ impl DenseQp {
             }
             bn[i] = b[i] / scale[i];
         }
-        let ftol: Vec<f64> = bn.iter().map(|v| QP_FEAS_TOL * (1.0 + v.abs())).collect();
+        let ftol = |i: usize| QP_FEAS_TOL * (1.0 + bn[i].abs());
         for i in 0..m {
             if scale[i] <= QP_ZERO_ROW_TOL * maxnorm || scale[i] == 0.0 {
                 let bad = if i < meq {
@@ -247,7 +247,7 @@ impl DenseQp {
             let s = bn[e] - dot(row, &gi.x);
             gi.compute_step(row);
             if gi.dependent() {
-                if s.abs() > 10.0 * ftol[e] {
+                if s.abs() > 10.0 * ftol(e) {
                     // a_e is a combination of earlier equalities with inconsistent right side.
                     if gi.certify_infeasible(&an, &bn, e, meq) {
                         return infeasible();
@@ -275,7 +275,7 @@ impl DenseQp {
                     continue;
                 }
                 let s = bn[i] - dot(&an[i * n..i * n + n], &gi.x);
-                if s < -ftol[i] && s < worst {
+                if s < -ftol(i) && s < worst {
                     worst = s;
                     p = i;
                 }
@@ -349,9 +349,9 @@ impl DenseQp {
             }
             let s = bn[i] - dot(&an[i * n..i * n + n], &gi.x);
             let bad = if i < meq {
-                s.abs() > 10.0 * ftol[i]
+                s.abs() > 10.0 * ftol(i)
             } else {
-                s < -10.0 * ftol[i]
+                s < -10.0 * ftol(i)
             };
             if bad {
                 return Dense::Fallback;

@@ -87,7 +87,20 @@ impl<'k> Cache<'k> {
 enum Located {
     Region(Arc<CriticalRegion>),
     Infeasible,
-    Unresolved(String),
+    /// Only regions thinner than `min_radius` contain the point.
+    Unresolved,
+    /// The QP at the point failed numerically.
+    Failed(String),
+}
+
+/// What lies beyond a facet piece.
+enum Beyond {
+    /// The region met there, and what is left of the piece after subtracting it.
+    Neighbour(Arc<CriticalRegion>, Vec<Piece>),
+    /// Nothing to cover: the piece lies on the boundary of the feasible set, or is a sliver.
+    Nothing,
+    /// Every origin and step met only regions thinner than `min_radius`.
+    Thin,
 }
 
 /// A part of one facet not yet known to be covered: the facet's region rows (minus the facet
@@ -286,7 +299,7 @@ impl<'a> Explorer<'a> {
             QpStatus::Optimal => {}
             QpStatus::Infeasible => return Located::Infeasible,
             QpStatus::NumericalFailure => {
-                return Located::Unresolved(format!("the QP at θ̃ = {theta:?} failed numerically"))
+                return Located::Failed(format!("the QP at θ̃ = {theta:?} failed numerically"))
             }
         }
         let slack = &rhs - &prep.a * &sol.x;
@@ -320,10 +333,7 @@ impl<'a> Explorer<'a> {
                 return Located::Region(r);
             }
         }
-        Located::Unresolved(format!(
-            "no full-dimensional critical region contains θ̃ = {theta:?} ({} weakly active constraints, {tried} candidate active sets tried)",
-            weakly.len()
-        ))
+        Located::Unresolved
     }
 
     /// CR_S if it is full-dimensional and θ̃ violates none of its rows by more than `slack`.
@@ -384,7 +394,6 @@ impl<'a> Explorer<'a> {
             }
             self.check_time(options, start)?;
             counters.facets += 1;
-            let normal = region.poly.row(j).to_vec();
             let hint: Vec<usize> = match *kind {
                 RowKind::Primal(i) => {
                     let mut s = region.active.clone();
@@ -417,106 +426,24 @@ impl<'a> Explorer<'a> {
                     counters.slivers += 1;
                     continue;
                 }
-                // The region beyond the piece (stepping out from its centre, or from other
-                // interior points of the piece when the centre sits on a lower-dimensional
-                // junction of the regions beyond), and the piece minus that region.
-                let mut outcome = None;
-                let mut resolved = false;
-                let mut failure = String::new();
-                'origins: for (origin, reach) in step_origins(&piece, &normal) {
-                    let mut step = tol.step.min(0.5 * reach);
-                    loop {
-                        let point: Vec<f64> = origin
-                            .iter()
-                            .zip(&normal)
-                            .map(|(c, n)| c + step * n)
-                            .collect();
-                        let mut hints: Vec<Vec<usize>> = vec![hint.clone()];
-                        hints.extend(met.iter().map(|r| r.active.clone()));
-                        let located = match met
-                            .iter()
-                            .find(|r| r.poly.violation(&point) <= -tol.contain)
-                        {
-                            Some(r) => Located::Region(r.clone()),
-                            None => self.locate(&point, Some(&hints), &mut counters, &mut cache),
-                        };
-                        match located {
-                            // An interior point of the piece on the boundary of the feasible set:
-                            // by convexity the whole piece is.
-                            Located::Infeasible => {
-                                resolved = true;
-                                break 'origins;
-                            }
-                            // Only lower-dimensional (thinner than min_radius) regions contain
-                            // this point: try the next origin.
-                            Located::Unresolved(msg) => {
-                                failure = format!(
-                                    "{msg}, beyond a facet of the region with active set {:?}",
-                                    self.original_rows(&region.active)
-                                );
-                                continue 'origins;
-                            }
-                            // The region must touch the piece where we stepped from and overlap
-                            // it in positive in-plane radius; otherwise the step jumped over a
-                            // thinner region, or landed in one that meets the facet only in a
-                            // lower-dimensional set at the origin.
-                            Located::Region(r) => {
-                                if piece.subtracted.contains(&r.active) {
-                                    failure = format!(
-                                        "the region with active set {:?} was met again beyond a facet piece of the region with active set {:?} it had been subtracted from",
-                                        self.original_rows(&r.active),
-                                        self.original_rows(&region.active)
-                                    );
-                                    continue 'origins;
-                                } else if r.poly.violation(&origin) <= tol.touch {
-                                    let (rest, lps, progress) =
-                                        self.subtract(region, j, &piece, &r);
-                                    counters.lps += lps;
-                                    if progress {
-                                        outcome = Some((r, rest));
-                                        resolved = true;
-                                        break 'origins;
-                                    }
-                                    // A piece whose recomputed in-plane radius is a sliver has
-                                    // nothing to cover: its recorded radius came from a less
-                                    // accurate LP (clarabel fallback) on a thin region.
-                                    counters.lps += 1;
-                                    if self.piece_radius(region, j, &piece) < tol.sliver {
-                                        counters.slivers += 1;
-                                        resolved = true;
-                                        break 'origins;
-                                    }
-                                    failure = format!(
-                                        "the region with active set {:?} touches a facet of the region with active set {:?} only in a lower-dimensional set",
-                                        self.original_rows(&r.active),
-                                        self.original_rows(&region.active)
-                                    );
-                                } else {
-                                    failure = format!(
-                                        "could not step into the neighbour of a facet of the region with active set {:?} (neighbour thinner than {:.1e})",
-                                        self.original_rows(&region.active),
-                                        tol.step_min
-                                    );
-                                }
-                            }
-                        }
-                        step *= 0.1;
-                        if step < tol.step_min {
-                            break;
-                        }
+                let (neighbour, rest) = match self.step_across(
+                    region,
+                    j,
+                    &piece,
+                    &hint,
+                    &met,
+                    &mut counters,
+                    &mut cache,
+                )? {
+                    Beyond::Neighbour(r, rest) => (r, rest),
+                    Beyond::Nothing => continue,
+                    // The piece lies against a lower-dimensional sliver of regions: counted
+                    // and reported (`thin_pieces_skipped` in the artifact's statistics);
+                    // `tessera verify` measures whether anything is missing behind it.
+                    Beyond::Thin => {
+                        counters.thin_pieces += 1;
+                        continue;
                     }
-                }
-                if !resolved {
-                    // Every origin met only regions thinner than min_radius: the piece lies
-                    // against a lower-dimensional sliver of regions. Counted and reported
-                    // (`thin_pieces` in the artifact's statistics); `tessera verify` measures
-                    // whether anything is missing behind it.
-                    let _ = &failure;
-                    counters.thin_pieces += 1;
-                    continue;
-                }
-                let Some((neighbour, rest)) = outcome else {
-                    continue;
                 };
                 pieces.extend(rest);
                 if !met.iter().any(|r| r.active == neighbour.active) {
@@ -530,6 +457,84 @@ impl<'a> Explorer<'a> {
             }
         }
         Ok((found, counters))
+    }
+
+    /// What lies beyond a facet piece (see [`Beyond`]). Steps out from the piece's centre first, then from other interior points of the piece
+    /// ([`step_origin`]) when the centre sits on a lower-dimensional junction of the regions
+    /// beyond; at each origin the step shrinks tenfold down to `step_min`.
+    #[allow(clippy::too_many_arguments)]
+    fn step_across(
+        &self,
+        region: &CriticalRegion,
+        j: usize,
+        piece: &Piece,
+        hint: &[usize],
+        met: &[Arc<CriticalRegion>],
+        counters: &mut Counters,
+        cache: &mut Cache,
+    ) -> Result<Beyond, SolverError> {
+        let tol = self.tol;
+        let normal = region.poly.row(j);
+        let mut hints: Vec<Vec<usize>> = vec![hint.to_vec()];
+        hints.extend(met.iter().map(|r| r.active.clone()));
+        let mut k = 0;
+        'origins: while let Some((origin, reach)) = step_origin(piece, normal, k) {
+            k += 1;
+            let mut step = tol.step.min(0.5 * reach);
+            while step >= tol.step_min {
+                let point: Vec<f64> = origin
+                    .iter()
+                    .zip(normal)
+                    .map(|(c, n)| c + step * n)
+                    .collect();
+                step *= 0.1;
+                let located = match met
+                    .iter()
+                    .find(|r| r.poly.violation(&point) <= -tol.contain)
+                {
+                    Some(r) => Located::Region(r.clone()),
+                    None => self.locate(&point, Some(&hints), counters, cache),
+                };
+                let r = match located {
+                    // An interior point of the piece on the boundary of the feasible set: by
+                    // convexity the whole piece is.
+                    Located::Infeasible => return Ok(Beyond::Nothing),
+                    // Only lower-dimensional regions contain this point: next origin.
+                    Located::Unresolved => continue 'origins,
+                    Located::Failed(msg) => {
+                        return Err(SolverError::Numerical(format!(
+                            "{msg}, beyond a facet of the region with active set {:?}",
+                            self.original_rows(&region.active)
+                        )))
+                    }
+                    Located::Region(r) => r,
+                };
+                // Met again by a piece it was subtracted from: the LPs disagree within their
+                // tolerances; another origin may meet a different region.
+                if piece.subtracted.contains(&r.active) {
+                    continue 'origins;
+                }
+                // The region must touch the piece where we stepped from (else the step jumped
+                // over a thinner region) and overlap it in more than a sliver (else it meets
+                // the facet only in a lower-dimensional set at the origin): smaller step.
+                if r.poly.violation(&origin) > tol.touch {
+                    continue;
+                }
+                let (rest, lps, progress) = self.subtract(region, j, piece, &r);
+                counters.lps += lps;
+                if progress {
+                    return Ok(Beyond::Neighbour(r, rest));
+                }
+                // A piece whose recomputed in-plane radius is a sliver has nothing to cover: its
+                // recorded radius came from a less accurate LP (clarabel fallback).
+                counters.lps += 1;
+                if self.piece_radius(region, j, piece) < tol.sliver {
+                    counters.slivers += 1;
+                    return Ok(Beyond::Nothing);
+                }
+            }
+        }
+        Ok(Beyond::Thin)
     }
 
     /// piece \ neighbour within the facet hyperplane of row `j` of `region`, as disjoint pieces.
@@ -683,29 +688,35 @@ fn piece_polytope(region: &CriticalRegion, j: usize, piece: &Piece) -> Polytope 
     base
 }
 
-/// Points to step out from across a facet piece, with the in-plane distance each keeps from
-/// the piece's boundary: the in-plane Chebyshev centre first, then points half a radius away
-/// from it along the in-plane projections of the coordinate axes (deterministic order).
-fn step_origins(piece: &Piece, normal: &[f64]) -> Vec<(Vec<f64>, f64)> {
-    let mut origins = vec![(piece.center.clone(), piece.radius)];
+/// The `k`-th point to step out from across a facet piece, with the in-plane distance it keeps
+/// from the piece's boundary: k = 0 the in-plane Chebyshev centre, then points half a radius
+/// from it along ± the in-plane projections of the coordinate axes (axes nearly normal to the
+/// facet skipped); `None` after the last. Computed on demand: the centre almost always works.
+fn step_origin(piece: &Piece, normal: &[f64], k: usize) -> Option<(Vec<f64>, f64)> {
+    if k == 0 {
+        return Some((piece.center.clone(), piece.radius));
+    }
+    let mut index = 0;
     for axis in 0..normal.len() {
         let mut v: Vec<f64> = normal.iter().map(|n| -n * normal[axis]).collect();
         v[axis] += 1.0;
         let norm = dot(&v, &v).sqrt();
-        // Axes nearly normal to the facet give no in-plane direction worth trying.
         if norm < 0.1 {
             continue;
         }
         for sign in [1.0, -1.0] {
-            let shift = sign * 0.5 * piece.radius / norm;
-            let origin = piece
-                .center
-                .iter()
-                .zip(&v)
-                .map(|(c, d)| c + shift * d)
-                .collect();
-            origins.push((origin, 0.5 * piece.radius));
+            index += 1;
+            if index == k {
+                let shift = sign * 0.5 * piece.radius / norm;
+                let origin = piece
+                    .center
+                    .iter()
+                    .zip(&v)
+                    .map(|(c, d)| c + shift * d)
+                    .collect();
+                return Some((origin, 0.5 * piece.radius));
+            }
         }
     }
-    origins
+    None
 }

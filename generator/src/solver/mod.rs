@@ -126,8 +126,6 @@ pub enum SolverError {
     Infeasible(String),
     #[error("limit: {0}")]
     Limit(String),
-    #[error("unresolved degeneracy: {0}")]
-    Degenerate(String),
     #[error("numerical failure: {0}")]
     Numerical(String),
 }

@@ -4,8 +4,8 @@
  *
  * Evaluation (the same in the tree evaluator, the generated Rust and this file):
  * 1. any non-finite theta entry: DOUBLE_INTEGRATOR_N10_NONFINITE;
- * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h, else
- *    right, until a leaf;
+ * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
+ *    else right, until a leaf;
  * 3. try the leaf's candidates in order: a candidate matches when each of its checks holds,
  *    normal_h . theta <= offset_h + TOL (or, reversed, >= offset_h - TOL);
  *    the first match wins;
@@ -182,7 +182,6 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
             return DOUBLE_INTEGRATOR_N10_NONFINITE;
         }
     }
-
     /* Descent: a leaf has node_left == 0 (node 0 is nobody's child); children come after
      * their parent, so a path has fewer than DOUBLE_INTEGRATOR_N10_NNODES splits. */
     node = 0;

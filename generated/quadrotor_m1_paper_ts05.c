@@ -4,8 +4,8 @@
  *
  * Evaluation (the same in the tree evaluator, the generated Rust and this file):
  * 1. any non-finite theta entry: QUADROTOR_M1_PAPER_TS05_NONFINITE;
- * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h, else
- *    right, until a leaf;
+ * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
+ *    else right, until a leaf;
  * 3. try the leaf's candidates in order: a candidate matches when each of its checks holds,
  *    normal_h . theta <= offset_h + TOL (or, reversed, >= offset_h - TOL);
  *    the first match wins;
@@ -345,7 +345,6 @@ int quadrotor_m1_paper_ts05_evaluate(const double theta[QUADROTOR_M1_PAPER_TS05_
             return QUADROTOR_M1_PAPER_TS05_NONFINITE;
         }
     }
-
     /* Descent: a leaf has node_left == 0 (node 0 is nobody's child); children come after
      * their parent, so a path has fewer than QUADROTOR_M1_PAPER_TS05_NNODES splits. */
     node = 0;

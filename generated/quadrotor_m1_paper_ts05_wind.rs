@@ -1708,25 +1708,28 @@ pub mod quadrotor_m1_paper_ts05_wind {
                     side(h, theta) >= OFFSETS[h] - TOLERANCE
                 })
     }
+    /// The leaf reached from `node`: children come after their parent, so this ends.
+    fn descend(mut node: usize, theta: &[Real; NTHETA]) -> usize {
+        loop {
+            let [a, left, right] = NODES[node];
+            if left == 0 {
+                return a as usize;
+            }
+            let h = a as usize;
+            node = (if side(h, theta) <= OFFSETS[h] { left } else { right }) as usize;
+        }
+    }
+    /// The candidates `first..end` of a leaf.
+    fn leaf_candidates(leaf: usize) -> (usize, usize) {
+        (LEAF_CANDIDATES[leaf] as usize, LEAF_CANDIDATES[leaf + 1] as usize)
+    }
     /// The index (`0..NLAWS`) of the law that applies at θ: the tree descent and the
     /// leaf's boundary checks, without the law itself.
     pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
         if theta.iter().any(|t| !t.is_finite()) {
             return Err(EvalError::NonFinite);
         }
-        let mut node = 0usize;
-        let leaf = loop {
-            let [a, left, right] = NODES[node];
-            if left == 0 {
-                break a as usize;
-            }
-            let h = a as usize;
-            node = (if side(h, theta) <= OFFSETS[h] { left } else { right }) as usize;
-        };
-        let (first, end) = (
-            LEAF_CANDIDATES[leaf] as usize,
-            LEAF_CANDIDATES[leaf + 1] as usize,
-        );
+        let (first, end) = leaf_candidates(descend(0, theta));
         for c in first..end {
             if matches(c, theta) {
                 return Ok(CANDIDATE_LAW[c] as usize);

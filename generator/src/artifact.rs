@@ -250,13 +250,21 @@ pub struct Conditioning {
 ///    reversed (`normal · θ ≥ offset − tolerance`); without `overlapping` the first match wins,
 ///    with it the match of lowest `values[value]` (ties: first);
 /// 4. no match: `outside` (the state is outside the feasible set or the domain).
+///
+/// A forest (`roots` non-empty, overlapping artifacts only: one tree per mode sequence) does
+/// steps 2–3 from every root in order and keeps the match of lowest value over all trees.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SearchTree {
     /// De-duplicated, unit-normalised hyperplanes.
     pub hyperplanes: Vec<Hyperplane>,
-    /// Nodes in breadth-first order; node 0 is the root.
+    /// Nodes in breadth-first order per tree; node 0 is the (first) root.
     pub nodes: Vec<TreeNode>,
+    /// The roots of a forest: overlapping (PWA) artifacts get one tree per mode sequence, and
+    /// the evaluation descends every tree and keeps the matching candidate of lowest value.
+    /// Empty: one tree, rooted at node 0.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub roots: Vec<u32>,
     pub leaves: Vec<Leaf>,
     /// Distinct output laws (regions with equal laws share one).
     pub laws: Vec<AffineLaw>,
@@ -266,6 +274,17 @@ pub struct SearchTree {
     /// Absolute tolerance of the leaf checks (the evaluator's containment tolerance).
     pub tolerance: f64,
     pub stats: TreeStats,
+}
+
+impl SearchTree {
+    /// The root nodes: `roots`, or node 0 when that is empty.
+    pub fn root_nodes(&self) -> Vec<usize> {
+        if self.roots.is_empty() {
+            vec![0]
+        } else {
+            self.roots.iter().map(|&r| r as usize).collect()
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -21,8 +21,8 @@
 //!   pivot (> [`LP_PIVOT_TOL`]·‖d‖). No blocking row ⇒ unbounded ray.
 //! * Anti-cycling: after [`LP_BLAND_AFTER`] consecutive degenerate pivots the method switches to
 //!   Bland's rule (smallest index leaves / enters) for the rest of the phase.
-//! * Phase 1 (only if x = 0 is infeasible) solves `max −s` s.t. `a_i x − s ≤ b_i`,
-//!   `±(a_e x − b_e) − s ≤ 0`, `s ≥ 0` from `(0, s₀)`, which is feasible by construction; it stops as
+//! * Phase 1 (only if x = 0 is infeasible) solves `max −s` s.t. `a_i x − w_i s ≤ b_i`,
+//!   `±(a_e x − b_e) − w_e s ≤ 0`, `s ≥ 0` from `(0, s₀)` (w_i = 1 + |b_i|, see [`LP_FEAS_TOL`]), which is feasible by construction; it stops as
 //!   soon as the row `s ≥ 0` enters the basis and hands the remaining n tight rows to phase 2
 //!   as its starting basis. `s* > LP_FEAS_TOL` ⇒ infeasible.
 //! * Equality rows are pivoted into the basis at the start of phase 2 (a degenerate exchange) and
@@ -53,9 +53,10 @@ pub struct LpSolution {
     pub objective: f64,
 }
 
-/// Primal feasibility tolerance, in units of distance (rows are normalised), multiplied by
-/// `1 + max_i |b_i|/‖a_i‖`. Also the Harris ratio-test window and the phase-1 infeasibility
-/// threshold.
+/// Primal feasibility tolerance, in units of distance (rows are normalised), per row multiplied
+/// by `w_i = 1 + |b_i|/‖a_i‖` (never by the largest |b|: one far-away bound must not loosen the
+/// rows near the origin). Also the Harris ratio-test window, and the phase-1 infeasibility
+/// threshold on the weighted violation `max_i viol_i / w_i`.
 pub const LP_FEAS_TOL: f64 = 1e-9;
 /// Dual (optimality) tolerance on the multipliers of the normalised rows, relative to ‖c‖₂.
 pub const LP_DUAL_TOL: f64 = 1e-10;
@@ -116,7 +117,8 @@ struct Prob<'a> {
     b: &'a [f64],
     eq: &'a [bool],
     c: &'a [f64],
-    ftol: f64,
+    /// Per-row primal feasibility tolerance (see [`LP_FEAS_TOL`]).
+    ftol: &'a [f64],
     dtol: f64,
 }
 
@@ -365,7 +367,7 @@ impl Core {
                 // on the long edges of thin polytopes t·al would otherwise exceed the
                 // feasibility tolerance.
                 if al > 0.0 {
-                    let t = (self.slack[j] + p.ftol) / al;
+                    let t = (self.slack[j] + p.ftol[j]) / al;
                     if t < tmax {
                         tmax = t;
                     }
@@ -455,7 +457,7 @@ impl Core {
             self.iterations += 1;
             since += 1;
             fresh = false;
-            if t * dn <= p.ftol {
+            if t * dn <= LP_FEAS_TOL {
                 degen += 1;
                 if degen > LP_BLAND_AFTER {
                     bland = true;
@@ -498,6 +500,10 @@ pub struct LpWorkspace {
     bn: Vec<f64>,
     eq: Vec<bool>,
     rows: Vec<usize>,
+    /// Row weights 1 + |b_i| and per-row tolerances (phase 2, phase 1).
+    weight: Vec<f64>,
+    ftol: Vec<f64>,
+    ftol1: Vec<f64>,
     a1: Vec<f64>,
     b1: Vec<f64>,
     eq1: Vec<bool>,
@@ -586,10 +592,16 @@ impl LpWorkspace {
             self.rows.push(i);
         }
         let mr = self.bn.len();
-        let bscale = 1.0 + self.bn.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-        let ftol = LP_FEAS_TOL * bscale;
+        // Per row: a far-away bound (rotor speeds at 1e7 after scaling) must not loosen the
+        // tolerance of the rows near the origin.
+        self.weight.clear();
+        self.weight.extend(self.bn.iter().map(|v| 1.0 + v.abs()));
+        self.ftol.clear();
+        self.ftol
+            .extend(self.weight.iter().map(|w| LP_FEAS_TOL * w));
         for &(bi, is_eq) in &zero_rows {
-            let bad = if is_eq { bi.abs() > ftol } else { bi < -ftol };
+            let ztol = LP_FEAS_TOL * (1.0 + bi.abs());
+            let bad = if is_eq { bi.abs() > ztol } else { bi < -ztol };
             if bad {
                 return Some(infeasible);
             }
@@ -598,42 +610,48 @@ impl LpWorkspace {
         let dtol = LP_DUAL_TOL * cn.max(f64::MIN_POSITIVE);
         let max_iter = 100 + 10 * (mr + n);
 
-        // Phase 1 if x = 0 is infeasible.
+        // Phase 1 if x = 0 is infeasible; s measures violation relative to each row's weight.
         let viol0 = (0..mr)
             .map(|i| {
-                if self.eq[i] {
+                let v = if self.eq[i] {
                     self.bn[i].abs()
                 } else {
                     (-self.bn[i]).max(0.0)
-                }
+                };
+                v / self.weight[i]
             })
             .fold(0.0, f64::max);
         self.core.iterations = 0;
         self.p1_iters = 0;
         let mut start_basis: Option<Vec<usize>> = None;
         let mut x0 = vec![0.0; n];
-        if viol0 > ftol {
+        if viol0 > LP_FEAS_TOL {
             let n1 = n + 1;
             self.a1.clear();
             self.b1.clear();
             self.map1.clear();
+            self.ftol1.clear();
             for i in 0..mr {
                 let row = &self.an[i * n..i * n + n];
+                let w = self.weight[i];
                 self.a1.extend_from_slice(row);
-                self.a1.push(-1.0);
+                self.a1.push(-w);
                 self.b1.push(self.bn[i]);
                 self.map1.push(i);
+                self.ftol1.push(self.ftol[i]);
                 if self.eq[i] {
                     self.a1.extend(row.iter().map(|v| -v));
-                    self.a1.push(-1.0);
+                    self.a1.push(-w);
                     self.b1.push(-self.bn[i]);
                     self.map1.push(i);
+                    self.ftol1.push(self.ftol[i]);
                 }
             }
             let srow = self.b1.len();
             self.a1.extend(std::iter::repeat(0.0).take(n));
             self.a1.push(-1.0);
             self.b1.push(0.0);
+            self.ftol1.push(LP_FEAS_TOL);
             let m1 = self.b1.len();
             self.eq1.clear();
             self.eq1.resize(m1, false);
@@ -647,7 +665,7 @@ impl LpWorkspace {
                 b: &self.b1,
                 eq: &self.eq1,
                 c: &self.c1,
-                ftol,
+                ftol: &self.ftol1,
                 dtol: LP_DUAL_TOL,
             };
             self.core.setup(n1, m1);
@@ -659,7 +677,7 @@ impl LpWorkspace {
             match st {
                 CoreStatus::Failed | CoreStatus::Unbounded => return None,
                 CoreStatus::Optimal => {
-                    if self.core.x[n] > ftol {
+                    if self.core.x[n] > LP_FEAS_TOL {
                         return Some(infeasible);
                     }
                 }
@@ -694,7 +712,7 @@ impl LpWorkspace {
             b: &self.bn,
             eq: &self.eq,
             c,
-            ftol,
+            ftol: &self.ftol,
             dtol,
         };
         self.core.setup(n, mr);
@@ -734,7 +752,7 @@ impl LpWorkspace {
             }
             if best <= LP_EQ_DEP_TOL {
                 // Redundant (a combination of basic equalities); must be consistent.
-                if self.core.slack[e].abs() > 10.0 * ftol {
+                if self.core.slack[e].abs() > 10.0 * self.ftol[e] {
                     return Some(infeasible);
                 }
                 continue;
@@ -750,7 +768,7 @@ impl LpWorkspace {
             }
         }
         // Equality insertion may move x slightly; it must stay feasible.
-        if (0..mr).any(|j| self.core.slack[j] < -10.0 * ftol) {
+        if (0..mr).any(|j| self.core.slack[j] < -10.0 * self.ftol[j]) {
             return None;
         }
         let st = self.core.run(&p2, None, max_iter);
@@ -766,9 +784,9 @@ impl LpWorkspace {
                 for j in 0..mr {
                     let s = self.core.slack[j];
                     let bad = if self.eq[j] {
-                        s.abs() > 10.0 * ftol
+                        s.abs() > 10.0 * self.ftol[j]
                     } else {
-                        s < -10.0 * ftol
+                        s < -10.0 * self.ftol[j]
                     };
                     if bad {
                         return None;

@@ -81,10 +81,11 @@ fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact,
     if options.skip_tree {
         return Ok(artifact);
     }
-    artifact.tree = Some(build_tree(
-        &artifact,
-        &options.tree.clone().unwrap_or_default(),
-    )?);
+    let tree_options = TreeOptions {
+        progress: options.progress,
+        ..options.tree.clone().unwrap_or_default()
+    };
+    artifact.tree = Some(build_tree(&artifact, &tree_options)?);
     Ok(artifact)
 }
 

@@ -121,6 +121,27 @@ fn quadrotor_m3_torques_verifies() {
     assert_verified(&a, &p, 300, false);
 }
 
+/// The paper-literal M = 3 (five inputs, Hessian condition 5e8, rotor-speed rows at 1e7 after
+/// scaling): every one of the 81 sequences is feasible and contributes regions, and the explicit
+/// law matches the PWA oracle. It used to miss [2, 2, 0, 0]: the LP's feasibility tolerance was
+/// relative to the largest |b|, so its Chebyshev centre lay 1e-2 outside the domain.
+#[test]
+fn quadrotor_m3_paper_verifies() {
+    let p = problem("quadrotor_m3_paper_ts05");
+    let a = synthesize(
+        &p,
+        &SynthOptions {
+            skip_tree: true,
+            ..SynthOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", p.name));
+    assert_report_consistent(&a);
+    let w = a.solver.pwa.as_ref().unwrap();
+    assert_eq!((w.sequences_total, w.sequences_feasible), (81, 81));
+    assert_verified(&a, &p, 150, false);
+}
+
 /// Measured parameters end to end on a PWA problem: θ = [x; w] in the artifact, the dominance
 /// pruning and the PWA oracle (which ignored w before), verified over the whole range of w.
 #[test]

@@ -374,39 +374,6 @@ const NOT_IN_CI: &[(&str, &str)] = &[
     ),
 ];
 
-#[test]
-fn paper_literal_m3_synthesises_but_misses_better_sequences() {
-    let p = tessera::problem::load(&root().join("problems/quadrotor_m3_paper_ts05.toml")).unwrap();
-    let options = tessera::synth::SynthOptions {
-        skip_tree: true,
-        ..Default::default()
-    };
-    let a = tessera::synth::synthesize(&p, &options).unwrap_or_else(|e| panic!("{e}"));
-    // It synthesises since the dense QP/LP fixes (docs/algorithms.md), skipping facet pieces
-    // that only lower-dimensional regions lie behind ...
-    assert!(a.regions.len() > 5_000, "{} regions", a.regions.len());
-    assert!(a.solver.stats.thin_pieces_skipped > 0);
-    // ... and has no holes and no false insides, but at some states the explicit law takes a
-    // region of a worse mode sequence: the better sequence's partition misses that state.
-    let r = tessera::verify::verify(
-        &a,
-        &p,
-        &tessera::verify::VerifyOptions {
-            samples: 100,
-            facet_samples: false,
-            ..Default::default()
-        },
-    );
-    assert_eq!(r.holes, 0, "holes: {:?}", r.failures);
-    assert_eq!(r.false_inside, 0, "false insides: {:?}", r.failures);
-    assert!(
-        !r.passed && r.max_value_gap > 1e-6,
-        "the paper-literal M = 3 now verifies (value gap {:e}, input error {:e}): take it out of NOT_IN_CI, add it to generated/manifest.toml and the demo",
-        r.max_value_gap,
-        r.max_input_error
-    );
-}
-
 /// Every scenario file (scenarios/*.toml and scenarios/preliminary/*.toml) whose problems are
 /// present runs, and its closed loops hold the physical limits: no step without a feasible
 /// control (every controller knows the gust it meets, or meets none), |rate| <= 1 rad/s up to

@@ -106,6 +106,7 @@ pub fn scalar_clip() -> Artifact {
         false,
     );
     a.tree = Some(SearchTree {
+        roots: Vec::new(),
         hyperplanes: vec![
             plane(&[1.0], -1.0), // h0: θ ≤ −1
             plane(&[1.0], 1.0),  // h1: θ ≤ 1
@@ -170,6 +171,7 @@ pub fn scalar_overlap() -> Artifact {
         true,
     );
     a.tree = Some(SearchTree {
+        roots: Vec::new(),
         hyperplanes: vec![
             plane(&[1.0], 0.0),  // h0: θ ≤ 0
             plane(&[1.0], 1.0),  // h1
@@ -278,6 +280,7 @@ pub fn with_flat_tree(mut artifact: Artifact) -> Artifact {
         ..TreeStats::default()
     };
     artifact.tree = Some(SearchTree {
+        roots: Vec::new(),
         hyperplanes,
         nodes: vec![
             TreeNode::Split {
@@ -313,24 +316,6 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
     if theta.iter().any(|t| !t.is_finite()) {
         return Err(Evaluation::NonFinite);
     }
-    let mut node = 0usize;
-    let leaf = loop {
-        match tree.nodes[node] {
-            TreeNode::Split {
-                hyperplane,
-                left,
-                right,
-            } => {
-                let h = &tree.hyperplanes[hyperplane as usize];
-                node = if dot(&h.normal, theta) <= h.offset {
-                    left
-                } else {
-                    right
-                } as usize;
-            }
-            TreeNode::Leaf { leaf } => break leaf as usize,
-        }
-    };
     let holds = |c: &LeafCandidate| {
         c.checks.iter().all(|h| {
             let h = &tree.hyperplanes[*h as usize];
@@ -340,15 +325,42 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
             dot(&h.normal, theta) >= h.offset - tree.tolerance
         })
     };
+    // A forest (`roots`) is descended from every root; one tree from node 0.
+    let roots: Vec<usize> = if tree.roots.is_empty() {
+        vec![0]
+    } else {
+        tree.roots.iter().map(|&r| r as usize).collect()
+    };
     let mut best: Option<(u32, f64)> = None;
-    for c in tree.leaves[leaf].candidates.iter().filter(|c| holds(c)) {
-        if !artifact.overlapping {
-            best = Some((c.law, 0.0));
-            break;
-        }
-        let v = tree.values[c.value.expect("overlapping candidate has a value") as usize].at(theta);
-        if best.is_none_or(|(_, b)| v < b) {
-            best = Some((c.law, v));
+    'roots: for root in roots {
+        let mut node = root;
+        let leaf = loop {
+            match tree.nodes[node] {
+                TreeNode::Split {
+                    hyperplane,
+                    left,
+                    right,
+                } => {
+                    let h = &tree.hyperplanes[hyperplane as usize];
+                    node = if dot(&h.normal, theta) <= h.offset {
+                        left
+                    } else {
+                        right
+                    } as usize;
+                }
+                TreeNode::Leaf { leaf } => break leaf as usize,
+            }
+        };
+        for c in tree.leaves[leaf].candidates.iter().filter(|c| holds(c)) {
+            if !artifact.overlapping {
+                best = Some((c.law, 0.0));
+                break 'roots;
+            }
+            let v =
+                tree.values[c.value.expect("overlapping candidate has a value") as usize].at(theta);
+            if best.is_none_or(|(_, b)| v < b) {
+                best = Some((c.law, v));
+            }
         }
     }
     match best {

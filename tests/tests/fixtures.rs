@@ -36,3 +36,14 @@ fn synthesised_fixtures_have_the_flat_tree() {
         check(file, &with_flat_tree(artifact));
     }
 }
+
+/// The overlapping PWA fixture (a forest of 8 trees, one per mode sequence) is
+/// `tessera synth problems/pwa_two_mode_n3.toml` as it stands.
+#[test]
+fn pwa_fixture_is_the_current_synthesis() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let problem = tessera::problem::load(&root.join("problems/pwa_two_mode_n3.toml")).unwrap();
+    let artifact = tessera::synth::synthesize(&problem, &Default::default()).unwrap();
+    assert!(artifact.tree.as_ref().is_some_and(|t| t.roots.len() == 8));
+    check("pwa_two_mode_n3.json", &artifact);
+}

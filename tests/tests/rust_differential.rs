@@ -54,6 +54,7 @@ macro_rules! controllers {
 controllers! {
     clip64, clip32: "fixtures/scalar_clip.json";
     overlap64, overlap32: "fixtures/scalar_overlap.json";
+    pwa64, pwa32: "fixtures/pwa_two_mode_n3.json";
     di2_64, di2_32: "fixtures/double_integrator_n2.json";
     di5_64, di5_32: "fixtures/double_integrator_n5.json";
     di10_64, di10_32: "../generated/double_integrator_n10.json";

@@ -474,12 +474,19 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
             2 * nh + 1,
         ),
     ];
+    let roots = tree.root_nodes();
     if artifact.overlapping {
         tables.push(index_table(
             "cand_value",
             "Value function of each candidate; among matching candidates the lowest value wins.",
             &cand_value,
             nvalues,
+        ));
+        tables.push(index_table(
+            "roots",
+            "Root node of each tree of the forest (one per mode sequence); every tree is descended.",
+            &roots,
+            nnodes,
         ));
     }
     tables.push(real_table(
@@ -576,6 +583,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("ntheta", &ntheta);
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
+    ctx.insert("nroots", &roots.len());
     ctx.insert("regions", &artifact.regions.len());
     ctx.insert("theta", &theta);
     ctx.insert("outputs", &outputs);

@@ -66,6 +66,27 @@ pub(crate) fn check_tree(artifact: &Artifact, tree: &SearchTree) -> Result<(), S
     if nn == 0 {
         return Err("no nodes (the root, node 0, must exist)".into());
     }
+    if !tree.roots.is_empty() {
+        if tree.roots[0] != 0 {
+            return Err(format!("roots[0] is {}, must be node 0", tree.roots[0]));
+        }
+        if !artifact.overlapping {
+            return Err(format!(
+                "{} roots, but the artifact is not overlapping (only overlapping artifacts are forests)",
+                tree.roots.len()
+            ));
+        }
+        if let Some(w) = tree
+            .roots
+            .windows(2)
+            .find(|w| w[1] <= w[0] || w[1] as usize >= nn)
+        {
+            return Err(format!(
+                "roots {} then {}: roots must increase and name existing nodes ({nn} nodes)",
+                w[0], w[1]
+            ));
+        }
+    }
     for (i, node) in tree.nodes.iter().enumerate() {
         match *node {
             TreeNode::Split {

@@ -354,13 +354,25 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
                 quad + dot(&VALUE_LINEAR[v * NTHETA..(v + 1) * NTHETA], theta) + VALUE_CONSTANT[v]
             }
         };
+        let roots = tree.root_nodes();
+        let nroots = roots.len();
+        let root_ty = index_type(roots.iter().copied().max().unwrap_or(0));
+        let root_lits = index_lits(&roots);
+        let tables = quote! {
+            #tables
+            /// Roots of the trees (one per mode sequence): every tree is descended.
+            static ROOTS: [#root_ty; #nroots] = [#(#root_lits),*];
+        };
         let select = quote! {
             let mut best: Option<(usize, Real)> = None;
-            for c in first..end {
-                if matches(c, theta) {
-                    let v = value(CANDIDATE_VALUE[c] as usize, theta);
-                    if best.map_or(true, |(_, b)| v < b) {
-                        best = Some((CANDIDATE_LAW[c] as usize, v));
+            for &root in ROOTS.iter() {
+                let (first, end) = leaf_candidates(descend(root as usize, theta));
+                for c in first..end {
+                    if matches(c, theta) {
+                        let v = value(CANDIDATE_VALUE[c] as usize, theta);
+                        if best.map_or(true, |(_, b)| v < b) {
+                            best = Some((CANDIDATE_LAW[c] as usize, v));
+                        }
                     }
                 }
             }
@@ -372,6 +384,7 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
         (tables, select)
     } else {
         let select = quote! {
+            let (first, end) = leaf_candidates(descend(0, theta));
             for c in first..end {
                 if matches(c, theta) {
                     return Ok(CANDIDATE_LAW[c] as usize);
@@ -488,25 +501,29 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
                 })
             }
 
+            /// The leaf reached from `node`: children come after their parent, so this ends.
+            fn descend(mut node: usize, theta: &[Real; NTHETA]) -> usize {
+                loop {
+                    let [a, left, right] = NODES[node];
+                    if left == 0 {
+                        return a as usize;
+                    }
+                    let h = a as usize;
+                    node = (if side(h, theta) <= OFFSETS[h] { left } else { right }) as usize;
+                }
+            }
+
+            /// The candidates `first..end` of a leaf.
+            fn leaf_candidates(leaf: usize) -> (usize, usize) {
+                (LEAF_CANDIDATES[leaf] as usize, LEAF_CANDIDATES[leaf + 1] as usize)
+            }
+
             /// The index (`0..NLAWS`) of the law that applies at θ: the tree descent and the
             /// leaf's boundary checks, without the law itself.
             pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
                 if theta.iter().any(|t| !t.is_finite()) {
                     return Err(EvalError::NonFinite);
                 }
-                let mut node = 0usize;
-                let leaf = loop {
-                    let [a, left, right] = NODES[node];
-                    if left == 0 {
-                        break a as usize;
-                    }
-                    let h = a as usize;
-                    node = (if side(h, theta) <= OFFSETS[h] { left } else { right }) as usize;
-                };
-                let (first, end) = (
-                    LEAF_CANDIDATES[leaf] as usize,
-                    LEAF_CANDIDATES[leaf + 1] as usize,
-                );
                 #select
             }
 

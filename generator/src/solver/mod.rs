@@ -180,11 +180,16 @@ impl Progress {
     }
 
     pub fn update(&self, regions: usize) {
+        self.message(|| format!("{regions} regions"));
+    }
+
+    /// Shows `text()` (built only when the bar is enabled).
+    pub fn message(&self, text: impl FnOnce() -> String) {
         if let Some(bar) = &self.bar {
             if bar.is_hidden() && self.start.elapsed().as_secs_f64() > 1.0 {
                 bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
             }
-            bar.set_message(format!("{regions} regions"));
+            bar.set_message(text());
             bar.tick();
         }
     }

@@ -10,7 +10,16 @@
 //!    region reaches more than [`EXTENT_TOLERANCE`] into it; cheap bounding-box and own-facet
 //!    tests skip most LPs). The split minimises (distinct laws on the worse side, regions on the
 //!    worse side, regions on both sides, hyperplane index). A node becomes a leaf when its
-//!    regions share one law, or when no split lowers (laws, regions) of the worse side.
+//!    regions share one law, or when no split lowers (laws, regions) of the worse side. Large
+//!    nodes screen their candidate hyperplanes on a sample of their regions first
+//!    ([`SCREEN_ABOVE`]).
+//!
+//!    Overlapping (PWA) artifacts get a *forest*: one tree per mode sequence, over that
+//!    sequence's regions (which do not overlap each other), roots in sequence order. The
+//!    evaluation descends every tree and keeps the matching candidate of lowest value. One
+//!    tree over all sequences would have to separate up to 16 overlapping layers at a point
+//!    (paper-literal M = 3) that no split can separate: it grew past 40 000 nodes in 7 minutes
+//!    without reaching its leaves, while the forest needs a few hundred nodes per sequence.
 //! 3. *Leaves.* One candidate per region meeting the cell, in region order (so a shared law
 //!    merges into one `laws` entry but each region keeps its own checks: correct first). The
 //!    checks are the region's rows plus the box rows, minus those implied by the path's
@@ -49,6 +58,16 @@ pub const OUTER_TOLERANCE: f64 = 1e-10;
 /// the cheap tests first (bounding boxes, own facets, region centres). Larger finds slightly
 /// better splits at proportionally more LPs; the split chosen is always classified exactly.
 pub const SPLIT_CANDIDATES_EXACT: usize = 8;
+/// A node where (candidate hyperplanes × regions) exceeds this screens its candidates first:
+/// each is estimated on [`SCREEN_SAMPLE`] regions (every k-th, deterministic), and only the
+/// [`SCREEN_KEEP`] best are estimated on all regions. The shipped linear artifacts stay below it
+/// (their trees are unchanged); the PWA artifacts with 10⁴ regions and 10⁵ hyperplanes would
+/// otherwise spend hours in the estimate alone.
+pub const SCREEN_ABOVE: usize = 4_000_000;
+/// Regions in the screening sample.
+pub const SCREEN_SAMPLE: usize = 256;
+/// Candidates that survive the screening.
+pub const SCREEN_KEEP: usize = 256;
 
 /// Budget of one build.
 #[derive(Clone, Debug)]
@@ -57,6 +76,8 @@ pub struct TreeOptions {
     pub max_nodes: usize,
     /// Stop with [`TreeError::Budget`] when the f64 tables need more bytes than this.
     pub max_bytes: usize,
+    /// Show a spinner with the node count on stderr when the build takes longer than a second.
+    pub progress: bool,
 }
 
 impl Default for TreeOptions {
@@ -64,6 +85,7 @@ impl Default for TreeOptions {
         Self {
             max_nodes: 1 << 20,
             max_bytes: 64 << 20,
+            progress: false,
         }
     }
 }
@@ -621,57 +643,95 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     let mut nodes: Vec<Option<TreeNode>> = vec![None];
     // (node id, path, regions) of every leaf, in leaf order.
     let mut leaf_specs: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
-    let mut queue = VecDeque::from([Pending {
-        id: 0,
-        path: Vec::new(),
-        regions: root,
-    }]);
-    while let Some(node) = queue.pop_front() {
-        let nlaws = b.count_laws(&node.regions);
-        let split = if nlaws <= 1 {
-            None
-        } else {
-            choose_split(b, &node.path, &node.regions, nlaws)
-        };
-        match split {
-            Some((h, left, right)) => {
-                let l = nodes.len();
-                if l + 2 > options.max_nodes {
-                    return Err(TreeError::Budget {
-                        option: "max_nodes",
-                        limit: options.max_nodes,
-                        needed: l + 2,
-                    });
+    // Trees: one per mode sequence for overlapping artifacts (regions of a sequence are
+    // contiguous in canonical order), else one over all regions.
+    let groups: Vec<Vec<u32>> = if artifact.overlapping {
+        let mut groups: Vec<Vec<u32>> = Vec::new();
+        for (i, r) in artifact.regions.iter().enumerate() {
+            match groups.last_mut() {
+                Some(g) if artifact.regions[g[0] as usize].mode_sequence == r.mode_sequence => {
+                    g.push(i as u32)
                 }
-                nodes[node.id] = Some(TreeNode::Split {
-                    hyperplane: h,
-                    left: l as u32,
-                    right: l as u32 + 1,
-                });
-                nodes.push(None);
-                nodes.push(None);
-                let mut lp = node.path.clone();
-                lp.push((h, false));
-                let mut rp = node.path;
-                rp.push((h, true));
-                queue.push_back(Pending {
-                    id: l,
-                    path: lp,
-                    regions: left,
-                });
-                queue.push_back(Pending {
-                    id: l + 1,
-                    path: rp,
-                    regions: right,
-                });
-            }
-            None => {
-                nodes[node.id] = Some(TreeNode::Leaf {
-                    leaf: leaf_specs.len() as u32,
-                });
-                leaf_specs.push((node.path, node.regions));
+                _ => groups.push(vec![i as u32]),
             }
         }
+        groups
+    } else {
+        vec![root]
+    };
+    let mut roots: Vec<u32> = Vec::with_capacity(groups.len());
+    let progress = crate::solver::Progress::new(options.progress);
+    let ntrees = groups.len();
+    for (t, group) in groups.into_iter().enumerate() {
+        let id = if t == 0 { 0 } else { nodes.len() };
+        if t > 0 {
+            nodes.push(None);
+        }
+        roots.push(id as u32);
+        let mut queue = VecDeque::from([Pending {
+            id,
+            path: Vec::new(),
+            regions: group,
+        }]);
+        while let Some(node) = queue.pop_front() {
+            progress.message(|| {
+                format!(
+                    "search tree {}/{ntrees}: {} nodes, {} pending, {} leaves",
+                    t + 1,
+                    nodes.len(),
+                    queue.len() + 1,
+                    leaf_specs.len()
+                )
+            });
+            let nlaws = b.count_laws(&node.regions);
+            let split = if nlaws <= 1 {
+                None
+            } else {
+                choose_split(b, &node.path, &node.regions, nlaws)
+            };
+            match split {
+                Some((h, left, right)) => {
+                    let l = nodes.len();
+                    if l + 2 > options.max_nodes {
+                        return Err(TreeError::Budget {
+                            option: "max_nodes",
+                            limit: options.max_nodes,
+                            needed: l + 2,
+                        });
+                    }
+                    nodes[node.id] = Some(TreeNode::Split {
+                        hyperplane: h,
+                        left: l as u32,
+                        right: l as u32 + 1,
+                    });
+                    nodes.push(None);
+                    nodes.push(None);
+                    let mut lp = node.path.clone();
+                    lp.push((h, false));
+                    let mut rp = node.path;
+                    rp.push((h, true));
+                    queue.push_back(Pending {
+                        id: l,
+                        path: lp,
+                        regions: left,
+                    });
+                    queue.push_back(Pending {
+                        id: l + 1,
+                        path: rp,
+                        regions: right,
+                    });
+                }
+                None => {
+                    nodes[node.id] = Some(TreeNode::Leaf {
+                        leaf: leaf_specs.len() as u32,
+                    });
+                    leaf_specs.push((node.path, node.regions));
+                }
+            }
+        }
+    }
+    if roots.len() == 1 {
+        roots.clear(); // one tree: the implicit root 0
     }
     // Non-overlapping: K is convex (the feasible set of a convex mpQP), so a leaf whose regions
     // share one law needs one candidate that checks K's facets and the box.
@@ -680,6 +740,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     } else {
         b.outer_sides(&b.region_centre)
     };
+    progress.message(|| format!("search tree: checks of {} leaves", leaf_specs.len()));
     let leaves: Vec<Leaf> = leaf_specs
         .par_iter()
         .map(|(path, regions)| {
@@ -710,6 +771,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             }
         })
         .collect();
+    progress.finish();
     let nodes: Vec<TreeNode> = nodes
         .into_iter()
         .map(|n| n.unwrap_or(TreeNode::Leaf { leaf: 0 }))
@@ -726,6 +788,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     let mut tree = SearchTree {
         hyperplanes,
         nodes,
+        roots,
         leaves,
         laws,
         values,
@@ -772,6 +835,34 @@ fn compact_hyperplanes(tree: &mut SearchTree) {
     tree.hyperplanes = order.into_iter().map(|i| old[i].clone()).collect();
 }
 
+/// The cheap estimate of splitting `regions` by `h`: (laws on the worse side, regions on the
+/// worse side, h), regions the cheap tests leave undecided placed by their centre.
+fn estimate_split(
+    b: &Builder<'_>,
+    h: u32,
+    regions: &[u32],
+    cell_box: &(Vec<f64>, Vec<f64>),
+) -> (usize, usize, u32) {
+    let hp = &b.hps[h as usize];
+    let (mut left, mut right) = (Vec::new(), Vec::new());
+    for &r in regions {
+        let (mut l, mut rt) = b.classify_cheap(r, h, cell_box);
+        if l && rt {
+            let c = &b.region_centre[r as usize];
+            let over: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
+            (l, rt) = (over <= 0.0, over > 0.0);
+        }
+        if l {
+            left.push(r);
+        }
+        if rt {
+            right.push(r);
+        }
+    }
+    let laws = b.count_laws(&left).max(b.count_laws(&right));
+    (laws, left.len().max(right.len()), h)
+}
+
 /// Best split of a node: (hyperplane, left regions, right regions), or `None` when no split
 /// lowers (laws, regions) on the worse side.
 fn choose_split(
@@ -803,31 +894,27 @@ fn choose_split(
     });
     // Rank the candidates by the cheap tests (undecided regions placed by their centre: an
     // optimistic estimate), then classify them exactly by LP in that order, a batch of
-    // SPLIT_CANDIDATES_EXACT at a time, until a batch holds a split that makes progress.
+    // SPLIT_CANDIDATES_EXACT at a time, until a batch holds a split that makes progress. On
+    // large nodes the candidates are first screened on a sample of the regions (the cheap
+    // estimate over all of them costs candidates × regions, quadratic in the region count).
     if cands.len() > SPLIT_CANDIDATES_EXACT {
+        if cands.len() * regions.len() > SCREEN_ABOVE {
+            let step = regions.len().div_ceil(SCREEN_SAMPLE);
+            let sample: Vec<u32> = regions.iter().copied().step_by(step).collect();
+            let mut screened: Vec<((usize, usize, u32), u32)> = cands
+                .par_iter()
+                .map(|&h| (estimate_split(b, h, &sample, &cell_box), h))
+                .collect();
+            screened.sort_unstable();
+            cands = screened
+                .into_iter()
+                .take(SCREEN_KEEP)
+                .map(|(_, h)| h)
+                .collect();
+        }
         let mut estimated: Vec<((usize, usize, u32), u32)> = cands
             .par_iter()
-            .map(|&h| {
-                let hp = &b.hps[h as usize];
-                let (mut left, mut right) = (Vec::new(), Vec::new());
-                for &r in regions {
-                    let (mut l, mut rt) = b.classify_cheap(r, h, &cell_box);
-                    if l && rt {
-                        let c = &b.region_centre[r as usize];
-                        let over: f64 =
-                            hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
-                        (l, rt) = (over <= 0.0, over > 0.0);
-                    }
-                    if l {
-                        left.push(r);
-                    }
-                    if rt {
-                        right.push(r);
-                    }
-                }
-                let laws = b.count_laws(&left).max(b.count_laws(&right));
-                ((laws, left.len().max(right.len()), h), h)
-            })
+            .map(|&h| (estimate_split(b, h, regions, &cell_box), h))
             .collect();
         estimated.sort_unstable();
         cands = estimated.into_iter().map(|(_, h)| h).collect();
@@ -863,10 +950,6 @@ fn choose_split(
             break;
         }
     }
-    let ((laws, worst, _, h), left, right) = best?;
-    if (laws, worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty() {
-        Some((h, left, right))
-    } else {
-        None
-    }
+    // Only splits that make progress are kept in `best`.
+    best.map(|((_, _, _, h), left, right)| (h, left, right))
 }

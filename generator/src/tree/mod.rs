@@ -51,60 +51,62 @@ pub fn evaluate_tree(
             _ => Err(TreeEvalError::Corrupt(format!("hyperplane {h} missing"))),
         }
     };
-    let mut node = 0usize;
-    // A path longer than the node count means a cycle.
-    let mut steps = 0usize;
-    let leaf = loop {
-        steps += 1;
-        if steps > tree.nodes.len() {
-            return corrupt("node graph has a cycle".into());
-        }
-        match tree.nodes.get(node) {
-            Some(TreeNode::Split {
-                hyperplane,
-                left,
-                right,
-            }) => {
-                node = if side(*hyperplane)? <= 0.0 {
-                    *left
-                } else {
-                    *right
-                } as usize
-            }
-            Some(TreeNode::Leaf { leaf }) => break *leaf as usize,
-            None => return corrupt(format!("node {node} missing")),
-        }
-    };
-    let Some(leaf) = tree.leaves.get(leaf) else {
-        return corrupt(format!("leaf {leaf} missing"));
-    };
     let tol = tree.tolerance;
     let mut best: Option<(u32, f64)> = None;
-    'candidates: for c in &leaf.candidates {
-        for &h in &c.checks {
-            if side(h)? > tol {
-                continue 'candidates;
+    'roots: for root in tree.root_nodes() {
+        let mut node = root;
+        // A path longer than the node count means a cycle.
+        let mut steps = 0usize;
+        let leaf = loop {
+            steps += 1;
+            if steps > tree.nodes.len() {
+                return corrupt("node graph has a cycle".into());
             }
-        }
-        for &h in &c.checks_reversed {
-            if side(h)? < -tol {
-                continue 'candidates;
-            }
-        }
-        if !tree.values.is_empty() {
-            if let Some(v) = c.value {
-                let Some(value) = tree.values.get(v as usize) else {
-                    return corrupt(format!("value {v} missing"));
-                };
-                let value = value.at(theta);
-                if best.is_none_or(|(_, b)| value < b) {
-                    best = Some((c.law, value));
+            match tree.nodes.get(node) {
+                Some(TreeNode::Split {
+                    hyperplane,
+                    left,
+                    right,
+                }) => {
+                    node = if side(*hyperplane)? <= 0.0 {
+                        *left
+                    } else {
+                        *right
+                    } as usize
                 }
-                continue;
+                Some(TreeNode::Leaf { leaf }) => break *leaf as usize,
+                None => return corrupt(format!("node {node} missing")),
             }
+        };
+        let Some(leaf) = tree.leaves.get(leaf) else {
+            return corrupt(format!("leaf {leaf} missing"));
+        };
+        'candidates: for c in &leaf.candidates {
+            for &h in &c.checks {
+                if side(h)? > tol {
+                    continue 'candidates;
+                }
+            }
+            for &h in &c.checks_reversed {
+                if side(h)? < -tol {
+                    continue 'candidates;
+                }
+            }
+            if !tree.values.is_empty() {
+                if let Some(v) = c.value {
+                    let Some(value) = tree.values.get(v as usize) else {
+                        return corrupt(format!("value {v} missing"));
+                    };
+                    let value = value.at(theta);
+                    if best.is_none_or(|(_, b)| value < b) {
+                        best = Some((c.law, value));
+                    }
+                    continue;
+                }
+            }
+            best = Some((c.law, 0.0));
+            break 'roots;
         }
-        best = Some((c.law, 0.0));
-        break;
     }
     match best {
         None => Ok(Evaluation::Outside),
@@ -143,6 +145,7 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `checks` (2·hyperplane + reversed) | `checks` | index fitting 2·nh |
 /// | `law_gain`, `law_offset` | `laws·nout·(nθ+1)` | real |
 /// | `value_*` (overlapping only) | `values·(nθ²+nθ+1)` | real |
+/// | `roots` (forests only) | `roots` | index fitting nodes |
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TableLayout {
     pub reals: usize,
@@ -175,6 +178,9 @@ impl TableLayout {
         if values > 0 {
             indices.push((candidates, index_bytes(values)));
         }
+        if !tree.roots.is_empty() {
+            indices.push((tree.roots.len(), index_bytes(nodes)));
+        }
         Self {
             reals: nh * (ntheta + 1)
                 + laws * nout * (ntheta + 1)
@@ -188,39 +194,52 @@ impl TableLayout {
     }
 }
 
-/// Size and worst-case cost of the tree (see [`TreeStats`]).
+/// Size and worst-case cost of the tree (see [`TreeStats`]). For a forest the worst cases add
+/// up over the trees, since the evaluation descends every one.
 pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats {
-    // Depth of every leaf node by a walk from the root (nodes are breadth-first, so a parent
-    // always precedes its children).
+    // Depth and tree of every node by a walk from the roots (nodes are breadth-first per tree,
+    // so a parent always precedes its children).
+    let roots = tree.root_nodes();
     let mut depth = vec![0usize; tree.nodes.len()];
-    let mut leaf_depth = vec![0usize; tree.leaves.len()];
+    let mut tree_of = vec![0usize; tree.nodes.len()];
+    for (t, &r) in roots.iter().enumerate() {
+        if let Some(x) = tree_of.get_mut(r) {
+            *x = t;
+        }
+    }
+    let mut leaf_at: Vec<(usize, usize)> = vec![(0, 0); tree.leaves.len()];
     for (i, node) in tree.nodes.iter().enumerate() {
         match *node {
             TreeNode::Split { left, right, .. } => {
-                let next = depth[i] + 1;
+                let (next, t) = (depth[i] + 1, tree_of[i]);
                 for child in [left, right] {
                     if let Some(d) = depth.get_mut(child as usize) {
                         *d = next;
+                        tree_of[child as usize] = t;
                     }
                 }
             }
             TreeNode::Leaf { leaf } => {
-                if let Some(d) = leaf_depth.get_mut(leaf as usize) {
-                    *d = depth[i];
+                if let Some(d) = leaf_at.get_mut(leaf as usize) {
+                    *d = (depth[i], tree_of[i]);
                 }
             }
         }
     }
     let p = ntheta;
     let mut stats = TreeStats {
-        depth: leaf_depth.iter().copied().max().unwrap_or(0),
+        depth: leaf_at.iter().map(|l| l.0).max().unwrap_or(0),
         nodes: tree.nodes.len(),
         leaves: tree.leaves.len(),
         hyperplanes: tree.hyperplanes.len(),
         laws: tree.laws.len(),
         ..TreeStats::default()
     };
-    for (leaf, d) in tree.leaves.iter().zip(&leaf_depth) {
+    // Per tree, the worst leaf: (comparisons, multiply-adds, boundary checks), each with and
+    // without the final comparison / law evaluation that a forest does only once.
+    let law = nout * p;
+    let mut per_tree = vec![[0usize; 5]; roots.len()];
+    for (leaf, &(d, t)) in tree.leaves.iter().zip(&leaf_at) {
         let checks: usize = leaf
             .candidates
             .iter()
@@ -228,18 +247,24 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
             .sum();
         let values = leaf.candidates.iter().filter(|c| c.value.is_some()).count();
         stats.max_candidates_per_leaf = stats.max_candidates_per_leaf.max(leaf.candidates.len());
-        stats.worst_case_boundary_checks = stats.worst_case_boundary_checks.max(checks);
-        stats.worst_case_comparisons = stats
-            .worst_case_comparisons
-            .max(d + checks + values.saturating_sub(1));
-        let law = if leaf.candidates.is_empty() {
-            0
-        } else {
-            nout * p
-        };
-        stats.worst_case_multiply_adds = stats
-            .worst_case_multiply_adds
-            .max((d + checks) * p + values * (p * p + p) + law);
+        let leaf_law = if leaf.candidates.is_empty() { 0 } else { law };
+        let madd = (d + checks) * p + values * (p * p + p);
+        let w = &mut per_tree[t.min(roots.len() - 1)];
+        w[0] = w[0].max(d + checks + values.saturating_sub(1));
+        w[1] = w[1].max(d + checks + values);
+        w[2] = w[2].max(madd + leaf_law);
+        w[3] = w[3].max(madd);
+        w[4] = w[4].max(checks);
+    }
+    if let [w] = per_tree.as_slice() {
+        stats.worst_case_comparisons = w[0];
+        stats.worst_case_multiply_adds = w[2];
+        stats.worst_case_boundary_checks = w[4];
+    } else {
+        let sum = |k: usize| per_tree.iter().map(|w| w[k]).sum::<usize>();
+        stats.worst_case_comparisons = sum(1).saturating_sub(1);
+        stats.worst_case_multiply_adds = sum(3) + law;
+        stats.worst_case_boundary_checks = sum(4);
     }
     let layout = TableLayout::of(tree, ntheta, nout);
     stats.bytes_f64 = layout.bytes(8);

@@ -401,6 +401,12 @@ fn the_demo_flies_the_shipped_generated_code() {
         out.contains("(generated, fixed)") && out.contains("(generated, measured)"),
         "{out}"
     );
+    // The paper's PWA M = 3: all 81 sequences, verified against the online PWA optimum.
+    assert!(
+        out.contains("81 of 81 sequences feasible")
+            && out.contains("verified against the online PWA optimum (81 QPs per state): PASSED"),
+        "{out}"
+    );
     for f in [
         "demo_fig6_m1_gust.png",
         "demo_fig6_m1_gust_metrics.md",

@@ -35,24 +35,41 @@ fn run(text: &str, test: &str) -> Report {
     .unwrap_or_else(|e| panic!("simulation: {e}"))
 }
 
+/// A scenario without wind flown by one controller (`evaluator` as in scenario files).
+fn one_controller(
+    name: &str,
+    duration: f64,
+    initial_state: &str,
+    problem_file: &str,
+    evaluator: &str,
+) -> String {
+    format!(
+        r#"
+name = "{name}"
+duration = {duration:?}
+initial_state = {initial_state}
+[[controllers]]
+label = "{evaluator}"
+problem = "{}"
+evaluator = "{evaluator}"
+gust = "none"
+"#,
+        problem(problem_file)
+    )
+}
+
 /// Slack on the plant's state constraints: the controller enforces them on its linear model at
 /// the samples; the nonlinear plant between samples may exceed them by this much.
 const STATE_SLACK: f64 = 1e-3;
 
 #[test]
 fn torque_inputs_ts01_respect_the_constraints_and_settle() {
-    let text = format!(
-        r#"
-name = "t01"
-duration = 4.0
-initial_state = [0.2, 0.0, -0.2, 0.0, 0.2, 0.0]
-[[controllers]]
-label = "tree"
-problem = "{}"
-evaluator = "tree"
-gust = "none"
-"#,
-        problem("quadrotor_m1_torques_ts01_n4_xN0.toml")
+    let text = one_controller(
+        "t01",
+        4.0,
+        "[0.2, 0.0, -0.2, 0.0, 0.2, 0.0]",
+        "quadrotor_m1_torques_ts01_n4_xN0.toml",
+        "tree",
     );
     let r = run(&text, "t01");
     let m = &r.runs[0].metrics;
@@ -69,6 +86,30 @@ gust = "none"
     let settle = m.settling_time.expect("settles");
     assert!(settle <= 1.0, "settling time {settle} s > 1 s");
     assert!(m.steady_state_error < 1e-4, "{m:?}");
+}
+
+/// Figure 4 with the paper-literal M = 3 (81 mode sequences, reference evaluator: its search
+/// tree takes ≈ 85 s): from a small offset the loop never leaves the feasible set, keeps every
+/// rate inside the outermost guard (|rate| < 0.05 rad/s), and regulates the angles to zero.
+#[test]
+fn paper_literal_m3_flies_figure_4() {
+    let text = one_controller(
+        "fig4_m3_reference",
+        30.0,
+        "[0.01, 0.0, -0.01, 0.0, 0.01, 0.0]",
+        "quadrotor_m3_paper_ts05.toml",
+        "reference",
+    );
+    let r = run(&text, "fig4_m3");
+    let m = &r.runs[0].metrics;
+    assert_eq!(m.infeasible_steps, 0, "{m:?}");
+    assert!(
+        m.max_abs_rate.iter().all(|r| *r <= 0.05 + STATE_SLACK),
+        "{m:?}"
+    );
+    assert!(m.max_angle_error.iter().all(|e| *e <= 0.01 + 1e-9), "{m:?}");
+    assert!(m.steady_state_error < 1e-6, "{m:?}");
+    assert!(m.omega_sq_range[0] >= 0.0 && m.omega_sq_range[1] <= m.omega_max_sq);
 }
 
 #[test]
@@ -338,19 +379,18 @@ fn scenario_files_parse_and_start_feasible() {
     assert!(n >= 6, "expected the figure scenarios in scenarios/");
 }
 
-/// Problems whose scenarios the test below skips, and why. The paper-literal M = 3 / M = 5 ones
-/// synthesise now but do not verify yet (`paper_literal_m3_synthesises_but_misses_better_sequences`
-/// keeps that honest: it fails once they verify, and then they belong back in); the M = 3 / M = 5
-/// torque variants synthesise (13 k / 98 k regions) but take minutes to hours, and their search
-/// trees longer.
+/// Problems whose scenarios the test below skips, and why. The paper-literal M = 3 verifies
+/// (`quadrotor_m3_paper_verifies`, generator/tests/pwa.rs) but its search tree takes ≈ 85 s and
+/// its scenarios hit the literal guards (docs/paper-reproduction.md); the M = 5 and the torque
+/// variants take minutes to hours.
 const NOT_IN_CI: &[(&str, &str)] = &[
     (
         "quadrotor_m3_paper_ts05.toml",
-        "synthesises (9 266 regions) but does not verify: value gap, docs/pwa.md",
+        "verifies, but its tree takes 85 s (docs/pwa.md)",
     ),
     (
         "quadrotor_m3_paper_ts05_gust.toml",
-        "does not verify (docs/pwa.md)",
+        "verifies in the demo's CLI test; its tree takes 85 s (docs/pwa.md)",
     ),
     (
         "quadrotor_m5_paper_ts05.toml",

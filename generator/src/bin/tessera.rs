@@ -313,6 +313,16 @@ const DEMO_CONTROLLERS: &[(&str, &str, &str)] = &[
 ];
 /// Feasible random samples of the demo's verification of each controller.
 const DEMO_SAMPLES: usize = 1000;
+/// The paper's M = 3 (81 mode sequences, 12 805 overlapping regions): synthesised and verified,
+/// not flown (its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds); its
+/// search tree (81 trees, ≈ 85 s on 2 cores) and hence its C and Rust are left to
+/// `tessera synth` and `tessera emit-c`, so that the demo stays well under two minutes.
+const DEMO_PWA: (&str, &str) = (
+    "quadrotor_m3_paper_ts05_gust.toml",
+    include_str!("../../../problems/quadrotor_m3_paper_ts05_gust.toml"),
+);
+/// Feasible random samples of the M = 3 verification (each enumerates 81 sequences online).
+const DEMO_PWA_SAMPLES: usize = 50;
 
 /// Synthesises the demo's controllers, emits their C and Rust, checks the Rust against the copy
 /// compiled into this binary, verifies them against the online oracle, and flies the figure-6
@@ -326,7 +336,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
             output.display()
         ))
     })?;
-    println!("Tessera demo: the paper's quadrotor (M = 1, Ts = 0.5 s, five inputs) in the figure-6 wind gust");
+    println!("Tessera demo: the paper's quadrotor (Ts = 0.5 s, five inputs): M = 1 in the figure-6 wind gust, and the PWA M = 3");
     println!("output: {}\n", output.display());
     let mut shipped_ok = Vec::new();
     for (i, (file, text, shipped_rust)) in DEMO_CONTROLLERS.iter().enumerate() {
@@ -397,16 +407,9 @@ fn demo(output: &Path) -> Result<(), Failure> {
             report.max_input_error,
             report.holes
         );
-        if !report.passed {
-            return Err(Failure {
-                code: 1,
-                message: format!(
-                    "verification of `{}` failed: {:?}",
-                    problem.name, report.failures
-                ),
-            });
-        }
+        verification_passed(&problem.name, &report)?;
     }
+    demo_pwa(output)?;
     let mut scenario = Scenario::parse(DEMO_SCENARIO)
         .map_err(|e| input(format!("built-in demo scenario: {e}")))?;
     scenario.base_dir = output.to_path_buf();
@@ -417,7 +420,8 @@ fn demo(output: &Path) -> Result<(), Failure> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
         c.problem = file;
-        if !shipped_ok.iter().any(|(n, ok)| *n == stem && *ok) {
+        let shipped = shipped_ok.iter().any(|(n, ok)| *n == stem && *ok);
+        if c.evaluator == EvaluatorKind::Generated && !shipped {
             c.evaluator = EvaluatorKind::Tree;
             c.generated = None;
         }
@@ -445,6 +449,74 @@ fn demo(output: &Path) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// The demo's M = 3: synthesised without its search tree and verified on a sample against the
+/// PWA oracle.
+fn demo_pwa(output: &Path) -> Result<(), Failure> {
+    let (file, text) = DEMO_PWA;
+    let problem_path = output.join(file);
+    write_file(&problem_path, text)?;
+    let problem = load_problem(&problem_path)?;
+    println!("[PWA] {}: synthesising (81 mode sequences)", problem.name);
+    let t0 = Instant::now();
+    let options = tessera::synth::SynthOptions {
+        progress: std::io::stderr().is_terminal(),
+        skip_tree: true,
+        ..Default::default()
+    };
+    let artifact = tessera::synth::synthesize(&problem, &options)
+        .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+    let json = output.join(format!("{}.json", artifact.name));
+    write_file(&json, &artifact.to_json())?;
+    let pwa = artifact.solver.pwa.as_ref();
+    println!(
+        "      {} of {} sequences feasible, {} regions ({} dominated removed) in {:.2} s -> {}",
+        pwa.map_or(0, |p| p.sequences_feasible),
+        pwa.map_or(0, |p| p.sequences_total),
+        artifact.regions.len(),
+        pwa.map_or(0, |p| p.regions_dominated),
+        t0.elapsed().as_secs_f64(),
+        json.display()
+    );
+    println!(
+        "      search tree, C and Rust not built here (81 trees, ≈ 85 s): `tessera synth {file} -o DIR` then `tessera emit-c`;"
+    );
+    println!(
+        "      not flown: its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds (docs/paper-reproduction.md)"
+    );
+    let t1 = Instant::now();
+    let report = verify::verify(
+        &artifact,
+        &problem,
+        &VerifyOptions {
+            samples: DEMO_PWA_SAMPLES,
+            facet_samples: false,
+            ..Default::default()
+        },
+    );
+    println!(
+        "      verified against the online PWA optimum (81 QPs per state): {} ({} states, {} feasible, max |u - u_online| {:.1e}, value gap {:.1e}, {} holes) in {:.1} s",
+        if report.passed { "PASSED" } else { "FAILED" },
+        report.samples_tested,
+        report.random_feasible,
+        report.max_input_error,
+        report.max_value_gap,
+        report.holes,
+        t1.elapsed().as_secs_f64()
+    );
+    verification_passed(&problem.name, &report)
+}
+
+/// A failed verification as the demo's error.
+fn verification_passed(name: &str, report: &verify::VerifyReport) -> Result<(), Failure> {
+    if report.passed {
+        return Ok(());
+    }
+    Err(Failure {
+        code: 1,
+        message: format!("verification of `{name}` failed: {:?}", report.failures),
+    })
 }
 
 fn generate(manifest: &Path, check: bool) -> Result<(), Failure> {

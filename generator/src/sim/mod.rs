@@ -350,22 +350,31 @@ fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
     Ok(map)
 }
 
-/// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`.
+/// Where [`run_scenario`] caches the artifact of `problem` under `cache_dir`
+/// (`<name>-<problem hash>.json`).
+fn cached_artifact_path(problem: &Problem, cache_dir: &Path) -> PathBuf {
+    let (_, hash) = problem_identity(problem);
+    let digits = hash.trim_start_matches("fnv1a64:");
+    cache_dir.join(format!("{}-{digits}.json", problem.name))
+}
+
+/// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`; with a search
+/// tree when `need_tree` (the reference evaluator does without, and PWA trees take minutes).
 fn artifact_for(
     problem: &Problem,
     cache_dir: &Path,
     memo: &mut BTreeMap<String, Artifact>,
     progress: bool,
+    need_tree: bool,
 ) -> Result<Artifact, String> {
     let (_, hash) = problem_identity(problem);
-    if let Some(a) = memo.get(&hash) {
+    if let Some(a) = memo.get(&hash).filter(|a| a.tree.is_some() || !need_tree) {
         return Ok(a.clone());
     }
-    let digits = hash.trim_start_matches("fnv1a64:");
-    let file = cache_dir.join(format!("{}-{digits}.json", problem.name));
+    let file = cached_artifact_path(problem, cache_dir);
     if let Ok(text) = std::fs::read_to_string(&file) {
         if let Ok(a) = Artifact::from_json(&text) {
-            if a.problem_hash == hash {
+            if a.problem_hash == hash && (a.tree.is_some() || !need_tree) {
                 if progress {
                     eprintln!("  artifact {} (cached)", file.display());
                 }
@@ -382,6 +391,7 @@ fn artifact_for(
         problem,
         &SynthOptions {
             progress,
+            skip_tree: !need_tree,
             ..Default::default()
         },
     )
@@ -470,10 +480,10 @@ fn prepare(
     };
     let controller: Box<dyn Controller> = match spec.evaluator {
         EvaluatorKind::Reference => Box::new(ReferenceController(artifact_for(
-            &problem, cache_dir, memo, progress,
+            &problem, cache_dir, memo, progress, false,
         )?)),
         EvaluatorKind::Tree => Box::new(TreeController(artifact_for(
-            &problem, cache_dir, memo, progress,
+            &problem, cache_dir, memo, progress, true,
         )?)),
         EvaluatorKind::Oracle => Box::new(OracleController::new(&problem)?),
         EvaluatorKind::Generated => {

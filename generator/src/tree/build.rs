@@ -78,7 +78,16 @@ pub struct TreeOptions {
     pub max_bytes: usize,
     /// Show a spinner with the node count on stderr when the build takes longer than a second.
     pub progress: bool,
+    /// Forests (overlapping artifacts): a node with at most this many regions becomes a leaf
+    /// even if their laws differ. Every candidate of a forest leaf carries its own region's
+    /// checks and value anyway, so this only trades a few checks at the leaf for far fewer
+    /// splits: 6-D regions of one sequence fragment into ≈ 6.5 leaves each when split down to
+    /// one law. 1 splits down to one law, as for non-overlapping artifacts.
+    pub forest_leaf_regions: usize,
 }
+
+/// Default of [`TreeOptions::forest_leaf_regions`].
+pub const DEFAULT_FOREST_LEAF_REGIONS: usize = 4;
 
 impl Default for TreeOptions {
     fn default() -> Self {
@@ -86,6 +95,7 @@ impl Default for TreeOptions {
             max_nodes: 1 << 20,
             max_bytes: 64 << 20,
             progress: false,
+            forest_leaf_regions: DEFAULT_FOREST_LEAF_REGIONS,
         }
     }
 }
@@ -684,7 +694,9 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                 )
             });
             let nlaws = b.count_laws(&node.regions);
-            let split = if nlaws <= 1 {
+            let small_forest_leaf =
+                artifact.overlapping && node.regions.len() <= options.forest_leaf_regions;
+            let split = if nlaws <= 1 || small_forest_leaf {
                 None
             } else {
                 choose_split(b, &node.path, &node.regions, nlaws)

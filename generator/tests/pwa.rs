@@ -25,6 +25,16 @@ fn synth(p: &Problem) -> Artifact {
     synthesize(p, &SynthOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", p.name))
 }
 
+/// ≈ 13 000 overlapping regions: the search tree is not needed to verify (the evaluator uses
+/// the region list), and building it dominates the run time.
+fn synth_without_tree(p: &Problem) -> Artifact {
+    let options = SynthOptions {
+        skip_tree: true,
+        ..SynthOptions::default()
+    };
+    synthesize(p, &options).unwrap_or_else(|e| panic!("{}: {e}", p.name))
+}
+
 /// `facets`: also the two samples per facet of every region (off for the quadrotor, whose
 /// ≈ 13 000 regions would need ≈ 5e5 PWA-oracle solves).
 fn assert_verified(a: &Artifact, p: &Problem, samples: usize, facets: bool) {
@@ -106,16 +116,7 @@ fn two_mode_synthesis_is_deterministic() {
 #[test]
 fn quadrotor_m3_torques_verifies() {
     let p = problem("quadrotor_m3_torques_ts05");
-    // ≈ 13 000 overlapping regions: the search tree is not needed to verify (the evaluator
-    // uses the region list), and building it dominates the run time.
-    let a = synthesize(
-        &p,
-        &SynthOptions {
-            skip_tree: true,
-            ..SynthOptions::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", p.name));
+    let a = synth_without_tree(&p);
     assert_report_consistent(&a);
     assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
     assert_verified(&a, &p, 300, false);
@@ -128,14 +129,7 @@ fn quadrotor_m3_torques_verifies() {
 #[test]
 fn quadrotor_m3_paper_verifies() {
     let p = problem("quadrotor_m3_paper_ts05");
-    let a = synthesize(
-        &p,
-        &SynthOptions {
-            skip_tree: true,
-            ..SynthOptions::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", p.name));
+    let a = synth_without_tree(&p);
     assert_report_consistent(&a);
     let w = a.solver.pwa.as_ref().unwrap();
     assert_eq!((w.sequences_total, w.sequences_feasible), (81, 81));

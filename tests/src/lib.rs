@@ -326,13 +326,8 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
         })
     };
     // A forest (`roots`) is descended from every root; one tree from node 0.
-    let roots: Vec<usize> = if tree.roots.is_empty() {
-        vec![0]
-    } else {
-        tree.roots.iter().map(|&r| r as usize).collect()
-    };
     let mut best: Option<(u32, f64)> = None;
-    'roots: for root in roots {
+    'roots: for root in tree.root_nodes() {
         let mut node = root;
         let leaf = loop {
             match tree.nodes[node] {

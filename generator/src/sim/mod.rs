@@ -350,14 +350,6 @@ fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
     Ok(map)
 }
 
-/// Where [`run_scenario`] caches the artifact of `problem` under `cache_dir`
-/// (`<name>-<problem hash>.json`).
-fn cached_artifact_path(problem: &Problem, cache_dir: &Path) -> PathBuf {
-    let (_, hash) = problem_identity(problem);
-    let digits = hash.trim_start_matches("fnv1a64:");
-    cache_dir.join(format!("{}-{digits}.json", problem.name))
-}
-
 /// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`; with a search
 /// tree when `need_tree` (the reference evaluator does without, and PWA trees take minutes).
 fn artifact_for(
@@ -371,7 +363,8 @@ fn artifact_for(
     if let Some(a) = memo.get(&hash).filter(|a| a.tree.is_some() || !need_tree) {
         return Ok(a.clone());
     }
-    let file = cached_artifact_path(problem, cache_dir);
+    let digits = hash.trim_start_matches("fnv1a64:");
+    let file = cache_dir.join(format!("{}-{digits}.json", problem.name));
     if let Ok(text) = std::fs::read_to_string(&file) {
         if let Ok(a) = Artifact::from_json(&text) {
             if a.problem_hash == hash && (a.tree.is_some() || !need_tree) {

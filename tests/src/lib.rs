@@ -432,8 +432,9 @@ pub fn facet_states(artifact: &Artifact, delta: f64, seed: u64) -> Vec<Vec<f64>>
     out
 }
 
-/// Shared by the evaluation benchmark (`benches/evaluate.rs`) and `examples/evalcount.rs`: the
-/// C controllers of `generated/` (compiled by `build.rs`), and the fixed state sets.
+/// Shared by the evaluation benchmark (`benches/evaluate.rs`), `examples/evalcount.rs` and the C
+/// differential test (`tests/tests/c_differential.rs`): the C controllers of `generated/` and
+/// `tests/fixtures/` (compiled by `build.rs` and linked statically), and the fixed state sets.
 pub mod evalbench {
     use std::ffi::c_int;
     use std::hint::black_box;
@@ -441,10 +442,23 @@ pub mod evalbench {
     use tessera::evaluate::{evaluate, Evaluation};
     use tessera::rng::SplitMix64;
 
-    /// One controller of `generated/` compiled from C (double as checked in, float emitted by
-    /// `build.rs`).
+    /// Where a [`CController`]'s artifact is checked in.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum Source {
+        /// `generated/` (what ships; the double C is the checked-in `generated/<c_name>.c`)
+        Generated,
+        /// `tests/fixtures/` (the double C is emitted by `build.rs`)
+        Fixture,
+    }
+
+    /// One controller compiled from C by `build.rs`: double as checked in (`generated/`) or
+    /// emitted (`tests/fixtures/`), float emitted with the prefix `<c_name>_f32`.
     pub struct CController {
+        /// The artifact's `name`.
         pub artifact: &'static str,
+        /// The artifact JSON, relative to `tests/` (as [`load`] takes it).
+        pub file: &'static str,
+        pub source: Source,
         pub c_name: &'static str,
         pub ntheta: usize,
         pub nu: usize,
@@ -455,8 +469,15 @@ pub mod evalbench {
     include!(concat!(env!("OUT_DIR"), "/c_controllers.rs"));
 
     impl CController {
+        /// The controller of `generated/` whose artifact is named `artifact`.
         pub fn find(artifact: &str) -> Option<&'static CController> {
-            C_CONTROLLERS.iter().find(|c| c.artifact == artifact)
+            C_CONTROLLERS
+                .iter()
+                .find(|c| c.source == Source::Generated && c.artifact == artifact)
+        }
+        /// Reads the artifact this C was compiled from.
+        pub fn load_artifact(&self) -> Artifact {
+            load(self.file)
         }
         /// `<name>_evaluate` in double; `theta.len()` must be `ntheta`, `u.len()` `nu`.
         #[inline]
@@ -558,7 +579,8 @@ pub mod evalbench {
         states
     }
 
-    /// Loads `generated/<file>` (relative to `tests/`).
+    /// Loads an artifact JSON, `file` relative to `tests/` (`../generated/<name>.json`,
+    /// `fixtures/<name>.json`).
     pub fn load(file: &str) -> Artifact {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
         Artifact::from_json(

@@ -1,21 +1,29 @@
 //! Differential and compile tests of the generated C (`tessera::emit::c`).
 //!
-//! Controllers: the fixtures in `tests/fixtures/`, every controller checked in under
-//! `generated/`, and an artifact synthesised here from `problems/pwa_two_mode_n3.toml`
-//! (overlapping PWA). Each is emitted in double and in float, compiled by the system C compiler
-//! (`$CC`, default `cc`) into a shared library with `-std=c99 -O2`, loaded with `dlopen` and
-//! called through FFI. On 100 000 random states (the domain widened by 10 %), on states ±δ off
-//! every region facet and domain face, on non-finite states and on finite states so large that
-//! sums overflow, the C must give the same status as the reference evaluator
+//! Controllers: the fixtures in `tests/fixtures/` and every controller checked in under
+//! `generated/` (what ships); the overlapping PWA controller is the fixture
+//! `tests/fixtures/pwa_two_mode_n3.json`, which `tests/tests/fixtures.rs`
+//! (`pwa_fixture_is_the_current_synthesis`) keeps equal to the synthesis of
+//! `problems/pwa_two_mode_n3.toml` as it stands.
+//!
+//! Differential test: `tests/build.rs` compiles each controller's C in double (for `generated/`
+//! the checked-in `generated/<c_name>.c`, for the fixtures emitted by `tessera::emit::c`) and in
+//! float (emitted, prefix `<c_name>_f32`) with the `cc` crate, `-std=c99 -O2`, into a static
+//! library linked into `tessera_tests`; the test calls the entry points through FFI from the
+//! table `tessera_tests::evalbench::C_CONTROLLERS`, checks that the table covers exactly the
+//! JSON files of both directories (`CONTROLLERS` of them) and compares against the artifact
+//! JSON the C came from. On 100 000 random states (the domain widened by 10 %), on states ±δ
+//! off every region facet and domain face, on non-finite states and on finite states so large
+//! that sums overflow, the C must give the same status as the reference evaluator
 //! (`tessera::evaluate::evaluate`, sequential search over regions) and the tree evaluator
 //! (`tessera::tree::evaluate_tree`) everywhere, and an input within the tolerances below (and
-//! leave `u` untouched unless the status is OK). Other tests compile every emitted file with
-//! `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c` (and clang where present, with a printed
-//! note where not), check determinism and table sizes, the errors on bad input, and that the
-//! call site in `docs/codegen.md` compiles.
+//! leave `u` untouched unless the status is OK). Other tests emit every controller afresh and
+//! compile it with `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c` (and clang where present,
+//! with a printed note where not), check determinism and table sizes, the errors on bad input,
+//! and that the call site in `docs/codegen.md` compiles.
 #![cfg(unix)]
 
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -24,6 +32,7 @@ use tessera::artifact::Artifact;
 use tessera::emit::c::{emit_c, write_c, COptions, CReal};
 use tessera::evaluate::{evaluate, Evaluation};
 use tessera::tree::evaluate_tree;
+use tessera_tests::evalbench::{CController, Source, C_CONTROLLERS};
 use tessera_tests::{facet_states, fixtures_dir, random_states};
 
 /// |u_C − u_tree| ≤ this·(1 + max(1, |u|)) in double: same leaf and law; the tree evaluator
@@ -49,14 +58,29 @@ enum Status {
     NonFinite,
 }
 
-/// Every controller under test: (label, artifact).
+/// Controllers under test: 5 fixtures and 6 in `generated/`. Adding one means raising this.
+const CONTROLLERS: usize = 11;
+
+/// The fixture that is the synthesis of `problems/pwa_two_mode_n3.toml` as it stands (with its
+/// search forest and stored statistics, not a stand-in tree).
+const SYNTHESISED: &str = "fixtures/pwa_two_mode_n3.json";
+
+/// `"<source> <file>"`, `file` relative to `tests/` as in `C_CONTROLLERS`.
+fn label(source: Source, file: &str) -> String {
+    format!("{source:?} {file}")
+}
+
+/// Every controller under test: (label, artifact), the JSON files of `tests/fixtures/` and
+/// `generated/`.
 fn artifacts() -> &'static [(String, Artifact)] {
     static ARTIFACTS: OnceLock<Vec<(String, Artifact)>> = OnceLock::new();
     ARTIFACTS.get_or_init(|| {
         let mut out = Vec::new();
-        // The fixtures, and every controller checked in under generated/ (what ships).
         let generated = Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated");
-        for (kind, dir) in [("fixture", fixtures_dir()), ("generated", generated)] {
+        for (source, dir, relative) in [
+            (Source::Fixture, fixtures_dir(), "fixtures"),
+            (Source::Generated, generated, "../generated"),
+        ] {
             let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
                 .unwrap()
                 .map(|e| e.unwrap().path())
@@ -65,17 +89,9 @@ fn artifacts() -> &'static [(String, Artifact)] {
             files.sort();
             for f in files {
                 let a = Artifact::from_json(&std::fs::read_to_string(&f).unwrap()).unwrap();
-                out.push((format!("{kind} {}", f.display()), a));
+                let file = format!("{relative}/{}", f.file_name().unwrap().to_str().unwrap());
+                out.push((label(source, &file), a));
             }
-        }
-        for name in ["pwa_two_mode_n3"] {
-            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../problems")
-                .join(format!("{name}.toml"));
-            let p = tessera::problem::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
-            let a = tessera::synth::synthesize(&p, &Default::default())
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
-            out.push((format!("synthesised {name}"), a));
         }
         out
     })
@@ -93,8 +109,8 @@ fn real_name(real: CReal) -> &'static str {
 }
 
 /// Emits `artifact` as `<c_name>_<f64|f32>.{h,c}` into its own directory under `test` (tests
-/// run in parallel); returns the name and the `.c`.
-fn emit(test: &str, artifact: &Artifact, real: CReal) -> (String, PathBuf) {
+/// run in parallel); returns the `.c`.
+fn emit(test: &str, artifact: &Artifact, real: CReal) -> PathBuf {
     let name = format!(
         "{}_{}",
         tessera::emit::c::c_name(&artifact.name),
@@ -103,14 +119,9 @@ fn emit(test: &str, artifact: &Artifact, real: CReal) -> (String, PathBuf) {
     let dir = out_dir().join(test).join(&name);
     let options = COptions {
         real,
-        name: Some(name.clone()),
+        name: Some(name),
     };
-    let (_, c) = write_c(artifact, &options, &dir).unwrap();
-    (name, c)
-}
-
-fn compiler() -> String {
-    std::env::var("CC").unwrap_or_else(|_| "cc".into())
+    write_c(artifact, &options, &dir).unwrap().1
 }
 
 fn run(cmd: &mut Command) {
@@ -125,43 +136,7 @@ fn run(cmd: &mut Command) {
     );
 }
 
-extern "C" {
-    fn dlopen(filename: *const c_char, flag: c_int) -> *mut c_void;
-    fn dlsym(handle: *mut c_void, symbol: *const c_char) -> *mut c_void;
-    fn dlerror() -> *const c_char;
-}
-const RTLD_NOW: c_int = 2;
-
-/// Compiles `c` into a shared library and returns the address of `<name>_evaluate`.
-fn load(name: &str, c: &Path) -> *mut c_void {
-    let so = c.with_extension("so");
-    run(Command::new(compiler())
-        .args(["-std=c99", "-O2", "-fPIC", "-shared", "-o"])
-        .arg(&so)
-        .arg(c));
-    let path = CString::new(so.to_str().unwrap()).unwrap();
-    let symbol = CString::new(format!("{name}_evaluate")).unwrap();
-    // SAFETY: plain dlopen/dlsym on a library we just built; errors are checked.
-    unsafe {
-        let handle = dlopen(path.as_ptr(), RTLD_NOW);
-        assert!(!handle.is_null(), "dlopen {}: {:?}", so.display(), {
-            let e = dlerror();
-            (!e.is_null()).then(|| CStr::from_ptr(e).to_string_lossy().into_owned())
-        });
-        let f = dlsym(handle, symbol.as_ptr());
-        assert!(
-            !f.is_null(),
-            "{name}_evaluate not found in {}",
-            so.display()
-        );
-        f
-    }
-}
-
-type EvalF64 = unsafe extern "C" fn(*const f64, *mut f64) -> c_int;
-type EvalF32 = unsafe extern "C" fn(*const f32, *mut f32) -> c_int;
-
-fn status(code: c_int, u: Vec<f64>, sentinel_kept: bool) -> Status {
+fn status(code: i32, u: Vec<f64>, sentinel_kept: bool) -> Status {
     match code {
         0 => Status::Ok(u),
         1 | 2 => {
@@ -176,18 +151,16 @@ fn status(code: c_int, u: Vec<f64>, sentinel_kept: bool) -> Status {
     }
 }
 
-fn call_f64(f: EvalF64, theta: &[f64], nu: usize) -> Status {
-    let mut u = vec![-12345.0f64; nu];
-    // SAFETY: theta has NTHETA entries and u NU, as the generated signature requires.
-    let code = unsafe { f(theta.as_ptr(), u.as_mut_ptr()) };
+fn call_f64(c: &CController, theta: &[f64]) -> Status {
+    let mut u = vec![-12345.0f64; c.nu];
+    let code = c.eval_double(theta, &mut u);
     let kept = u.iter().all(|x| *x == -12345.0);
     status(code, u, kept)
 }
 
-fn call_f32(f: EvalF32, theta: &[f32], nu: usize) -> Status {
-    let mut u = vec![-12345.0f32; nu];
-    // SAFETY: as above.
-    let code = unsafe { f(theta.as_ptr(), u.as_mut_ptr()) };
+fn call_f32(c: &CController, theta: &[f32]) -> Status {
+    let mut u = vec![-12345.0f32; c.nu];
+    let code = c.eval_float(theta, &mut u);
     let kept = u.iter().all(|x| *x == -12345.0);
     status(code, u.iter().map(|x| f64::from(*x)).collect(), kept)
 }
@@ -242,15 +215,27 @@ fn extreme_states(n: usize) -> Vec<Vec<f64>> {
 
 #[test]
 fn generated_c_agrees_with_the_reference_evaluators() {
-    for (label, artifact) in artifacts() {
+    // build.rs compiled exactly the controllers on disk (none skipped, none missing).
+    let compiled: BTreeSet<String> = C_CONTROLLERS
+        .iter()
+        .map(|c| label(c.source, c.file))
+        .collect();
+    let on_disk: BTreeSet<String> = artifacts().iter().map(|(l, _)| l.clone()).collect();
+    assert_eq!(compiled, on_disk, "C_CONTROLLERS vs the JSON files");
+    assert_eq!(
+        C_CONTROLLERS.len(),
+        CONTROLLERS,
+        "C_CONTROLLERS has {} entries, expected {CONTROLLERS}",
+        C_CONTROLLERS.len()
+    );
+    let mut tested = 0;
+    for c in C_CONTROLLERS {
+        let label = label(c.source, c.file);
+        let artifact = &c.load_artifact();
+        assert_eq!(artifact.name, c.artifact, "{label}");
         let n = artifact.dimensions.ntheta;
-        let nu = artifact.dimensions.nout;
+        assert_eq!((c.ntheta, c.nu), (n, artifact.dimensions.nout), "{label}");
         let tree = artifact.tree.as_ref().expect("artifact has a tree");
-        let (name64, c64) = emit("ffi", artifact, CReal::Double);
-        let (name32, c32) = emit("ffi", artifact, CReal::Float);
-        // SAFETY: the symbols have the generated signatures.
-        let f64_eval: EvalF64 = unsafe { std::mem::transmute(load(&name64, &c64)) };
-        let f32_eval: EvalF32 = unsafe { std::mem::transmute(load(&name32, &c32)) };
 
         let scale = artifact
             .domain
@@ -268,7 +253,7 @@ fn generated_c_agrees_with_the_reference_evaluators() {
         for theta in random.iter().chain(&facets).chain(&special) {
             let want = from_evaluation(evaluate(artifact, theta).unwrap());
             let by_tree = from_evaluation(evaluate_tree(tree, n, theta).unwrap());
-            let got = call_f64(f64_eval, theta, nu);
+            let got = call_f64(c, theta);
             assert!(
                 close(&got, &by_tree, DOUBLE_VS_TREE, DOUBLE_VS_TREE),
                 "{label}: C double {got:?} vs tree evaluator {by_tree:?} at {theta:?}"
@@ -287,7 +272,7 @@ fn generated_c_agrees_with_the_reference_evaluators() {
             let theta32: Vec<f32> = theta.iter().map(|x| *x as f32).collect();
             let rounded: Vec<f64> = theta32.iter().map(|x| f64::from(*x)).collect();
             let want = from_evaluation(evaluate(artifact, &rounded).unwrap());
-            let got = call_f32(f32_eval, &theta32, nu);
+            let got = call_f32(c, &theta32);
             assert!(
                 close(&got, &want, 0.0, FLOAT_VS_REFERENCE_REL),
                 "{label}: C float {got:?} vs reference {want:?} at {rounded:?}"
@@ -304,7 +289,10 @@ fn generated_c_agrees_with_the_reference_evaluators() {
             facets.len(),
             random.len() + facets_f32.len() + special.len()
         );
+        tested += 1;
     }
+    assert_eq!(tested, CONTROLLERS, "controllers tested");
+    eprintln!("{tested} controllers tested in double and float");
 }
 
 const WARNINGS: [&str; 6] = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c"];
@@ -327,7 +315,7 @@ fn generated_c_compiles_without_warnings() {
     }
     for (label, artifact) in artifacts() {
         for real in [CReal::Double, CReal::Float] {
-            let (_, c) = emit("warnings", artifact, real);
+            let c = emit("warnings", artifact, real);
             for cc in &compilers {
                 for opt in ["-O0", "-O2", "-Os"] {
                     run(Command::new(cc)
@@ -375,7 +363,7 @@ fn emitted_c_is_deterministic_and_sized_as_reported() {
                 "{label}: tables {} bytes, stats say {reported}",
                 a.table_bytes
             );
-            if label.starts_with("synthesised") {
+            if label.ends_with(SYNTHESISED) {
                 assert_eq!(a.table_bytes, reported, "{label}");
                 assert_eq!(
                     artifact.tree.as_ref().unwrap().stats,

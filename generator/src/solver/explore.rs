@@ -482,6 +482,7 @@ impl<'a> Explorer<'a> {
             k += 1;
             let mut step = tol.step.min(0.5 * reach);
             while step >= tol.step_min {
+                let used = step;
                 let point: Vec<f64> = origin
                     .iter()
                     .zip(normal)
@@ -496,6 +497,13 @@ impl<'a> Explorer<'a> {
                     None => self.locate(&point, Some(&hints), counters, cache),
                 };
                 let r = match located {
+                    // A long step may jump over a region thinner than itself that lies
+                    // between the piece and the boundary of the feasible set (seen on the
+                    // paper's M = 5): confirm with a step of `touch` before concluding.
+                    Located::Infeasible if used > tol.touch => {
+                        step = tol.touch;
+                        continue;
+                    }
                     // An interior point of the piece on the boundary of the feasible set: by
                     // convexity the whole piece is.
                     Located::Infeasible => return Ok(Beyond::Nothing),

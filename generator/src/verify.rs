@@ -32,7 +32,13 @@
 //!   `max_input_error` in some entry.
 //! * **input error**: max over samples where both answer of ‖u_explicit − u_online‖∞ (absolute,
 //!   in the output's units).
-//! * **value gap**: max over the same samples of |V_explicit(θ) − J_online(θ)| / max(1, |J_online|).
+//! * **value gap**: max over the same samples of (V_explicit(θ) − J_online(θ)) / max(1, |J_online|),
+//!   how far the explicit law's cost lies *above* the online optimum (the criterion). The
+//!   other sign is reported as `max_value_below_online` and does not fail the check: at a state
+//!   inside a region the explicit cost is that of a KKT point of one mode sequence's QP, so an
+//!   online optimum above it is the online solver's inaccuracy (clarabel on the paper-literal
+//!   quadrotor, cond(H) ≈ 5e8, is 2e-6 relative above the KKT point at some states); the input
+//!   error, two-sided, still bounds how far the two solutions differ.
 //!
 //! The report passes when the problem hash matches, there are no holes, no false insides, no
 //! overlaps, no oracle failures, at least one feasible sample (unless the artifact has no
@@ -53,7 +59,7 @@ pub const DEFAULT_SAMPLES: usize = 1000;
 pub const DEFAULT_SEED: u64 = 0x7e55_e4a5_eed0_0001;
 /// Default bound on ‖u_explicit − u_online‖∞ (absolute).
 pub const DEFAULT_MAX_INPUT_ERROR: f64 = 1e-6;
-/// Default bound on the relative value gap |V − J| / max(1, |J|).
+/// Default bound on the relative value gap (V − J) / max(1, |J|).
 pub const DEFAULT_MAX_VALUE_GAP: f64 = 1e-6;
 /// Default facet step δ relative to the domain scale.
 pub const DEFAULT_FACET_STEP: f64 = 1e-6;
@@ -62,6 +68,10 @@ pub const DEFAULT_FACET_STEP: f64 = 1e-6;
 pub const DEFAULT_BOUNDARY_TOLERANCE: f64 = 1e-7;
 /// Random draws allowed per wanted feasible sample.
 pub const DEFAULT_MAX_TRIES_FACTOR: usize = 100;
+/// Near-region samples lie within this many Chebyshev radii (per axis) of a region's centre.
+pub const NEAR_REGION_SPREAD: f64 = 5.0;
+/// Seed offset of the near-region draws, so that adding them leaves the random draws unchanged.
+const NEAR_REGION_SEED: u64 = 0x6e65_6172_7265_6769;
 /// How many example states of each kind of failure the report keeps.
 pub const EXAMPLES_KEPT: usize = 10;
 
@@ -82,6 +92,12 @@ pub struct VerifyOptions {
     pub max_tries_factor: usize,
     /// Sample both sides of every facet of every region.
     pub facet_samples: bool,
+    /// States drawn around randomly chosen regions (uniform in the box of half-width
+    /// [`NEAR_REGION_SPREAD`] Chebyshev radii about the centre, clipped to the domain): where
+    /// the feasible set is a sliver of the domain box (the paper-literal PWA quadrotor: 0.3 % of
+    /// the random draws are feasible) these test the law where it is defined, the cracks
+    /// between regions and the parts of the feasible set next to them.
+    pub near_region_samples: usize,
 }
 
 impl Default for VerifyOptions {
@@ -95,6 +111,7 @@ impl Default for VerifyOptions {
             boundary_tolerance: DEFAULT_BOUNDARY_TOLERANCE,
             max_tries_factor: DEFAULT_MAX_TRIES_FACTOR,
             facet_samples: true,
+            near_region_samples: 0,
         }
     }
 }
@@ -106,6 +123,7 @@ pub enum SampleSource {
     Random { index: usize },
     FacetInside { region: usize, row: usize },
     FacetOutside { region: usize, row: usize },
+    NearRegion { region: usize },
 }
 
 /// One state of interest.
@@ -150,7 +168,8 @@ pub struct VerifyReport {
     pub random_tries: usize,
     pub random_feasible: usize,
     pub facet_samples: usize,
-    /// All states tested (random tries + facet samples).
+    pub near_region_samples: usize,
+    /// All states tested (random tries + facet samples + near-region samples).
     pub samples_tested: usize,
     pub explicit_ok: usize,
     pub explicit_outside: usize,
@@ -163,6 +182,9 @@ pub struct VerifyReport {
     pub max_input_error_at: Option<SampleReport>,
     pub max_value_gap: f64,
     pub max_value_gap_at: Option<SampleReport>,
+    /// Largest (J_online − V_explicit) / max(1, |J_online|): information, not a failure.
+    pub max_value_below_online: f64,
+    pub max_value_below_online_at: Option<SampleReport>,
     pub holes: usize,
     pub holes_excused_near_infeasible: usize,
     pub holes_excused_near_region: usize,
@@ -286,6 +308,7 @@ struct Outcome {
     oracle_failure: Option<String>,
     input_error: Option<f64>,
     value_gap: Option<f64>,
+    value_below_online: Option<f64>,
     hole: bool,
     hole_excused_infeasible: bool,
     hole_excused_region: bool,
@@ -311,6 +334,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         random_tries: 0,
         random_feasible: 0,
         facet_samples: 0,
+        near_region_samples: 0,
         samples_tested: 0,
         explicit_ok: 0,
         explicit_outside: 0,
@@ -322,6 +346,8 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         max_input_error_at: None,
         max_value_gap: 0.0,
         max_value_gap_at: None,
+        max_value_below_online: 0.0,
+        max_value_below_online_at: None,
         holes: 0,
         holes_excused_near_infeasible: 0,
         holes_excused_near_region: 0,
@@ -443,6 +469,27 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
             }
         }
     }
+    // (c) Around randomly chosen regions.
+    if !artifact.regions.is_empty() {
+        let mut rng = SplitMix64::new(options.seed ^ NEAR_REGION_SEED);
+        for _ in 0..options.near_region_samples {
+            let r = rng.below(artifact.regions.len());
+            let region = &artifact.regions[r];
+            let reach = NEAR_REGION_SPREAD * region.radius * rng.uniform();
+            let theta = region
+                .center
+                .iter()
+                .zip(artifact.domain.min.iter().zip(&artifact.domain.max))
+                .map(|(c, (l, h))| (c + reach * rng.range(-1.0, 1.0)).clamp(*l, *h))
+                .collect();
+            samples.push(Sample {
+                theta,
+                source: SampleSource::NearRegion { region: r },
+                oracle: None,
+            });
+            report.near_region_samples += 1;
+        }
+    }
     report.samples_tested = samples.len();
 
     let beta = options.boundary_tolerance;
@@ -491,6 +538,12 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
             if g > report.max_value_gap || (report.max_value_gap_at.is_none() && g.is_finite()) {
                 report.max_value_gap = g;
                 report.max_value_gap_at = Some(example(g, String::new()));
+            }
+        }
+        if let Some(g) = o.value_below_online {
+            if g > report.max_value_below_online {
+                report.max_value_below_online = g;
+                report.max_value_below_online_at = Some(example(g, String::new()));
             }
         }
         report.holes_excused_near_infeasible += usize::from(o.hole_excused_infeasible);
@@ -610,7 +663,9 @@ fn assess(
                 .fold(0.0, f64::max);
             o.input_error = Some(err);
             let v = artifact.regions[*region].value.at(&s.theta);
-            o.value_gap = Some((v - cost).abs() / cost.abs().max(1.0));
+            let relative = (v - cost) / cost.abs().max(1.0);
+            o.value_gap = Some(relative.max(0.0));
+            o.value_below_online = Some((-relative).max(0.0));
         }
         (Evaluation::Outside, OracleResult::Optimal { .. }) => {
             o.oracle_optimal = true;
@@ -875,6 +930,46 @@ pub(crate) mod tests {
         assert!(!r.passed);
         assert!(r.holes > 0);
         assert!(r.hole_examples.iter().all(|e| e.theta[0] >= 1.0));
+    }
+
+    #[test]
+    fn value_gap_counts_explicit_above_online_only() {
+        let mut a = tiny_artifact();
+        a.regions[1].value.constant += 1e-3;
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(
+            !r.passed && (r.max_value_gap - 1e-3).abs() < 1e-9,
+            "{}",
+            r.max_value_gap
+        );
+
+        let mut a = tiny_artifact();
+        a.regions[1].value.constant -= 1e-3;
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(r.passed, "{:?}", r.failures);
+        assert!(r.max_value_gap < 1e-9, "{}", r.max_value_gap);
+        assert!((r.max_value_below_online - 1e-3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn near_region_samples_find_a_crack() {
+        let mut a = tiny_artifact();
+        a.regions[1].b[0] = 0.9; // a crack (0.9, 1) between regions 1 and 2
+        let options = VerifyOptions {
+            samples: 0,
+            facet_samples: false,
+            near_region_samples: 300,
+            ..VerifyOptions::default()
+        };
+        let r = verify(&a, &tiny_mpqp_problem(), &options);
+        assert_eq!((r.near_region_samples, r.samples_tested), (300, 300));
+        assert!(!r.passed && r.holes > 0, "{:?}", r.failures);
+        assert!(r.hole_examples.iter().all(|e| e.theta[0] > 0.9
+            && e.theta[0] < 1.0
+            && matches!(e.source, SampleSource::NearRegion { .. })));
+        // Without the crack they find nothing.
+        let r = verify(&tiny_artifact(), &tiny_mpqp_problem(), &options);
+        assert!(r.passed, "{:?}", r.failures);
     }
 
     #[test]

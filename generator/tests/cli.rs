@@ -401,16 +401,30 @@ fn the_demo_flies_the_shipped_generated_code() {
         out.contains("(generated, fixed)") && out.contains("(generated, measured)"),
         "{out}"
     );
-    // The paper's PWA M = 3: all 81 sequences, verified against the online PWA optimum.
+    // The paper's PWA M = 3: all 81 sequences and a forest of 81 trees, verified against the
+    // online PWA optimum, emitted, and flown in figure 4 through its forest without an
+    // infeasible step.
     assert!(
         out.contains("81 of 81 sequences feasible")
+            && out.contains("forest of 81 trees")
             && out.contains("verified against the online PWA optimum (81 QPs per state): PASSED"),
+        "{out}"
+    );
+    assert!(
+        out.lines().any(
+            |l| l.starts_with("| M = 3, paper inputs (tree, none)") && l.contains("| 0 / 60 |")
+        ),
         "{out}"
     );
     for f in [
         "demo_fig6_m1_gust.png",
         "demo_fig6_m1_gust_metrics.md",
         "c/quadrotor_m1_paper_ts05_gust.c",
+        "c/quadrotor_m3_paper_ts05.c",
+        "c/quadrotor_m3_paper_ts05.h",
+        "quadrotor_m3_paper_ts05.rs",
+        "demo_fig4_m3.png",
+        "demo_fig4_m3_metrics.md",
     ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }

@@ -36,14 +36,16 @@ fn synth_without_tree(p: &Problem) -> Artifact {
 }
 
 /// `facets`: also the two samples per facet of every region (off for the quadrotor, whose
-/// ≈ 13 000 regions would need ≈ 5e5 PWA-oracle solves).
-fn assert_verified(a: &Artifact, p: &Problem, samples: usize, facets: bool) {
+/// ≈ 15 000 regions would need ≈ 4e5 PWA-oracle solves); `near`: states around randomly chosen
+/// regions (the quadrotor's feasible set is 2 % of its bounding box).
+fn assert_verified(a: &Artifact, p: &Problem, samples: usize, facets: bool, near: usize) {
     let r = verify(
         a,
         p,
         &VerifyOptions {
             samples,
             facet_samples: facets,
+            near_region_samples: near,
             max_input_error: MAX_INPUT_ERROR,
             max_value_gap: MAX_VALUE_GAP,
             ..Default::default()
@@ -103,7 +105,7 @@ fn two_mode_benchmark_n3_and_n4_verify() {
         assert_report_consistent(&a);
         let w = a.solver.pwa.as_ref().unwrap();
         assert_eq!(w.sequences_total, 1 << n);
-        assert_verified(&a, &p, 3_000, true);
+        assert_verified(&a, &p, 3_000, true, 0);
     }
 }
 
@@ -119,7 +121,7 @@ fn quadrotor_m3_torques_verifies() {
     let a = synth_without_tree(&p);
     assert_report_consistent(&a);
     assert_eq!(a.solver.pwa.as_ref().unwrap().sequences_total, 81);
-    assert_verified(&a, &p, 300, false);
+    assert_verified(&a, &p, 300, false, 300);
 }
 
 /// The paper-literal M = 3 (five inputs, Hessian condition 5e8, rotor-speed rows at 1e7 after
@@ -133,7 +135,7 @@ fn quadrotor_m3_paper_verifies() {
     assert_report_consistent(&a);
     let w = a.solver.pwa.as_ref().unwrap();
     assert_eq!((w.sequences_total, w.sequences_feasible), (81, 81));
-    assert_verified(&a, &p, 150, false);
+    assert_verified(&a, &p, 150, false, 400);
 }
 
 /// Measured parameters end to end on a PWA problem: θ = [x; w] in the artifact, the dominance
@@ -152,5 +154,5 @@ fn two_mode_with_measured_disturbance_verifies() {
     assert_eq!(a.dimensions.ntheta, 3);
     assert_eq!(a.dimensions.theta_names, ["x1", "x2", "w"]);
     assert_eq!((a.domain.min[2], a.domain.max[2]), (-0.5, 0.5));
-    assert_verified(&a, &p, 2_000, true);
+    assert_verified(&a, &p, 2_000, true, 0);
 }

@@ -379,38 +379,38 @@ fn scenario_files_parse_and_start_feasible() {
     assert!(n >= 6, "expected the figure scenarios in scenarios/");
 }
 
-/// Problems whose scenarios the test below skips, and why. The paper-literal M = 3 verifies
-/// (`quadrotor_m3_paper_verifies`, generator/tests/pwa.rs) but its search tree takes ≈ 85 s and
-/// its scenarios hit the literal guards (docs/paper-reproduction.md); the M = 5 and the torque
-/// variants take minutes to hours.
+/// Problems whose scenarios the test below skips, and why (times on this 2-core machine,
+/// docs/pwa.md). The paper-literal M = 3 is flown in figure 4 through its forest by the demo's
+/// CLI test (`demo_fig4_m3.toml`); its other scenarios hit the literal guards
+/// (docs/paper-reproduction.md).
 const NOT_IN_CI: &[(&str, &str)] = &[
     (
         "quadrotor_m3_paper_ts05.toml",
-        "verifies, but its tree takes 85 s (docs/pwa.md)",
+        "flown by the demo's CLI test; synthesis with its forest takes 75 s",
     ),
     (
         "quadrotor_m3_paper_ts05_gust.toml",
-        "verifies in the demo's CLI test; its tree takes 85 s (docs/pwa.md)",
+        "synthesis with its forest takes 75 s; infeasible in the gust (docs/paper-reproduction.md)",
     ),
     (
         "quadrotor_m5_paper_ts05.toml",
-        "does not verify (docs/pwa.md)",
+        "91 k regions, 140 s without the tree (docs/pwa.md)",
     ),
     (
         "quadrotor_m5_paper_ts05_gust.toml",
-        "does not verify (docs/pwa.md)",
+        "91 k regions, 122 s without the tree (docs/pwa.md)",
     ),
     (
         "quadrotor_m3_torques_ts05.toml",
-        "13 k regions: too slow for CI",
+        "13 k regions: its forest is too slow for CI",
     ),
     (
         "quadrotor_m3_torques_ts05_wind.toml",
-        "13 k regions: too slow for CI",
+        "13 k regions: its forest is too slow for CI",
     ),
     (
         "quadrotor_m5_torques_ts05.toml",
-        "98 k regions: too slow for CI",
+        "97 k regions: too slow for CI",
     ),
 ];
 

@@ -87,6 +87,10 @@ enum Command {
         /// with many regions, e.g. PWA ones, where they dominate the run time).
         #[arg(long)]
         no_facets: bool,
+        /// Also this many states around randomly chosen regions (within 5 Chebyshev radii of
+        /// the centre): for feasible sets that are a sliver of the domain box.
+        #[arg(long, default_value_t = 0)]
+        near_regions: usize,
         #[arg(long)]
         json: bool,
     },
@@ -198,13 +202,14 @@ fn main() -> ExitCode {
             seed,
             tolerance,
             no_facets,
+            near_regions,
             json,
         } => run_verify(
             &artifact,
             problem.as_deref(),
             (samples, seed),
             tolerance,
-            !no_facets,
+            (!no_facets, near_regions),
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
@@ -313,22 +318,26 @@ const DEMO_CONTROLLERS: &[(&str, &str, &str)] = &[
 ];
 /// Feasible random samples of the demo's verification of each controller.
 const DEMO_SAMPLES: usize = 1000;
-/// The paper's M = 3 (81 mode sequences, 12 805 overlapping regions): synthesised and verified,
-/// not flown (its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds); its
-/// search tree (81 trees, ≈ 85 s on 2 cores) and hence its C and Rust are left to
-/// `tessera synth` and `tessera emit-c`, so that the demo stays well under two minutes.
+/// The paper's M = 3 without wind (81 mode sequences, 14 869 overlapping regions, a search
+/// forest of 81 trees): synthesised, emitted as C and Rust, verified, and flown in figure 4. Not
+/// in the figure-6 gust: its guards end at |rate| = 0.05 rad/s, which the gust exceeds (the
+/// online PWA optimum is infeasible there too, docs/paper-reproduction.md).
 const DEMO_PWA: (&str, &str) = (
-    "quadrotor_m3_paper_ts05_gust.toml",
-    include_str!("../../../problems/quadrotor_m3_paper_ts05_gust.toml"),
+    "quadrotor_m3_paper_ts05.toml",
+    include_str!("../../../problems/quadrotor_m3_paper_ts05.toml"),
 );
+/// Figure 4 with that controller, through its search forest.
+const DEMO_PWA_SCENARIO: &str = include_str!("../../../scenarios/demo_fig4_m3.toml");
 /// Feasible random samples of the M = 3 verification (each enumerates 81 sequences online).
 const DEMO_PWA_SAMPLES: usize = 50;
+/// States around randomly chosen regions in that verification: 2 % of the random draws are
+/// feasible, these test the law where it is defined.
+const DEMO_PWA_NEAR_REGIONS: usize = 200;
 
 /// Synthesises the demo's controllers, emits their C and Rust, checks the Rust against the copy
 /// compiled into this binary, verifies them against the online oracle, and flies the figure-6
 /// gust scenario with the compiled generated code.
 fn demo(output: &Path) -> Result<(), Failure> {
-    use tessera::sim::scenario::{EvaluatorKind, Scenario};
     let started = Instant::now();
     std::fs::create_dir_all(output.join("c")).map_err(|e| {
         input(format!(
@@ -368,20 +377,13 @@ fn demo(output: &Path) -> Result<(), Failure> {
             t0.elapsed().as_secs_f64(),
             json.display()
         );
-        let c = tessera::emit::c::emit_c(&artifact, &Default::default())
-            .map_err(|e| input(e.to_string()))?;
-        write_file(&output.join("c").join(format!("{}.h", c.name)), &c.header)?;
-        write_file(&output.join("c").join(format!("{}.c", c.name)), &c.source)?;
-        let rust = tessera::emit::rust::emit_rust_file(&artifact, &Default::default())
-            .map_err(|e| input(e.to_string()))?;
-        let rs = output.join(format!("{}.rs", artifact.name));
-        write_file(&rs, &rust)?;
-        let same = rust == *shipped_rust;
+        let emitted = emit_sources(&artifact, output)?;
+        let same = emitted.rust == *shipped_rust;
         println!(
             "      C -> {}/c/{}.{{h,c}}, Rust -> {}: {}",
             output.display(),
-            c.name,
-            rs.display(),
+            emitted.c_name,
+            emitted.rs.display(),
             if same {
                 "byte-identical to generated/, compiled into this binary: the simulation flies it"
             } else {
@@ -410,7 +412,61 @@ fn demo(output: &Path) -> Result<(), Failure> {
         verification_passed(&problem.name, &report)?;
     }
     demo_pwa(output)?;
-    let mut scenario = Scenario::parse(DEMO_SCENARIO)
+    fly(
+        DEMO_SCENARIO,
+        output,
+        &shipped_ok,
+        "150 s closed loop, nonlinear plant (RK4), gust from 25 s to 125 s",
+    )?;
+    fly(
+        DEMO_PWA_SCENARIO,
+        output,
+        &shipped_ok,
+        "figure 4: the PWA M = 3 through its search forest (the tables of its C and Rust), 30 s, no wind",
+    )?;
+    println!(
+        "\ndemo finished in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// What the demo wrote for one controller.
+struct DemoSources {
+    c_name: String,
+    c_bytes: usize,
+    rust: String,
+    rs: PathBuf,
+}
+
+/// Writes the artifact's C (`OUT/c/<name>.{h,c}`) and Rust (`OUT/<name>.rs`).
+fn emit_sources(artifact: &Artifact, output: &Path) -> Result<DemoSources, Failure> {
+    let c = tessera::emit::c::emit_c(artifact, &Default::default())
+        .map_err(|e| input(e.to_string()))?;
+    write_file(&output.join("c").join(format!("{}.h", c.name)), &c.header)?;
+    write_file(&output.join("c").join(format!("{}.c", c.name)), &c.source)?;
+    let rust = tessera::emit::rust::emit_rust_file(artifact, &Default::default())
+        .map_err(|e| input(e.to_string()))?;
+    let rs = output.join(format!("{}.rs", artifact.name));
+    write_file(&rs, &rust)?;
+    Ok(DemoSources {
+        c_name: c.name,
+        c_bytes: c.source.len(),
+        rust,
+        rs,
+    })
+}
+
+/// Flies one of the demo's built-in scenarios with the problems written to `output`; a
+/// `generated` controller whose Rust is not the shipped copy falls back to the tree evaluator.
+fn fly(
+    scenario_text: &str,
+    output: &Path,
+    shipped_ok: &[(String, bool)],
+    what: &str,
+) -> Result<(), Failure> {
+    use tessera::sim::scenario::{EvaluatorKind, Scenario};
+    let mut scenario = Scenario::parse(scenario_text)
         .map_err(|e| input(format!("built-in demo scenario: {e}")))?;
     scenario.base_dir = output.to_path_buf();
     for c in &mut scenario.controllers {
@@ -426,10 +482,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
             c.generated = None;
         }
     }
-    println!(
-        "\n[sim] {} s closed loop, nonlinear plant (RK4), gust from 25 s to 125 s",
-        scenario.duration
-    );
+    println!("\n[sim] {}: {what}", scenario.name);
     let report = tessera::sim::run_scenario(
         &scenario,
         output,
@@ -444,46 +497,59 @@ fn demo(output: &Path) -> Result<(), Failure> {
     for f in &report.files {
         println!("wrote {}", f.display());
     }
-    println!(
-        "\ndemo finished in {:.1} s",
-        started.elapsed().as_secs_f64()
-    );
     Ok(())
 }
 
-/// The demo's M = 3: synthesised without its search tree and verified on a sample against the
-/// PWA oracle.
+/// The demo's M = 3: synthesised with its search forest, emitted as C and Rust, verified on a
+/// sample against the PWA oracle; the artifact goes where the simulation's cache finds it.
 fn demo_pwa(output: &Path) -> Result<(), Failure> {
     let (file, text) = DEMO_PWA;
     let problem_path = output.join(file);
     write_file(&problem_path, text)?;
     let problem = load_problem(&problem_path)?;
-    println!("[PWA] {}: synthesising (81 mode sequences)", problem.name);
+    println!(
+        "[PWA] {}: synthesising (81 mode sequences) and its search forest",
+        problem.name
+    );
     let t0 = Instant::now();
     let options = tessera::synth::SynthOptions {
         progress: std::io::stderr().is_terminal(),
-        skip_tree: true,
         ..Default::default()
     };
     let artifact = tessera::synth::synthesize(&problem, &options)
         .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
-    let json = output.join(format!("{}.json", artifact.name));
+    let json = tessera::sim::cached_artifact_path(&output.join("artifacts"), &problem);
+    std::fs::create_dir_all(output.join("artifacts"))
+        .map_err(|e| input(format!("cannot create `{}`: {e}", output.display())))?;
     write_file(&json, &artifact.to_json())?;
     let pwa = artifact.solver.pwa.as_ref();
+    let tree = artifact.tree.as_ref().map(|t| &t.stats);
     println!(
-        "      {} of {} sequences feasible, {} regions ({} dominated removed) in {:.2} s -> {}",
+        "      {} of {} sequences feasible, {} regions ({} dominated removed); forest of {} trees, {} nodes, depth {}, {} B (f32) in {:.1} s -> {}",
         pwa.map_or(0, |p| p.sequences_feasible),
         pwa.map_or(0, |p| p.sequences_total),
         artifact.regions.len(),
         pwa.map_or(0, |p| p.regions_dominated),
+        artifact.tree.as_ref().map_or(0, |t| t.root_nodes().len()),
+        tree.map_or(0, |t| t.nodes),
+        tree.map_or(0, |t| t.depth),
+        tree.map_or(0, |t| t.bytes_f32),
         t0.elapsed().as_secs_f64(),
         json.display()
     );
+    let t1 = Instant::now();
+    let emitted = emit_sources(&artifact, output)?;
     println!(
-        "      search tree, C and Rust not built here (81 trees, ≈ 85 s): `tessera synth {file} -o DIR` then `tessera emit-c`;"
+        "      C -> {}/c/{}.{{h,c}} ({:.0} MB), Rust -> {} ({:.0} MB) in {:.1} s; too large to compile into this binary, so the simulation flies the same tables through the library's tree evaluator",
+        output.display(),
+        emitted.c_name,
+        emitted.c_bytes as f64 / 1e6,
+        emitted.rs.display(),
+        emitted.rust.len() as f64 / 1e6,
+        t1.elapsed().as_secs_f64()
     );
     println!(
-        "      not flown: its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds (docs/paper-reproduction.md)"
+        "      not flown in the gust: its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds (docs/paper-reproduction.md)"
     );
     let t1 = Instant::now();
     let report = verify::verify(
@@ -492,14 +558,16 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
         &VerifyOptions {
             samples: DEMO_PWA_SAMPLES,
             facet_samples: false,
+            near_region_samples: DEMO_PWA_NEAR_REGIONS,
             ..Default::default()
         },
     );
     println!(
-        "      verified against the online PWA optimum (81 QPs per state): {} ({} states, {} feasible, max |u - u_online| {:.1e}, value gap {:.1e}, {} holes) in {:.1} s",
+        "      verified against the online PWA optimum (81 QPs per state): {} ({} states, {} random feasible, {} near regions, max |u - u_online| {:.1e}, value gap {:.1e}, {} holes) in {:.1} s",
         if report.passed { "PASSED" } else { "FAILED" },
         report.samples_tested,
         report.random_feasible,
+        report.near_region_samples,
         report.max_input_error,
         report.max_value_gap,
         report.holes,
@@ -949,7 +1017,7 @@ fn run_verify(
     problem: Option<&Path>,
     (samples, seed): (usize, u64),
     tolerance: f64,
-    facet_samples: bool,
+    (facet_samples, near_region_samples): (bool, usize),
     json: bool,
 ) -> Result<(), Failure> {
     if !(tolerance.is_finite() && tolerance > 0.0) {
@@ -967,6 +1035,7 @@ fn run_verify(
         seed,
         max_input_error: tolerance,
         facet_samples,
+        near_region_samples,
         ..VerifyOptions::default()
     };
     let r = verify::verify(&a, &problem, &options);
@@ -979,8 +1048,13 @@ fn run_verify(
             if r.hash.ok { "ok" } else { &r.hash.message }
         );
         println!(
-            "samples:       {} tested ({} random, {} feasible, {} at facets); {} compared",
-            r.samples_tested, r.random_tries, r.random_feasible, r.facet_samples, r.compared
+            "samples:       {} tested ({} random, {} feasible, {} at facets, {} near regions); {} compared",
+            r.samples_tested,
+            r.random_tries,
+            r.random_feasible,
+            r.facet_samples,
+            r.near_region_samples,
+            r.compared
         );
         println!(
             "input error:   max {:e} (tolerance {:e})",
@@ -990,12 +1064,16 @@ fn run_verify(
             println!("               at θ = {:?} ({:?})", at.theta, at.source);
         }
         println!(
-            "value gap:     max {:e} relative (tolerance {:e})",
+            "value gap:     max {:e} relative (explicit above online; tolerance {:e})",
             r.max_value_gap, options.max_value_gap
         );
         if let Some(at) = &r.max_value_gap_at {
             println!("               at θ = {:?} ({:?})", at.theta, at.source);
         }
+        println!(
+            "below online:  max {:e} relative (online optimum above the explicit KKT point: the online solver's error, not a failure)",
+            r.max_value_below_online
+        );
         println!(
             "holes:         {} ({} excused near infeasible, {} excused near a region)",
             r.holes, r.holes_excused_near_infeasible, r.holes_excused_near_region

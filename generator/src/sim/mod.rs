@@ -350,6 +350,15 @@ fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
     Ok(map)
 }
 
+/// Where [`run_scenario`] caches the artifact of `problem` (`cache_dir` is `OUT/artifacts`):
+/// `<name>-<problem hash digits>.json`. A caller that has synthesised the artifact already (the
+/// demo) writes it there so that the simulation does not synthesise it again.
+pub fn cached_artifact_path(cache_dir: &Path, problem: &Problem) -> PathBuf {
+    let (_, hash) = problem_identity(problem);
+    let digits = hash.trim_start_matches("fnv1a64:");
+    cache_dir.join(format!("{}-{digits}.json", problem.name))
+}
+
 /// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`; with a search
 /// tree when `need_tree` (the reference evaluator does without, and PWA trees take minutes).
 fn artifact_for(
@@ -363,8 +372,7 @@ fn artifact_for(
     if let Some(a) = memo.get(&hash).filter(|a| a.tree.is_some() || !need_tree) {
         return Ok(a.clone());
     }
-    let digits = hash.trim_start_matches("fnv1a64:");
-    let file = cache_dir.join(format!("{}-{digits}.json", problem.name));
+    let file = cached_artifact_path(cache_dir, problem);
     if let Ok(text) = std::fs::read_to_string(&file) {
         if let Ok(a) = Artifact::from_json(&text) {
             if a.problem_hash == hash && (a.tree.is_some() || !need_tree) {

@@ -46,7 +46,8 @@ pub struct Tolerances {
     pub facet_radius: f64,
     /// A point violating a region's rows by at most this is inside the region.
     pub contain: f64,
-    /// A region touches a facet piece when the piece's centre violates its rows by at most this.
+    /// A region touches a facet piece when the piece's centre violates its rows by at most this;
+    /// also the outward step that confirms an infeasible verdict before a facet counts as boundary.
     pub touch: f64,
     /// Uncovered facet pieces with in-plane radius below this are not explored (counted as
     /// slivers in the statistics).

@@ -453,6 +453,94 @@ impl Builder<'_> {
     }
 }
 
+/// One tree of a forest (or the only tree), numbered locally: root 0, nodes in breadth-first
+/// order, leaves in the order they were closed.
+struct GrownTree {
+    nodes: Vec<TreeNode>,
+    leaves: Vec<(Vec<Side>, Vec<u32>)>,
+}
+
+/// Grows one tree over `regions` breadth-first; `report(nodes, pending, leaves)` is called
+/// before each node for the progress display.
+fn grow_tree(
+    b: &Builder,
+    artifact: &Artifact,
+    options: &TreeOptions,
+    regions: Vec<u32>,
+    report: &(dyn Fn(usize, usize, usize) + Sync),
+) -> Result<GrownTree, TreeError> {
+    struct Pending {
+        id: usize,
+        path: Vec<Side>,
+        regions: Vec<u32>,
+    }
+    let mut nodes: Vec<Option<TreeNode>> = vec![None];
+    let mut leaves: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
+    let mut queue = VecDeque::from([Pending {
+        id: 0,
+        path: Vec::new(),
+        regions,
+    }]);
+    while let Some(node) = queue.pop_front() {
+        report(nodes.len(), queue.len() + 1, leaves.len());
+        let nlaws = b.count_laws(&node.regions);
+        let small_forest_leaf =
+            artifact.overlapping && node.regions.len() <= options.forest_leaf_regions;
+        let split = if nlaws <= 1 || small_forest_leaf {
+            None
+        } else {
+            choose_split(b, &node.path, &node.regions, nlaws)
+        };
+        match split {
+            Some((h, left, right)) => {
+                let l = nodes.len();
+                if l + 2 > options.max_nodes {
+                    return Err(TreeError::Budget {
+                        option: "max_nodes",
+                        limit: options.max_nodes,
+                        needed: l + 2,
+                    });
+                }
+                nodes[node.id] = Some(TreeNode::Split {
+                    hyperplane: h,
+                    left: l as u32,
+                    right: l as u32 + 1,
+                });
+                nodes.push(None);
+                nodes.push(None);
+                let mut lp = node.path.clone();
+                lp.push((h, false));
+                let mut rp = node.path;
+                rp.push((h, true));
+                queue.push_back(Pending {
+                    id: l,
+                    path: lp,
+                    regions: left,
+                });
+                queue.push_back(Pending {
+                    id: l + 1,
+                    path: rp,
+                    regions: right,
+                });
+            }
+            None => {
+                nodes[node.id] = Some(TreeNode::Leaf {
+                    leaf: leaves.len() as u32,
+                });
+                leaves.push((node.path, node.regions));
+            }
+        }
+    }
+    Ok(GrownTree {
+        // Every id was filled: a node is pushed only together with its queue entry.
+        nodes: nodes
+            .into_iter()
+            .map(|n| n.unwrap_or(TreeNode::Leaf { leaf: 0 }))
+            .collect(),
+        leaves,
+    })
+}
+
 /// Builds the search tree of an artifact (which must pass [`Artifact::check`]).
 pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTree, TreeError> {
     artifact
@@ -645,14 +733,6 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     builder.region_law = region_law;
     let b = &builder;
 
-    struct Pending {
-        id: usize,
-        path: Vec<Side>,
-        regions: Vec<u32>,
-    }
-    let mut nodes: Vec<Option<TreeNode>> = vec![None];
-    // (node id, path, regions) of every leaf, in leaf order.
-    let mut leaf_specs: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
     // Trees: one per mode sequence for overlapping artifacts (regions of a sequence are
     // contiguous in canonical order), else one over all regions.
     let groups: Vec<Vec<u32>> = if artifact.overlapping {
@@ -669,78 +749,58 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     } else {
         vec![root]
     };
-    let mut roots: Vec<u32> = Vec::with_capacity(groups.len());
     let progress = crate::solver::Progress::new(options.progress);
     let ntrees = groups.len();
-    for (t, group) in groups.into_iter().enumerate() {
-        let id = if t == 0 { 0 } else { nodes.len() };
-        if t > 0 {
-            nodes.push(None);
-        }
-        roots.push(id as u32);
-        let mut queue = VecDeque::from([Pending {
-            id,
-            path: Vec::new(),
-            regions: group,
-        }]);
-        while let Some(node) = queue.pop_front() {
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    // The trees of a forest are independent: grown in parallel (each with local node and leaf
+    // numbers), then laid out one after the other in sequence order, exactly as growing them
+    // one by one would.
+    let grow = |group: Vec<u32>| {
+        let tree = grow_tree(b, artifact, options, group, &|nodes, pending, leaves| {
             progress.message(|| {
                 format!(
-                    "search tree {}/{ntrees}: {} nodes, {} pending, {} leaves",
-                    t + 1,
-                    nodes.len(),
-                    queue.len() + 1,
-                    leaf_specs.len()
+                    "search tree {}/{ntrees} done; this one: {nodes} nodes, {pending} pending, {leaves} leaves",
+                    done.load(std::sync::atomic::Ordering::Relaxed)
                 )
+            })
+        });
+        done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        tree
+    };
+    let trees: Vec<GrownTree> = if ntrees > 1 {
+        groups.into_par_iter().map(grow).collect::<Result<_, _>>()?
+    } else {
+        groups.into_iter().map(grow).collect::<Result<_, _>>()?
+    };
+    let mut nodes: Vec<TreeNode> = Vec::new();
+    // (path, regions) of every leaf, in leaf order.
+    let mut leaf_specs: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
+    let mut roots: Vec<u32> = Vec::with_capacity(ntrees);
+    for tree in trees {
+        let (node_base, leaf_base) = (nodes.len() as u32, leaf_specs.len() as u32);
+        if nodes.len() + tree.nodes.len() > options.max_nodes {
+            return Err(TreeError::Budget {
+                option: "max_nodes",
+                limit: options.max_nodes,
+                needed: nodes.len() + tree.nodes.len(),
             });
-            let nlaws = b.count_laws(&node.regions);
-            let small_forest_leaf =
-                artifact.overlapping && node.regions.len() <= options.forest_leaf_regions;
-            let split = if nlaws <= 1 || small_forest_leaf {
-                None
-            } else {
-                choose_split(b, &node.path, &node.regions, nlaws)
-            };
-            match split {
-                Some((h, left, right)) => {
-                    let l = nodes.len();
-                    if l + 2 > options.max_nodes {
-                        return Err(TreeError::Budget {
-                            option: "max_nodes",
-                            limit: options.max_nodes,
-                            needed: l + 2,
-                        });
-                    }
-                    nodes[node.id] = Some(TreeNode::Split {
-                        hyperplane: h,
-                        left: l as u32,
-                        right: l as u32 + 1,
-                    });
-                    nodes.push(None);
-                    nodes.push(None);
-                    let mut lp = node.path.clone();
-                    lp.push((h, false));
-                    let mut rp = node.path;
-                    rp.push((h, true));
-                    queue.push_back(Pending {
-                        id: l,
-                        path: lp,
-                        regions: left,
-                    });
-                    queue.push_back(Pending {
-                        id: l + 1,
-                        path: rp,
-                        regions: right,
-                    });
-                }
-                None => {
-                    nodes[node.id] = Some(TreeNode::Leaf {
-                        leaf: leaf_specs.len() as u32,
-                    });
-                    leaf_specs.push((node.path, node.regions));
-                }
-            }
         }
+        roots.push(node_base);
+        nodes.extend(tree.nodes.into_iter().map(|n| match n {
+            TreeNode::Split {
+                hyperplane,
+                left,
+                right,
+            } => TreeNode::Split {
+                hyperplane,
+                left: left + node_base,
+                right: right + node_base,
+            },
+            TreeNode::Leaf { leaf } => TreeNode::Leaf {
+                leaf: leaf + leaf_base,
+            },
+        }));
+        leaf_specs.extend(tree.leaves);
     }
     if roots.len() == 1 {
         roots.clear(); // one tree: the implicit root 0
@@ -784,10 +844,6 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         })
         .collect();
     progress.finish();
-    let nodes: Vec<TreeNode> = nodes
-        .into_iter()
-        .map(|n| n.unwrap_or(TreeNode::Leaf { leaf: 0 }))
-        .collect();
     let hyperplanes = b
         .hps
         .iter()

@@ -109,14 +109,20 @@ fn paper_literal_five_input_quadrotor_is_scaled_and_verifies() {
     assert_verified(&a, &p, 3_000);
 }
 
+/// A linear problem (one tree) and a PWA one (a forest of 8 trees, grown in parallel).
 #[test]
 fn artifacts_are_byte_identical_serial_and_parallel() {
-    let p = problem("quadrotor_m1_torques_ts01_n4_xN0");
-    let serial = rayon_pool(1).install(|| synth(&p).to_json());
-    let parallel = rayon_pool(4).install(|| synth(&p).to_json());
-    let again = synth(&p).to_json();
-    assert!(serial == parallel, "serial and parallel artifacts differ");
-    assert!(serial == again, "two runs differ");
+    for name in ["quadrotor_m1_torques_ts01_n4_xN0", "pwa_two_mode_n3"] {
+        let p = problem(name);
+        let serial = rayon_pool(1).install(|| synth(&p).to_json());
+        let parallel = rayon_pool(4).install(|| synth(&p).to_json());
+        let again = synth(&p).to_json();
+        assert!(
+            serial == parallel,
+            "{name}: serial and parallel artifacts differ"
+        );
+        assert!(serial == again, "{name}: two runs differ");
+    }
 }
 
 fn rayon_pool(threads: usize) -> rayon::ThreadPool {

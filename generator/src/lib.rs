@@ -10,6 +10,7 @@ pub mod artifact;
 pub mod emit;
 pub mod evaluate;
 pub mod hash;
+pub mod law_index;
 pub mod rng;
 /// The search tree: evaluator always, builder with `synthesis`.
 pub mod tree;

@@ -6,6 +6,7 @@ use crate::artifact::{
     AffineLaw, Artifact, ArtifactKind, BoxDomain, Dimensions, QuadraticValue, Region, SolverReport,
     SolverStats, SCHEMA_VERSION,
 };
+use crate::law_index::LawIndex;
 use crate::problem::{Problem, ProblemKind};
 use crate::solver::{self, SolvedRegion, SolverOptions, Tolerances};
 use crate::tree::{build_tree, TreeError, TreeOptions};
@@ -226,119 +227,16 @@ pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
 
 /// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`].
 fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
-    let mut representatives = LawIndex::new(bound);
+    let mut representatives = LawIndex::new(&LawIndex::spread_point(bound));
     for r in &mut regions {
-        match representatives.first_within(&r.law, LAW_SNAP_TOLERANCE) {
+        match representatives.first_within(&r.law, bound, LAW_SNAP_TOLERANCE) {
             Some(l) => r.law = l.clone(),
-            None => representatives.push(r.law.clone()),
+            None => {
+                representatives.push(r.law.clone());
+            }
         }
     }
     regions
-}
-
-/// The representative laws, ordered by a scalar key so that the search for "the first earlier
-/// law within tol" looks at a handful of candidates instead of all of them (a quadratic scan
-/// took 10 minutes on the 82 000 regions of the paper's M = 5). The key is a weighted sum of
-/// the outputs at one fixed point θ* of the box; two laws within tol differ there by at most
-/// tol·Σ_k α_k·max(1, |offset_k|), so every law that `within` accepts lies in the key window
-/// searched, and the answer (the lowest index that `within` accepts) is the one the scan gave.
-struct LawIndex {
-    bound: Vec<f64>,
-    point: Vec<f64>,
-    laws: Vec<AffineLaw>,
-    by_key: std::collections::BTreeMap<LawKey, Vec<usize>>,
-}
-
-/// f64 with a total order, for the index.
-#[derive(Clone, Copy, PartialEq)]
-struct LawKey(f64);
-impl Eq for LawKey {}
-impl PartialOrd for LawKey {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for LawKey {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
-    }
-}
-
-/// Output weight α_k of the index key: positive and distinct, so laws that differ in any output
-/// get different keys (generically).
-fn output_weight(k: usize) -> f64 {
-    1.0 + ((k + 1) as f64 * 0.754_877_666_246_692_7).fract()
-}
-
-impl LawIndex {
-    fn new(bound: &[f64]) -> Self {
-        // θ* spread over the box by the golden-ratio sequence, away from its centre and faces.
-        let point = bound
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                m * (2.0 * (0.5 + (i + 1) as f64 * 0.618_033_988_749_894_9).fract() - 1.0)
-            })
-            .collect();
-        Self {
-            bound: bound.to_vec(),
-            point,
-            laws: Vec::new(),
-            by_key: Default::default(),
-        }
-    }
-
-    /// The key, and a bound on its rounding error.
-    fn key(&self, law: &AffineLaw) -> (f64, f64) {
-        let (mut key, mut size) = (0.0, 0.0);
-        for (k, (gain, offset)) in law.gain.iter().zip(&law.offset).enumerate() {
-            let value: f64 = offset
-                + gain
-                    .iter()
-                    .zip(&self.point)
-                    .map(|(g, t)| g * t)
-                    .sum::<f64>();
-            let magnitude: f64 = offset.abs()
-                + gain
-                    .iter()
-                    .zip(&self.bound)
-                    .map(|(g, m)| (g * m).abs())
-                    .sum::<f64>();
-            key += output_weight(k) * value;
-            size += output_weight(k) * magnitude;
-        }
-        (key, 1e-12 * (1.0 + size))
-    }
-
-    fn first_within(&self, law: &AffineLaw, tol: f64) -> Option<&AffineLaw> {
-        let (key, rounding) = self.key(law);
-        // A representative l within tol has max(1, |l.offset_k|) ≤ max(1, |offset_k|)/(1 − tol);
-        // the factor 2 covers that for any tol ≤ 1/2.
-        let window: f64 = 2.0
-            * tol
-            * law
-                .offset
-                .iter()
-                .enumerate()
-                .map(|(k, o)| output_weight(k) * o.abs().max(1.0))
-                .sum::<f64>()
-            + 2.0 * rounding;
-        self.by_key
-            .range(LawKey(key - window)..=LawKey(key + window))
-            .flat_map(|(_, indices)| indices.iter().copied())
-            .filter(|&i| self.laws[i].within(law, &self.bound, tol))
-            .min()
-            .map(|i| &self.laws[i])
-    }
-
-    fn push(&mut self, law: AffineLaw) {
-        let (key, _) = self.key(&law);
-        self.by_key
-            .entry(LawKey(key))
-            .or_default()
-            .push(self.laws.len());
-        self.laws.push(law);
-    }
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -353,87 +251,5 @@ fn law(gain: &DMatrix<f64>, offset: &DVector<f64>, n: usize) -> AffineLaw {
             .map(|i| gain.row(i).iter().copied().collect())
             .collect(),
         offset: offset.iter().take(n).copied().collect(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The scan that `LawIndex` replaces: the first earlier representative within tol.
-    fn snap_by_scan(laws: &[AffineLaw], bound: &[f64], tol: f64) -> Vec<AffineLaw> {
-        let mut representatives: Vec<AffineLaw> = Vec::new();
-        laws.iter()
-            .map(
-                |law| match representatives.iter().find(|l| l.within(law, bound, tol)) {
-                    Some(l) => l.clone(),
-                    None => {
-                        representatives.push(law.clone());
-                        law.clone()
-                    }
-                },
-            )
-            .collect()
-    }
-
-    #[test]
-    fn indexed_snapping_picks_the_same_representative_as_the_scan() {
-        let bound = [1.5, 1.0, 3.0];
-        let mut rng = crate::rng::SplitMix64::new(7);
-        let mut base: Vec<AffineLaw> = Vec::new();
-        for _ in 0..40 {
-            base.push(AffineLaw {
-                gain: (0..2)
-                    .map(|_| (0..3).map(|_| rng.range(-2.0, 2.0)).collect())
-                    .collect(),
-                // Offsets 0, saturated (±5) and in between: the cases the quadrotor has.
-                offset: (0..2)
-                    .map(|_| [0.0, 5.0, -5.0, rng.range(-50.0, 50.0)][rng.below(4)])
-                    .collect(),
-            });
-        }
-        // Every law repeated with perturbations below, near and above the tolerance, and
-        // laws equal in the first output only.
-        let mut laws = Vec::new();
-        for _ in 0..2000 {
-            let mut law = base[rng.below(base.len())].clone();
-            let size = [0.0, 1e-10, 0.3e-8, 1e-8, 3e-8, 1e-3][rng.below(6)];
-            for k in 0..2 {
-                for g in &mut law.gain[k] {
-                    *g += size * rng.range(-1.0, 1.0) / 3.0;
-                }
-                law.offset[k] += size * rng.range(-1.0, 1.0) / 3.0;
-            }
-            if rng.below(5) == 0 {
-                law.gain[1][0] += 0.5;
-            }
-            laws.push(law);
-        }
-        let index_result: Vec<AffineLaw> = {
-            let mut index = LawIndex::new(&bound);
-            laws.iter()
-                .map(|law| match index.first_within(law, LAW_SNAP_TOLERANCE) {
-                    Some(l) => l.clone(),
-                    None => {
-                        index.push(law.clone());
-                        law.clone()
-                    }
-                })
-                .collect()
-        };
-        let scan = snap_by_scan(&laws, &bound, LAW_SNAP_TOLERANCE);
-        assert_eq!(index_result, scan);
-        let distinct = |v: &[AffineLaw]| {
-            let mut d: Vec<&AffineLaw> = Vec::new();
-            for l in v {
-                if !d.contains(&l) {
-                    d.push(l);
-                }
-            }
-            d.len()
-        };
-        // The test means something: some laws merged, some did not.
-        let n = distinct(&scan);
-        assert!(n > 40 && n < 1500, "{n} distinct laws");
     }
 }

@@ -32,7 +32,7 @@ use std::collections::VecDeque;
 use rayon::prelude::*;
 
 use crate::artifact::{
-    AffineLaw, Artifact, Hyperplane, Leaf, LeafCandidate, QuadraticValue, SearchTree, TreeNode,
+    Artifact, Hyperplane, Leaf, LeafCandidate, QuadraticValue, SearchTree, TreeNode,
 };
 use crate::evaluate::containment_tolerance;
 use crate::lp::{self, LpStatus};
@@ -704,7 +704,9 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     // anywhere in the region's bounding box (laws computed from different active sets that are
     // the same law up to rounding merge; the error this admits stays far below the differential
     // tests' 1e-9).
-    let mut laws: Vec<AffineLaw> = Vec::new();
+    // Indexed by offsets alone (θ* = 0 lies in every region's bounding box): same result as
+    // scanning the earlier laws (crate::law_index).
+    let mut laws = crate::law_index::LawIndex::new(&vec![0.0; p]);
     let region_law: Vec<u32> = artifact
         .regions
         .iter()
@@ -718,18 +720,13 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                     a.abs().max(z.abs())
                 })
                 .collect();
-            match laws
-                .iter()
-                .position(|l| l.within(&region.law, &bound, LAW_MERGE_TOLERANCE))
-            {
+            match laws.position_within(&region.law, &bound, LAW_MERGE_TOLERANCE) {
                 Some(i) => i as u32,
-                None => {
-                    laws.push(region.law.clone());
-                    (laws.len() - 1) as u32
-                }
+                None => laws.push(region.law.clone()) as u32,
             }
         })
         .collect();
+    let laws = laws.into_laws();
     builder.region_law = region_law;
     let b = &builder;
 

@@ -1,0 +1,247 @@
+//! Finding "the first earlier law within tol" without scanning every earlier law.
+//!
+//! Law snapping (`synth`) and the tree's law merge (`tree::build`) both keep a list of
+//! representative laws and give each region the first representative whose outputs differ from
+//! its own by at most `tol · max(1, |offset_k|)` everywhere in a box |θ_i| ≤ `bound_i`
+//! ([`AffineLaw::within`]). A scan over all representatives is quadratic: 10 minutes on one core
+//! for the 90 990 regions of the paper's M = 5. The index orders the representatives by a
+//! scalar key, a weighted sum of the outputs at one fixed point θ* inside every box queried:
+//! two laws within tol differ there by at most tol·Σ_k α_k·max(1, |offset_k|) (up to a factor
+//! 1/(1 − tol) for whose offset the tolerance is taken), so every law that `within` accepts
+//! lies in the key window searched, and the answer, the lowest index that `within` accepts, is
+//! the one the scan gives.
+
+use std::collections::BTreeMap;
+
+use crate::artifact::AffineLaw;
+
+pub struct LawIndex {
+    point: Vec<f64>,
+    laws: Vec<AffineLaw>,
+    by_key: BTreeMap<LawKey, Vec<usize>>,
+}
+
+/// f64 with a total order, for the index.
+#[derive(Clone, Copy, PartialEq)]
+struct LawKey(f64);
+impl Eq for LawKey {}
+impl PartialOrd for LawKey {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for LawKey {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+/// Output weight α_k of the key: positive and distinct, so that laws differing in any output
+/// get different keys (generically).
+fn output_weight(k: usize) -> f64 {
+    1.0 + ((k + 1) as f64 * 0.754_877_666_246_692_7).fract()
+}
+
+impl LawIndex {
+    /// `point` (θ*) must lie in every box later queried.
+    pub fn new(point: &[f64]) -> Self {
+        Self {
+            point: point.to_vec(),
+            laws: Vec::new(),
+            by_key: BTreeMap::new(),
+        }
+    }
+
+    /// θ* spread over the box |θ_i| ≤ `bound_i` by the golden-ratio sequence, away from its
+    /// centre and faces (the key then separates laws by their gains too).
+    pub fn spread_point(bound: &[f64]) -> Vec<f64> {
+        bound
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                m * (2.0 * (0.5 + (i + 1) as f64 * 0.618_033_988_749_894_9).fract() - 1.0)
+            })
+            .collect()
+    }
+
+    /// The key of `law`.
+    fn key(&self, law: &AffineLaw) -> f64 {
+        law.gain
+            .iter()
+            .zip(&law.offset)
+            .enumerate()
+            .map(|(k, (gain, offset))| {
+                output_weight(k)
+                    * (offset
+                        + gain
+                            .iter()
+                            .zip(&self.point)
+                            .map(|(g, t)| g * t)
+                            .sum::<f64>())
+            })
+            .sum()
+    }
+
+    /// A bound on the rounding error of the key of laws of `law`'s size in the box `bound`.
+    fn rounding(law: &AffineLaw, bound: &[f64]) -> f64 {
+        let size: f64 = law
+            .gain
+            .iter()
+            .zip(&law.offset)
+            .enumerate()
+            .map(|(k, (gain, offset))| {
+                output_weight(k)
+                    * (offset.abs()
+                        + gain
+                            .iter()
+                            .zip(bound)
+                            .map(|(g, m)| (g * m).abs())
+                            .sum::<f64>())
+            })
+            .sum();
+        1e-12 * (1.0 + size)
+    }
+
+    /// Index of the first representative `l` with `l.within(law, bound, tol)` (tol ≤ 1/2).
+    pub fn position_within(&self, law: &AffineLaw, bound: &[f64], tol: f64) -> Option<usize> {
+        let key = self.key(law);
+        // The factor 2 covers max(1, |l.offset_k|) ≤ max(1, |offset_k|)/(1 − tol).
+        let window: f64 = 2.0
+            * tol
+            * law
+                .offset
+                .iter()
+                .enumerate()
+                .map(|(k, o)| output_weight(k) * o.abs().max(1.0))
+                .sum::<f64>()
+            + 2.0 * Self::rounding(law, bound);
+        self.by_key
+            .range(LawKey(key - window)..=LawKey(key + window))
+            .flat_map(|(_, indices)| indices.iter().copied())
+            .filter(|&i| self.laws[i].within(law, bound, tol))
+            .min()
+    }
+
+    /// The representative [`position_within`](Self::position_within) finds.
+    pub fn first_within(&self, law: &AffineLaw, bound: &[f64], tol: f64) -> Option<&AffineLaw> {
+        self.position_within(law, bound, tol).map(|i| &self.laws[i])
+    }
+
+    /// Adds a representative; returns its index.
+    pub fn push(&mut self, law: AffineLaw) -> usize {
+        let key = self.key(&law);
+        self.by_key
+            .entry(LawKey(key))
+            .or_default()
+            .push(self.laws.len());
+        self.laws.push(law);
+        self.laws.len() - 1
+    }
+
+    pub fn into_laws(self) -> Vec<AffineLaw> {
+        self.laws
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Laws of the shapes the quadrotor has (offsets 0, saturated or in between), each repeated
+    /// with perturbations below, near and above 1e-8, and some equal in the first output only.
+    fn laws(rng: &mut SplitMix64) -> Vec<AffineLaw> {
+        let base: Vec<AffineLaw> = (0..40)
+            .map(|_| AffineLaw {
+                gain: (0..2)
+                    .map(|_| (0..3).map(|_| rng.range(-2.0, 2.0)).collect())
+                    .collect(),
+                offset: (0..2)
+                    .map(|_| [0.0, 5.0, -5.0, rng.range(-50.0, 50.0)][rng.below(4)])
+                    .collect(),
+            })
+            .collect();
+        (0..2000)
+            .map(|_| {
+                let mut law = base[rng.below(base.len())].clone();
+                let size = [0.0, 1e-10, 0.3e-8, 1e-8, 3e-8, 1e-3][rng.below(6)];
+                for k in 0..2 {
+                    for g in &mut law.gain[k] {
+                        *g += size * rng.range(-1.0, 1.0) / 3.0;
+                    }
+                    law.offset[k] += size * rng.range(-1.0, 1.0) / 3.0;
+                }
+                if rng.below(5) == 0 {
+                    law.gain[1][0] += 0.5;
+                }
+                law
+            })
+            .collect()
+    }
+
+    /// Representative index per law: by the index and by the scan it replaces.
+    fn both(
+        laws: &[AffineLaw],
+        point: &[f64],
+        bounds: &[Vec<f64>],
+        tol: f64,
+    ) -> (Vec<usize>, Vec<usize>) {
+        let mut index = LawIndex::new(point);
+        let by_index = laws
+            .iter()
+            .zip(bounds)
+            .map(|(l, b)| {
+                index
+                    .position_within(l, b, tol)
+                    .unwrap_or_else(|| index.push(l.clone()))
+            })
+            .collect();
+        let mut scan: Vec<&AffineLaw> = Vec::new();
+        let by_scan = laws
+            .iter()
+            .zip(bounds)
+            .map(
+                |(l, b)| match scan.iter().position(|r| r.within(l, b, tol)) {
+                    Some(i) => i,
+                    None => {
+                        scan.push(l);
+                        scan.len() - 1
+                    }
+                },
+            )
+            .collect();
+        (by_index, by_scan)
+    }
+
+    fn distinct(v: &[usize]) -> usize {
+        v.iter().copied().max().map_or(0, |m| m + 1)
+    }
+
+    #[test]
+    fn same_representatives_as_the_scan_in_one_box() {
+        let mut rng = SplitMix64::new(7);
+        let laws = laws(&mut rng);
+        let bound = vec![1.5, 1.0, 3.0];
+        let bounds = vec![bound.clone(); laws.len()];
+        let (by_index, by_scan) = both(&laws, &LawIndex::spread_point(&bound), &bounds, 1e-8);
+        assert_eq!(by_index, by_scan);
+        // The test means something: some laws merged, some did not.
+        let n = distinct(&by_scan);
+        assert!(n > 40 && n < 1500, "{n} distinct laws");
+    }
+
+    #[test]
+    fn same_representatives_as_the_scan_with_a_box_per_law() {
+        // The tree's law merge: each region its own bounding box, θ* = 0.
+        let mut rng = SplitMix64::new(11);
+        let laws = laws(&mut rng);
+        let bounds: Vec<Vec<f64>> = laws
+            .iter()
+            .map(|_| (0..3).map(|_| rng.range(1e-4, 2.0)).collect())
+            .collect();
+        let (by_index, by_scan) = both(&laws, &[0.0; 3], &bounds, 1e-10);
+        assert_eq!(by_index, by_scan);
+        let n = distinct(&by_scan);
+        assert!(n > 40 && n < 1800, "{n} distinct laws");
+    }
+}

@@ -50,6 +50,10 @@ enum Command {
         /// Do not build the search tree (evaluators use the region list).
         #[arg(long)]
         no_tree: bool,
+        /// Search-tree budget: largest f64 table size in bytes (default 64 MiB,
+        /// `TreeOptions::max_bytes`).
+        #[arg(long)]
+        tree_max_bytes: Option<usize>,
     },
     /// Describe an artifact.
     Info {
@@ -179,14 +183,14 @@ fn main() -> ExitCode {
             full_sequence,
             quiet,
             no_tree,
+            tree_max_bytes,
         } => synth(
             &problem,
             &output,
-            time_limit,
-            region_limit,
+            (time_limit, region_limit),
             full_sequence,
             quiet,
-            no_tree,
+            (no_tree, tree_max_bytes),
         ),
         Command::Info { artifact, json } => info(&artifact, json),
         Command::Eval {
@@ -651,11 +655,10 @@ fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
 fn synth(
     problem: &Path,
     output: &Path,
-    time_limit: Option<f64>,
-    region_limit: Option<usize>,
+    (time_limit, region_limit): (Option<f64>, Option<usize>),
     full_sequence: bool,
     quiet: bool,
-    no_tree: bool,
+    (no_tree, tree_max_bytes): (bool, Option<usize>),
 ) -> Result<(), Failure> {
     if let Some(t) = time_limit {
         if !(t.is_finite() && t > 0.0) {
@@ -677,6 +680,10 @@ fn synth(
         region_limit,
         keep_full_sequence: full_sequence,
         skip_tree: no_tree,
+        tree: tree_max_bytes.map(|max_bytes| tessera::tree::TreeOptions {
+            max_bytes,
+            ..Default::default()
+        }),
         ..tessera::synth::SynthOptions::default()
     };
     let start = Instant::now();

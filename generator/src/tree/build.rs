@@ -102,7 +102,7 @@ impl Default for TreeOptions {
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TreeError {
-    #[error("search tree exceeds its budget: {} > `{option}` = {limit}; raise `{option}` in the tree options (`tessera::tree::TreeOptions`, passed to synthesis as `SynthOptions::tree`) or shrink the problem (shorter horizon, smaller domain, fewer constraints)", budget_need(option, *needed))]
+    #[error("search tree exceeds its budget: {} > `{option}` = {limit}; raise `{option}` in the tree options (`tessera::tree::TreeOptions`, passed to synthesis as `SynthOptions::tree`; `max_bytes` is `tessera synth --tree-max-bytes N` on the command line) or shrink the problem (shorter horizon, smaller domain, fewer constraints)", budget_need(option, *needed))]
     Budget {
         option: &'static str,
         limit: usize,

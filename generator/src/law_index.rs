@@ -66,19 +66,10 @@ impl LawIndex {
 
     /// The key of `law`.
     fn key(&self, law: &AffineLaw) -> f64 {
-        law.gain
+        law.apply(&self.point)
             .iter()
-            .zip(&law.offset)
             .enumerate()
-            .map(|(k, (gain, offset))| {
-                output_weight(k)
-                    * (offset
-                        + gain
-                            .iter()
-                            .zip(&self.point)
-                            .map(|(g, t)| g * t)
-                            .sum::<f64>())
-            })
+            .map(|(k, u)| output_weight(k) * u)
             .sum()
     }
 

@@ -434,27 +434,23 @@ fn the_demo_flies_the_shipped_generated_code() {
 fn synth_takes_a_tree_budget_and_names_it_when_exceeded() {
     let dir = temp_dir("tree-budget");
     let problem = repo_file("problems/double_integrator_n5.toml");
-    let o = run(&[
-        "synth",
-        &problem,
-        "-o",
-        &dir.to_string_lossy(),
-        "--tree-max-bytes",
-        "100",
-    ]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
+    let synth = |bytes: &str| {
+        let o = run(&[
+            "synth",
+            &problem,
+            "-o",
+            &dir.to_string_lossy(),
+            "--tree-max-bytes",
+            bytes,
+        ]);
+        (o.status.success(), stderr(&o))
+    };
+    let (ok, e) = synth("100");
+    assert!(!ok);
     assert!(
         e.contains("`max_bytes` = 100") && e.contains("--tree-max-bytes"),
         "{e}"
     );
-    let o = run(&[
-        "synth",
-        &problem,
-        "-o",
-        &dir.to_string_lossy(),
-        "--tree-max-bytes",
-        "100000000",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    let (ok, e) = synth("100000000");
+    assert!(ok, "{e}");
 }

@@ -89,8 +89,9 @@ fn torque_inputs_ts01_respect_the_constraints_and_settle() {
 }
 
 /// Figure 4 with the paper-literal M = 3 (81 mode sequences, reference evaluator: its search
-/// forest takes ≈ 60 s more; the demo's CLI test flies it through the forest): from a small offset the loop never leaves the feasible set, keeps every
-/// rate inside the outermost guard (|rate| < 0.05 rad/s), and regulates the angles to zero.
+/// forest takes ≈ 60 s more; the demo's CLI test flies it through the forest): from a small
+/// offset the loop never leaves the feasible set, keeps every rate inside the outermost guard
+/// (|rate| < 0.05 rad/s), and regulates the angles to zero.
 #[test]
 fn paper_literal_m3_flies_figure_4() {
     let text = one_controller(

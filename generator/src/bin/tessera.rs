@@ -353,22 +353,14 @@ fn demo(output: &Path) -> Result<(), Failure> {
     println!("output: {}\n", output.display());
     let mut shipped_ok = Vec::new();
     for (i, (file, text, shipped_rust)) in DEMO_CONTROLLERS.iter().enumerate() {
-        let problem_path = output.join(file);
-        write_file(&problem_path, text)?;
-        let problem = load_problem(&problem_path)?;
-        println!(
-            "[{}/{}] {}: synthesising",
-            i + 1,
-            DEMO_CONTROLLERS.len(),
-            problem.name
-        );
         let t0 = Instant::now();
-        let options = tessera::synth::SynthOptions {
-            progress: std::io::stderr().is_terminal(),
-            ..Default::default()
-        };
-        let artifact = tessera::synth::synthesize(&problem, &options)
-            .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+        let (problem, artifact) = demo_synthesize(output, file, text, |name| {
+            format!(
+                "[{}/{}] {name}: synthesising",
+                i + 1,
+                DEMO_CONTROLLERS.len()
+            )
+        })?;
         let json = output.join(format!("{}.json", artifact.name));
         write_file(&json, &artifact.to_json())?;
         let tree = artifact.tree.as_ref().map(|t| &t.stats);
@@ -433,6 +425,27 @@ fn demo(output: &Path) -> Result<(), Failure> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// Writes a built-in problem file to `output`, loads it back and synthesises it (with its
+/// search tree), after printing `announce(name)`.
+fn demo_synthesize(
+    output: &Path,
+    file: &str,
+    text: &str,
+    announce: impl Fn(&str) -> String,
+) -> Result<(tessera::problem::Problem, Artifact), Failure> {
+    let problem_path = output.join(file);
+    write_file(&problem_path, text)?;
+    let problem = load_problem(&problem_path)?;
+    println!("{}", announce(&problem.name));
+    let options = tessera::synth::SynthOptions {
+        progress: std::io::stderr().is_terminal(),
+        ..Default::default()
+    };
+    let artifact = tessera::synth::synthesize(&problem, &options)
+        .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+    Ok((problem, artifact))
 }
 
 /// What the demo wrote for one controller.
@@ -508,20 +521,10 @@ fn fly(
 /// sample against the PWA oracle; the artifact goes where the simulation's cache finds it.
 fn demo_pwa(output: &Path) -> Result<(), Failure> {
     let (file, text) = DEMO_PWA;
-    let problem_path = output.join(file);
-    write_file(&problem_path, text)?;
-    let problem = load_problem(&problem_path)?;
-    println!(
-        "[PWA] {}: synthesising (81 mode sequences) and its search forest",
-        problem.name
-    );
     let t0 = Instant::now();
-    let options = tessera::synth::SynthOptions {
-        progress: std::io::stderr().is_terminal(),
-        ..Default::default()
-    };
-    let artifact = tessera::synth::synthesize(&problem, &options)
-        .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+    let (problem, artifact) = demo_synthesize(output, file, text, |name| {
+        format!("[PWA] {name}: synthesising (81 mode sequences) and its search forest")
+    })?;
     let json = tessera::sim::cached_artifact_path(&output.join("artifacts"), &problem);
     std::fs::create_dir_all(output.join("artifacts"))
         .map_err(|e| input(format!("cannot create `{}`: {e}", output.display())))?;

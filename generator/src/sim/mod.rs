@@ -354,9 +354,12 @@ fn wind_map(problem: &Problem) -> Result<DMatrix<f64>, String> {
 /// `<name>-<problem hash digits>.json`. A caller that has synthesised the artifact already (the
 /// demo) writes it there so that the simulation does not synthesise it again.
 pub fn cached_artifact_path(cache_dir: &Path, problem: &Problem) -> PathBuf {
-    let (_, hash) = problem_identity(problem);
+    artifact_file(cache_dir, &problem.name, &problem_identity(problem).1)
+}
+
+fn artifact_file(cache_dir: &Path, name: &str, hash: &str) -> PathBuf {
     let digits = hash.trim_start_matches("fnv1a64:");
-    cache_dir.join(format!("{}-{digits}.json", problem.name))
+    cache_dir.join(format!("{name}-{digits}.json"))
 }
 
 /// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`; with a search
@@ -372,7 +375,7 @@ fn artifact_for(
     if let Some(a) = memo.get(&hash).filter(|a| a.tree.is_some() || !need_tree) {
         return Ok(a.clone());
     }
-    let file = cached_artifact_path(cache_dir, problem);
+    let file = artifact_file(cache_dir, &problem.name, &hash);
     if let Ok(text) = std::fs::read_to_string(&file) {
         if let Ok(a) = Artifact::from_json(&text) {
             if a.problem_hash == hash && (a.tree.is_some() || !need_tree) {

@@ -30,6 +30,9 @@
 //! * **overlap** (only for artifacts with `overlapping = false`): θ lies in two or more regions
 //!   (within the evaluator's containment tolerance) whose laws at θ differ by more than
 //!   `max_input_error` in some entry.
+//! * **tree mismatch** (artifacts with a search tree): the tree, which the generated code walks,
+//!   gives another status than the sequential search, or inputs more than [`TREE_AGREEMENT`]
+//!   apart. This is what certifies a forest too large for the differential tests' generated code.
 //! * **input error**: max over samples where both answer of ‖u_explicit − u_online‖∞ (absolute,
 //!   in the output's units).
 //! * **value gap**: max over the same samples of (V_explicit(θ) − J_online(θ)) / max(1, |J_online|),
@@ -194,6 +197,10 @@ pub struct VerifyReport {
     pub false_inside_examples: Vec<SampleReport>,
     pub overlaps: usize,
     pub overlap_examples: Vec<SampleReport>,
+    /// States where the artifact's search tree disagrees with the sequential search: another
+    /// status, or inputs more than [`TREE_AGREEMENT`] apart (0 without a tree).
+    pub tree_mismatches: usize,
+    pub tree_mismatch_examples: Vec<SampleReport>,
     pub oracle_failures: usize,
     pub oracle_failure_examples: Vec<SampleReport>,
 }
@@ -315,6 +322,7 @@ struct Outcome {
     false_inside: bool,
     false_inside_excused: bool,
     overlap: Option<String>,
+    tree_mismatch: Option<String>,
 }
 
 /// Verifies `artifact` against `problem` by sampling; never panics on inconsistent input (the
@@ -357,6 +365,8 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         false_inside_examples: Vec::new(),
         overlaps: 0,
         overlap_examples: Vec::new(),
+        tree_mismatches: 0,
+        tree_mismatch_examples: Vec::new(),
         oracle_failures: 0,
         oracle_failure_examples: Vec::new(),
     };
@@ -569,6 +579,14 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
                 report.overlap_examples.push(example(0.0, detail.clone()));
             }
         }
+        if let Some(detail) = &o.tree_mismatch {
+            report.tree_mismatches += 1;
+            if report.tree_mismatch_examples.len() < EXAMPLES_KEPT {
+                report
+                    .tree_mismatch_examples
+                    .push(example(0.0, detail.clone()));
+            }
+        }
     }
 
     let f = &mut report.failures;
@@ -588,6 +606,12 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         f.push(format!(
             "{} overlap(s): states in two regions with different laws",
             report.overlaps
+        ));
+    }
+    if report.tree_mismatches > 0 {
+        f.push(format!(
+            "{} state(s) where the search tree disagrees with the sequential search over the regions",
+            report.tree_mismatches
         ));
     }
     if report.oracle_failures > 0 {
@@ -637,6 +661,7 @@ fn assess(
             return o;
         }
     };
+    o.tree_mismatch = tree_disagreement(artifact, &s.theta, &explicit);
     let oracle = match oracle {
         Ok(r) => r,
         Err(e) => {
@@ -724,6 +749,47 @@ fn assess(
         }
     }
     o
+}
+
+/// Largest |u_tree − u_sequential| allowed at a state both evaluate: the tree merges laws that
+/// differ by at most `LAW_MERGE_TOLERANCE` (`tree::build`) over a region's bounding box, and the
+/// generated code must match the reference to 1e-9 (the differential tests' bound).
+pub const TREE_AGREEMENT: f64 = 1e-9;
+
+/// How the artifact's search tree (what the generated code walks) disagrees with the
+/// sequential search at θ, if it does.
+fn tree_disagreement(artifact: &Artifact, theta: &[f64], explicit: &Evaluation) -> Option<String> {
+    let tree = artifact.tree.as_ref()?;
+    let by_tree = match crate::tree::evaluate_tree(tree, artifact.dimensions.ntheta, theta) {
+        Ok(e) => e,
+        Err(e) => return Some(format!("the tree failed: {e}")),
+    };
+    match (&by_tree, explicit) {
+        (Evaluation::Ok { output: a, .. }, Evaluation::Ok { output: b, .. }) => {
+            let diff = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            (!(diff <= TREE_AGREEMENT))
+                .then(|| format!("tree and sequential search inputs differ by {diff:e}"))
+        }
+        (Evaluation::Outside, Evaluation::Outside)
+        | (Evaluation::NonFinite, Evaluation::NonFinite) => None,
+        (t, e) => Some(format!(
+            "tree says {}, sequential search {}",
+            status_word(t),
+            status_word(e)
+        )),
+    }
+}
+
+fn status_word(e: &Evaluation) -> &'static str {
+    match e {
+        Evaluation::Ok { .. } => "ok",
+        Evaluation::Outside => "outside",
+        Evaluation::NonFinite => "non-finite",
+    }
 }
 
 /// A point on facet `j` of `region` (see the module docs), or `None` when none can be found.
@@ -920,6 +986,27 @@ pub(crate) mod tests {
             serde_json::to_string(&r).unwrap(),
             serde_json::to_string(&again).unwrap()
         );
+    }
+
+    #[test]
+    fn search_tree_is_checked_against_the_sequential_search() {
+        let mut a = tiny_artifact();
+        a.tree = Some(crate::tree::build_tree(&a, &Default::default()).unwrap());
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(r.passed, "{:?}", r.failures);
+        assert_eq!(r.tree_mismatches, 0);
+        // A tree whose law table no longer matches the regions: every state of that law differs.
+        let tree = a.tree.as_mut().unwrap();
+        tree.laws[0].offset[0] += 1e-6;
+        let r = verify(&a, &tiny_mpqp_problem(), &quick());
+        assert!(!r.passed);
+        assert!(r.tree_mismatches > 0, "{:?}", r.failures);
+        assert!(
+            r.failures.iter().any(|f| f.contains("search tree")),
+            "{:?}",
+            r.failures
+        );
+        assert!(r.tree_mismatch_examples[0].detail.contains("differ by"));
     }
 
     #[test]

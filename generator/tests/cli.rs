@@ -401,9 +401,9 @@ fn the_demo_flies_the_shipped_generated_code() {
         out.contains("(generated, fixed)") && out.contains("(generated, measured)"),
         "{out}"
     );
-    // The paper's PWA M = 3: all 81 sequences and a forest of 81 trees, verified against the
-    // online PWA optimum, emitted, and flown in figure 4 through its forest without an
-    // infeasible step.
+    // The paper's PWA M = 3 with the gust measured: all 81 sequences and a forest of 81 trees,
+    // verified against the online PWA optimum, emitted, and flown in the figure-6 gust through
+    // its forest without an infeasible step.
     assert!(
         out.contains("81 of 81 sequences feasible")
             && out.contains("forest of 81 trees")
@@ -411,20 +411,18 @@ fn the_demo_flies_the_shipped_generated_code() {
         "{out}"
     );
     assert!(
-        out.lines().any(
-            |l| l.starts_with("| M = 3, paper inputs (tree, none)") && l.contains("| 0 / 60 |")
-        ),
+        out.lines()
+            .any(|l| l.starts_with("| M = 3, gust measured (tree, measured)")
+                && l.contains("| 0 / 300 |")),
         "{out}"
     );
     for f in [
-        "demo_fig6_m1_gust.png",
-        "demo_fig6_m1_gust_metrics.md",
+        "demo_fig6_gust.png",
+        "demo_fig6_gust_metrics.md",
         "c/quadrotor_m1_paper_ts05_gust.c",
-        "c/quadrotor_m3_paper_ts05.c",
-        "c/quadrotor_m3_paper_ts05.h",
-        "quadrotor_m3_paper_ts05.rs",
-        "demo_fig4_m3.png",
-        "demo_fig4_m3_metrics.md",
+        "c/quadrotor_m3_paper_ts05_wind.c",
+        "c/quadrotor_m3_paper_ts05_wind.h",
+        "quadrotor_m3_paper_ts05_wind.rs",
     ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }

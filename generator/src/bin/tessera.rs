@@ -322,16 +322,15 @@ const DEMO_CONTROLLERS: &[(&str, &str, &str)] = &[
 ];
 /// Feasible random samples of the demo's verification of each controller.
 const DEMO_SAMPLES: usize = 1000;
-/// The paper's M = 3 without wind (81 mode sequences, 14 869 overlapping regions, a search
-/// forest of 81 trees): synthesised, emitted as C and Rust, verified, and flown in figure 4. Not
-/// in the figure-6 gust: its guards end at |rate| = 0.05 rad/s, which the gust exceeds (the
-/// online PWA optimum is infeasible there too, docs/paper-reproduction.md).
+/// The paper's M = 3 (its modes, guards, inputs and cost) with the gust as a measured parameter,
+/// θ = [x; w] (81 mode sequences, 14 971 overlapping regions, a search forest of 81 trees):
+/// synthesised, emitted as C and Rust, verified, and flown in the figure-6 gust through its
+/// forest. With the gust fixed in its affine term it cannot hold the gust (its guards end at
+/// |rate| = 0.05 rad/s; docs/paper-reproduction.md).
 const DEMO_PWA: (&str, &str) = (
-    "quadrotor_m3_paper_ts05.toml",
-    include_str!("../../../problems/quadrotor_m3_paper_ts05.toml"),
+    "quadrotor_m3_paper_ts05_wind.toml",
+    include_str!("../../../problems/quadrotor_m3_paper_ts05_wind.toml"),
 );
-/// Figure 4 with that controller, through its search forest.
-const DEMO_PWA_SCENARIO: &str = include_str!("../../../scenarios/demo_fig4_m3.toml");
 /// Feasible random samples of the M = 3 verification (each enumerates 81 sequences online).
 const DEMO_PWA_SAMPLES: usize = 50;
 /// States around randomly chosen regions in that verification: 2 % of the random draws are
@@ -349,7 +348,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
             output.display()
         ))
     })?;
-    println!("Tessera demo: the paper's quadrotor (Ts = 0.5 s, five inputs): M = 1 in the figure-6 wind gust, and the PWA M = 3");
+    println!("Tessera demo: the paper's quadrotor (Ts = 0.5 s, five inputs) in the figure-6 wind gust: M = 1 (gust fixed, gust measured) and the PWA M = 3 (gust measured)");
     println!("output: {}\n", output.display());
     let mut shipped_ok = Vec::new();
     for (i, (file, text, shipped_rust)) in DEMO_CONTROLLERS.iter().enumerate() {
@@ -412,13 +411,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
         DEMO_SCENARIO,
         output,
         &shipped_ok,
-        "150 s closed loop, nonlinear plant (RK4), gust from 25 s to 125 s",
-    )?;
-    fly(
-        DEMO_PWA_SCENARIO,
-        output,
-        &shipped_ok,
-        "figure 4: the PWA M = 3 through its search forest (the tables of its C and Rust), 30 s, no wind",
+        "150 s closed loop, nonlinear plant (RK4), gust from 25 s to 125 s; the M = 3 through its search forest (the tables of its C and Rust)",
     )?;
     println!(
         "\ndemo finished in {:.1} s",
@@ -458,12 +451,15 @@ struct DemoSources {
 
 /// Writes the artifact's C (`OUT/c/<name>.{h,c}`) and Rust (`OUT/<name>.rs`).
 fn emit_sources(artifact: &Artifact, output: &Path) -> Result<DemoSources, Failure> {
-    let c = tessera::emit::c::emit_c(artifact, &Default::default())
-        .map_err(|e| input(e.to_string()))?;
+    // Independent renderings of the same tables: one per core.
+    let (c, rust) = rayon::join(
+        || tessera::emit::c::emit_c(artifact, &Default::default()),
+        || tessera::emit::rust::emit_rust_file(artifact, &Default::default()),
+    );
+    let c = c.map_err(|e| input(e.to_string()))?;
+    let rust = rust.map_err(|e| input(e.to_string()))?;
     write_file(&output.join("c").join(format!("{}.h", c.name)), &c.header)?;
     write_file(&output.join("c").join(format!("{}.c", c.name)), &c.source)?;
-    let rust = tessera::emit::rust::emit_rust_file(artifact, &Default::default())
-        .map_err(|e| input(e.to_string()))?;
     let rs = output.join(format!("{}.rs", artifact.name));
     write_file(&rs, &rust)?;
     Ok(DemoSources {
@@ -528,7 +524,6 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
     let json = tessera::sim::cached_artifact_path(&output.join("artifacts"), &problem);
     std::fs::create_dir_all(output.join("artifacts"))
         .map_err(|e| input(format!("cannot create `{}`: {e}", output.display())))?;
-    write_file(&json, &artifact.to_json())?;
     let pwa = artifact.solver.pwa.as_ref();
     let tree = artifact.tree.as_ref().map(|t| &t.stats);
     println!(
@@ -544,8 +539,31 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
         t0.elapsed().as_secs_f64(),
         json.display()
     );
-    let t1 = Instant::now();
-    let emitted = emit_sources(&artifact, output)?;
+    // The Rust rendering is sequential and the longest step; the artifact's JSON and the
+    // verification run beside it.
+    let (emitted, verified) = rayon::join(
+        || {
+            let t = Instant::now();
+            emit_sources(&artifact, output).map(|e| (e, t.elapsed().as_secs_f64()))
+        },
+        || {
+            write_file(&json, &artifact.to_json())?;
+            let t = Instant::now();
+            let report = verify::verify(
+                &artifact,
+                &problem,
+                &VerifyOptions {
+                    samples: DEMO_PWA_SAMPLES,
+                    facet_samples: false,
+                    near_region_samples: DEMO_PWA_NEAR_REGIONS,
+                    ..Default::default()
+                },
+            );
+            Ok::<_, Failure>((report, t.elapsed().as_secs_f64()))
+        },
+    );
+    let (emitted, emit_secs) = emitted?;
+    let (report, verify_secs) = verified?;
     println!(
         "      C -> {}/c/{}.{{h,c}} ({:.0} MB), Rust -> {} ({:.0} MB) in {:.1} s; too large to compile into this binary, so the simulation flies the same tables through the library's tree evaluator",
         output.display(),
@@ -553,24 +571,10 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
         emitted.c_bytes as f64 / 1e6,
         emitted.rs.display(),
         emitted.rust.len() as f64 / 1e6,
-        t1.elapsed().as_secs_f64()
+        emit_secs
     );
     println!(
-        "      not flown in the gust: its guards end at |rate| = 0.05 rad/s, which the figure-6 gust exceeds (docs/paper-reproduction.md)"
-    );
-    let t1 = Instant::now();
-    let report = verify::verify(
-        &artifact,
-        &problem,
-        &VerifyOptions {
-            samples: DEMO_PWA_SAMPLES,
-            facet_samples: false,
-            near_region_samples: DEMO_PWA_NEAR_REGIONS,
-            ..Default::default()
-        },
-    );
-    println!(
-        "      verified against the online PWA optimum (81 QPs per state): {} ({} states, {} random feasible, {} near regions, max |u - u_online| {:.1e}, value gap {:.1e}, {} holes) in {:.1} s",
+        "      verified against the online PWA optimum (81 QPs per state): {} ({} states, {} random feasible, {} near regions, max |u - u_online| {:.1e}, value gap {:.1e}, {} holes, {} tree mismatches) in {:.1} s, beside the emission",
         if report.passed { "PASSED" } else { "FAILED" },
         report.samples_tested,
         report.random_feasible,
@@ -578,7 +582,8 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
         report.max_input_error,
         report.max_value_gap,
         report.holes,
-        t1.elapsed().as_secs_f64()
+        report.tree_mismatches,
+        verify_secs
     );
     verification_passed(&problem.name, &report)
 }
@@ -1100,6 +1105,10 @@ fn run_verify(
         }
         println!("overlaps:      {}", r.overlaps);
         for e in &r.overlap_examples {
+            println!("               θ = {:?}: {}", e.theta, e.detail);
+        }
+        println!("tree mismatch: {}", r.tree_mismatches);
+        for e in &r.tree_mismatch_examples {
             println!("               θ = {:?}: {}", e.theta, e.detail);
         }
         println!("oracle fails:  {}", r.oracle_failures);

@@ -148,6 +148,10 @@ struct Builder<'a> {
     /// Memo of [`Builder::global_sides`].
     global_cache: std::sync::Mutex<std::collections::HashMap<(u32, u32), (bool, bool)>>,
     box_rows: Vec<Side>,
+    /// Per region, the box rows that its own rows do not imply (within [`IMPLIED_TOLERANCE`]):
+    /// the only ones its LPs and its leaf checks need. Regions of an mpQP over the box usually
+    /// carry the box facets they touch, so this is mostly empty.
+    region_box_rows: Vec<Vec<Side>>,
     artifact: &'a Artifact,
 }
 
@@ -229,6 +233,7 @@ impl Builder<'_> {
         if left && right {
             let mut all: Vec<Side> = rows.clone();
             all.extend_from_slice(cell);
+            all.extend_from_slice(&self.region_box_rows[r as usize]);
             // A centre inside the cell decides its own side without an LP.
             let c = &self.region_centre[r as usize];
             let d: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
@@ -241,13 +246,13 @@ impl Builder<'_> {
             let max = if known_right {
                 Some(f64::INFINITY)
             } else {
-                self.lp_max(&hp.sn, &all, true)
+                self.lp_max(&hp.sn, &all, false)
             };
             let min = if known_left {
                 Some(f64::NEG_INFINITY)
             } else {
                 let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
-                self.lp_max(&neg, &all, true).map(|v| -v)
+                self.lp_max(&neg, &all, false).map(|v| -v)
             };
             match (max, min) {
                 (Some(max), Some(min)) => {
@@ -332,6 +337,23 @@ impl Builder<'_> {
         (left || !right, right)
     }
 
+    /// The bounding box of the half-spaces alone (entries ±∞ where unbounded); `None` when
+    /// empty or an LP failed.
+    fn bounding_box_unboxed(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.p;
+        let mut lo = vec![f64::NEG_INFINITY; p];
+        let mut hi = vec![f64::INFINITY; p];
+        let mut e = vec![0.0; p];
+        for i in 0..p {
+            e[i] = 1.0;
+            hi[i] = self.lp_max(&e, rows, false)?;
+            e[i] = -1.0;
+            lo[i] = -self.lp_max(&e, rows, false)?;
+            e[i] = 0.0;
+        }
+        Some((lo, hi))
+    }
+
     fn bounding_box(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
         let p = self.p;
         let mut lo = vec![-1.0; p];
@@ -347,21 +369,30 @@ impl Builder<'_> {
         Some((lo, hi))
     }
 
-    /// Checks for a leaf with path half-spaces `path`: the box rows and `rows`, minus those that
-    /// the path and the checks kept so far imply. Rows implied by the cell's bounding box are
-    /// dropped first without an LP (valid: the box rows stay in the list until an LP drops them).
-    fn checks(&self, rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
-        let cell_box = self.bounding_box(path);
-        let mut kept: Vec<Side> = self.box_rows.clone();
+    /// Checks for a leaf with path half-spaces `path`: `box_rows` and `rows`, minus those that
+    /// the path and the checks kept so far imply. Rows implied by the bounding box of the path
+    /// and `box_rows` are dropped first without an LP (valid: `box_rows` stay in the list until
+    /// an LP drops them). The box rows left out of `box_rows` must be implied by `rows` alone;
+    /// they may not take part in that bounding box, which would make the argument circular.
+    fn checks(&self, rows: &[Side], box_rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
+        let cell_box = if box_rows.len() == self.box_rows.len() {
+            self.bounding_box(path)
+        } else {
+            let mut cell: Vec<Side> = path.to_vec();
+            cell.extend_from_slice(box_rows);
+            self.bounding_box_unboxed(&cell)
+        };
+        let mut kept: Vec<Side> = box_rows.to_vec();
         for &s in rows {
             if kept.contains(&s) {
                 continue;
             }
             if let Some((lo, hi)) = &cell_box {
                 let (n, o) = self.row(s);
+                // ±∞ bounds where the cell is unbounded: 0·∞ terms are 0.
                 let top: f64 = n
                     .zip(lo.iter().zip(hi))
-                    .map(|(a, (l, h))| (a * l).max(a * h))
+                    .map(|(a, (l, h))| if a == 0.0 { 0.0 } else { (a * l).max(a * h) })
                     .sum();
                 if top <= o + IMPLIED_TOLERANCE {
                     continue;
@@ -646,20 +677,30 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .collect();
     drop(add);
 
+    // Equal value functions share one table entry: the first region's. Looked up by the bit
+    // patterns (−0 as +0), which for finite entries is exactly `==`; a scan was quadratic in
+    // the regions (4e9 comparisons for the M = 5's 91 k).
     let mut values: Vec<QuadraticValue> = Vec::new();
+    let mut value_index: std::collections::HashMap<Vec<u64>, u32> = Default::default();
     let region_value: Vec<Option<u32>> = artifact
         .regions
         .iter()
         .map(|r| {
-            artifact
-                .overlapping
-                .then(|| match values.iter().position(|v| *v == r.value) {
-                    Some(i) => i as u32,
-                    None => {
-                        values.push(r.value.clone());
-                        (values.len() - 1) as u32
-                    }
+            artifact.overlapping.then(|| {
+                let v = &r.value;
+                let key: Vec<u64> = v
+                    .quadratic
+                    .iter()
+                    .flatten()
+                    .chain(&v.linear)
+                    .chain(std::iter::once(&v.constant))
+                    .map(|x| (x + 0.0).to_bits())
+                    .collect();
+                *value_index.entry(key).or_insert_with(|| {
+                    values.push(v.clone());
+                    (values.len() - 1) as u32
                 })
+            })
         })
         .collect();
 
@@ -688,8 +729,25 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             .map(|r| r.radius / half.iter().copied().fold(0.0, f64::max))
             .collect(),
         box_rows,
+        region_box_rows: Vec::new(),
         artifact,
     };
+    builder.region_box_rows = (0..artifact.regions.len())
+        .into_par_iter()
+        .map(|r| {
+            let rows = &builder.region_rows[r];
+            builder
+                .box_rows
+                .iter()
+                .filter(|&&side| {
+                    let (c, o) = builder.row(side);
+                    let c: Vec<f64> = c.collect();
+                    !matches!(builder.lp_max(&c, rows, false), Some(v) if v <= o + IMPLIED_TOLERANCE)
+                })
+                .copied()
+                .collect()
+        })
+        .collect();
     let boxes: Vec<Option<(Vec<f64>, Vec<f64>)>> = (0..artifact.regions.len())
         .into_par_iter()
         .map(|r| builder.bounding_box(&builder.region_rows[r]))
@@ -814,7 +872,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .par_iter()
         .map(|(path, regions)| {
             if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
-                let (checks, checks_reversed) = b.checks(&outer, path);
+                let (checks, checks_reversed) = b.checks(&outer, &b.box_rows, path);
                 return Leaf {
                     candidates: vec![LeafCandidate {
                         law: b.region_law[regions[0] as usize],
@@ -828,7 +886,11 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                 candidates: regions
                     .iter()
                     .map(|&r| {
-                        let (checks, checks_reversed) = b.checks(&b.region_rows[r as usize], path);
+                        let (checks, checks_reversed) = b.checks(
+                            &b.region_rows[r as usize],
+                            &b.region_box_rows[r as usize],
+                            path,
+                        );
                         LeafCandidate {
                             law: b.region_law[r as usize],
                             checks,

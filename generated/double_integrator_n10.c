@@ -134,12 +134,9 @@ static const double double_integrator_n10_law_offset[7] = {
 
 static double double_integrator_n10_dot(const double *row, const double *theta)
 {
-    double acc = 0.0;
-    size_t j;
-    for (j = 0; j < DOUBLE_INTEGRATOR_N10_NTHETA; ++j) {
-        acc += row[j] * theta[j];
-    }
-    return acc;
+    /* written out: NTHETA is small and fixed (the same sum, left to right, as a loop) */
+    return row[0] * theta[0]
+        + row[1] * theta[1];
 }
 
 /* normal_h . theta */
@@ -175,10 +172,13 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
     int found = 0;
     const double *gain;
 
-    for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
-        double t = theta[i];
-        /* false for NaN (t != t) and for +-Inf (Inf - Inf is NaN) */
-        if (!(t == t && t - t == 0.0)) {
+    {
+        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+        double z = 0.0;
+        for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
+            z += theta[i] - theta[i];
+        }
+        if (!(z == 0.0)) {
             return DOUBLE_INTEGRATOR_N10_NONFINITE;
         }
     }

@@ -432,12 +432,13 @@ static const double quadrotor_m1_paper_ts01_gust_law_offset[225] = {
 
 static double quadrotor_m1_paper_ts01_gust_dot(const double *row, const double *theta)
 {
-    double acc = 0.0;
-    size_t j;
-    for (j = 0; j < QUADROTOR_M1_PAPER_TS01_GUST_NTHETA; ++j) {
-        acc += row[j] * theta[j];
-    }
-    return acc;
+    /* written out: NTHETA is small and fixed (the same sum, left to right, as a loop) */
+    return row[0] * theta[0]
+        + row[1] * theta[1]
+        + row[2] * theta[2]
+        + row[3] * theta[3]
+        + row[4] * theta[4]
+        + row[5] * theta[5];
 }
 
 /* normal_h . theta */
@@ -473,10 +474,13 @@ int quadrotor_m1_paper_ts01_gust_evaluate(const double theta[QUADROTOR_M1_PAPER_
     int found = 0;
     const double *gain;
 
-    for (i = 0; i < QUADROTOR_M1_PAPER_TS01_GUST_NTHETA; ++i) {
-        double t = theta[i];
-        /* false for NaN (t != t) and for +-Inf (Inf - Inf is NaN) */
-        if (!(t == t && t - t == 0.0)) {
+    {
+        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+        double z = 0.0;
+        for (i = 0; i < QUADROTOR_M1_PAPER_TS01_GUST_NTHETA; ++i) {
+            z += theta[i] - theta[i];
+        }
+        if (!(z == 0.0)) {
             return QUADROTOR_M1_PAPER_TS01_GUST_NONFINITE;
         }
     }

@@ -24,6 +24,9 @@ use std::path::{Path, PathBuf};
 
 const HEADER_TEMPLATE: &str = include_str!("../../../templates/controller.h.tera");
 const SOURCE_TEMPLATE: &str = include_str!("../../../templates/controller.c.tera");
+/// Up to this many parameters the dot products are written out as one sum instead of a loop
+/// (the loop's control was a third of an evaluation's instructions on the paper quadrotor).
+pub const DOT_UNROLL_MAX: usize = 16;
 
 /// Scalar type of the generated tables, of θ and of u.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -581,6 +584,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("real", real.c_type());
     ctx.insert("zero", &real_literal(0.0, real));
     ctx.insert("ntheta", &ntheta);
+    ctx.insert("unroll_max", &DOT_UNROLL_MAX);
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
     ctx.insert("nroots", &roots.len());

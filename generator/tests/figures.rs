@@ -198,7 +198,11 @@ fn figure_6(f: &mut Findings, cache: &Path) {
         )
     });
     // Measured: offset-free in and after the gust, and (paper M = 3) inside the hover guard.
-    for label in ["M = 3, gust measured", "M = 3 torques, gust measured"] {
+    for label in [
+        "M = 1, gust measured",
+        "M = 3, gust measured",
+        "M = 3 torques, gust measured",
+    ] {
         let m = &run(&r, label).metrics;
         f.check(
             m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
@@ -216,12 +220,14 @@ fn figure_7(f: &mut Findings, cache: &Path) {
     for run in &r.runs {
         limits(f, &s, run);
     }
-    // The faster sampling settles faster (the paper's alternative to more modes).
+    // From 0.2 rad into ±0.01 rad within a stated time (measured 2.95 s and 0.85 s), and the
+    // faster sampling faster (the paper's alternative to more modes).
     let slow = run(&r, "M = 1, Ts = 0.5 s").metrics.settling_time;
     let fast = run(&r, "M = 1, Ts = 0.1 s").metrics.settling_time;
-    f.check(matches!((slow, fast), (Some(a), Some(b)) if b < a), || {
-        format!("fig 7: settling Ts = 0.5 s {slow:?}, Ts = 0.1 s {fast:?}")
-    });
+    f.check(
+        matches!((slow, fast), (Some(a), Some(b)) if b < a && a <= 3.5 && b <= 1.0),
+        || format!("fig 7: settling Ts = 0.5 s {slow:?} (<= 3.5 s), Ts = 0.1 s {fast:?} (<= 1 s)"),
+    );
 }
 
 fn figure_8(f: &mut Findings, cache: &Path) {
@@ -240,11 +246,17 @@ fn figure_8(f: &mut Findings, cache: &Path) {
             || format!("fig 8 / {label}: {m:?}"),
         );
     }
-    let m = &run(&r, "M = 3 torques, Ts = 0.5 s, gust measured").metrics;
-    f.check(
-        m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
-        || format!("fig 8 / measured: not offset-free: {m:?}"),
-    );
+    for label in [
+        "M = 1, Ts = 0.5 s, gust measured",
+        "M = 1, Ts = 0.1 s, gust measured",
+        "M = 3 torques, Ts = 0.5 s, gust measured",
+    ] {
+        let m = &run(&r, label).metrics;
+        f.check(
+            m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
+            || format!("fig 8 / {label}: not offset-free: {m:?}"),
+        );
+    }
 }
 
 /// Scenario files with a figure function above.

@@ -109,6 +109,17 @@ fn infeasible_confirmed_online(f: &mut Findings, s: &Scenario, run: &Run) {
     });
 }
 
+/// Runs with the gust measured: held to [`HELD`] while it blows and after it.
+fn offset_free(f: &mut Findings, figure: &str, r: &Report, labels: &[&str]) {
+    for label in labels {
+        let m = &run(r, label).metrics;
+        f.check(
+            m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
+            || format!("{figure} / {label}: not offset-free: {m:?}"),
+        );
+    }
+}
+
 /// Largest state difference between two runs over the logged samples.
 fn max_state_difference(a: &Run, b: &Run) -> f64 {
     a.samples
@@ -198,17 +209,16 @@ fn figure_6(f: &mut Findings, cache: &Path) {
         )
     });
     // Measured: offset-free in and after the gust, and (paper M = 3) inside the hover guard.
-    for label in [
-        "M = 1, gust measured",
-        "M = 3, gust measured",
-        "M = 3 torques, gust measured",
-    ] {
-        let m = &run(&r, label).metrics;
-        f.check(
-            m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
-            || format!("fig 6 / {label}: not offset-free: {m:?}"),
-        );
-    }
+    offset_free(
+        f,
+        "fig 6",
+        &r,
+        &[
+            "M = 1, gust measured",
+            "M = 3, gust measured",
+            "M = 3 torques, gust measured",
+        ],
+    );
     let m = &run(&r, "M = 3, gust measured").metrics;
     f.check(m.max_abs_rate.iter().all(|r| *r < 0.01), || {
         format!("fig 6 / paper M = 3 measured: rates {:?}", m.max_abs_rate)
@@ -246,17 +256,16 @@ fn figure_8(f: &mut Findings, cache: &Path) {
             || format!("fig 8 / {label}: {m:?}"),
         );
     }
-    for label in [
-        "M = 1, Ts = 0.5 s, gust measured",
-        "M = 1, Ts = 0.1 s, gust measured",
-        "M = 3 torques, Ts = 0.5 s, gust measured",
-    ] {
-        let m = &run(&r, label).metrics;
-        f.check(
-            m.gust_hold_error.is_some_and(|e| e < HELD) && m.steady_state_error < HELD,
-            || format!("fig 8 / {label}: not offset-free: {m:?}"),
-        );
-    }
+    offset_free(
+        f,
+        "fig 8",
+        &r,
+        &[
+            "M = 1, Ts = 0.5 s, gust measured",
+            "M = 1, Ts = 0.1 s, gust measured",
+            "M = 3 torques, Ts = 0.5 s, gust measured",
+        ],
+    );
 }
 
 /// Scenario files with a figure function above.

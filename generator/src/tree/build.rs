@@ -337,36 +337,26 @@ impl Builder<'_> {
         (left || !right, right)
     }
 
-    /// The bounding box of the half-spaces alone (entries ±∞ where unbounded); `None` when
-    /// empty or an LP failed.
-    fn bounding_box_unboxed(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
+    /// The bounding box of the half-spaces, within the unit box if `boxed` (entries ±∞ where
+    /// an unboxed set is unbounded); `None` when empty or an LP failed.
+    fn bounding_box_of(&self, rows: &[Side], boxed: bool) -> Option<(Vec<f64>, Vec<f64>)> {
         let p = self.p;
-        let mut lo = vec![f64::NEG_INFINITY; p];
-        let mut hi = vec![f64::INFINITY; p];
+        let cap = if boxed { 1.0 } else { f64::INFINITY };
+        let mut lo = vec![-cap; p];
+        let mut hi = vec![cap; p];
         let mut e = vec![0.0; p];
         for i in 0..p {
             e[i] = 1.0;
-            hi[i] = self.lp_max(&e, rows, false)?;
+            hi[i] = self.lp_max(&e, rows, boxed)?.min(cap);
             e[i] = -1.0;
-            lo[i] = -self.lp_max(&e, rows, false)?;
+            lo[i] = (-self.lp_max(&e, rows, boxed)?).max(-cap);
             e[i] = 0.0;
         }
         Some((lo, hi))
     }
 
     fn bounding_box(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
-        let p = self.p;
-        let mut lo = vec![-1.0; p];
-        let mut hi = vec![1.0; p];
-        let mut e = vec![0.0; p];
-        for i in 0..p {
-            e[i] = 1.0;
-            hi[i] = self.lp_max(&e, rows, true)?.min(1.0);
-            e[i] = -1.0;
-            lo[i] = (-self.lp_max(&e, rows, true)?).max(-1.0);
-            e[i] = 0.0;
-        }
-        Some((lo, hi))
+        self.bounding_box_of(rows, true)
     }
 
     /// Checks for a leaf with path half-spaces `path`: `box_rows` and `rows`, minus those that
@@ -380,7 +370,7 @@ impl Builder<'_> {
         } else {
             let mut cell: Vec<Side> = path.to_vec();
             cell.extend_from_slice(box_rows);
-            self.bounding_box_unboxed(&cell)
+            self.bounding_box_of(&cell, false)
         };
         let mut kept: Vec<Side> = box_rows.to_vec();
         for &s in rows {

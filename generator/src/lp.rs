@@ -68,6 +68,9 @@ pub const LP_ZERO_ROW_TOL: f64 = 1e-12;
 pub const LP_SINGULAR_TOL: f64 = 1e-12;
 /// Equality row whose coefficients on non-equality basis slots are all below this is redundant.
 pub const LP_EQ_DEP_TOL: f64 = 1e-9;
+/// Smallest pivot (relative to unit rows) for which an equality row enters the basis by a
+/// rank-one update of the inverse instead of a refactorisation.
+pub const LP_EQ_UPDATE_PIVOT: f64 = 1e-3;
 /// Consecutive degenerate pivots before switching to Bland's rule.
 pub const LP_BLAND_AFTER: usize = 30;
 /// Pivots between fresh refactorisations of the basis inverse.
@@ -97,7 +100,26 @@ pub(crate) fn note_fallback() {
 /// maximise cᵀx subject to a·x ≤ b, where `a` is m×n row-major and the first `meq` rows are
 /// equalities. x is free.
 pub fn maximize(c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
-    LpWorkspace::new().maximize(c, a, b, meq)
+    // One workspace per thread: the solver's inner loop runs thousands of small LPs, and
+    // growing fresh buffers each time cost as much as the pivots.
+    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => ws.maximize(c, a, b, meq),
+        Err(_) => LpWorkspace::new().maximize(c, a, b, meq),
+    })
+}
+
+/// As [`maximize`], starting phase 2 from `start` when it is feasible (to [`LP_FEAS_TOL`]), which
+/// skips phase 1; an infeasible or unusable `start` is ignored (phase 1 from x = 0 as usual).
+/// The answer does not depend on `start` beyond the LP's tolerances.
+pub fn maximize_from(c: &[f64], a: &[f64], b: &[f64], meq: usize, start: &[f64]) -> LpSolution {
+    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => ws.solve(c, a, b, meq, Some(start)),
+        Err(_) => LpWorkspace::new().solve(c, a, b, meq, Some(start)),
+    })
+}
+
+thread_local! {
+    static WORKSPACE: std::cell::RefCell<LpWorkspace> = std::cell::RefCell::new(LpWorkspace::new());
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -231,6 +253,19 @@ impl Core {
     /// Fresh inverse of the basis, x recomputed from it, slacks recomputed.
     fn refactor(&mut self, p: &Prob) -> bool {
         let (n, m) = (p.n, p.m);
+        if self
+            .basis
+            .iter()
+            .enumerate()
+            .all(|(slot, &bi)| bi == m + slot)
+        {
+            // The all-pseudo start basis (phase 1, or a warm start): B = I.
+            self.binv.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..n {
+                self.binv[k * n + k] = 1.0;
+            }
+            return self.recompute_point(p);
+        }
         // scratch = Bᵀ row-major, so its inverse row-major is (B⁻¹)ᵀ, i.e. binv's layout.
         for (slot, &bi) in self.basis.iter().enumerate() {
             if bi < m {
@@ -247,6 +282,13 @@ impl Core {
         if !invert(n, &mut self.scratch, &mut self.binv, LP_SINGULAR_TOL) {
             return false;
         }
+        self.recompute_point(p)
+    }
+
+    /// x = B⁻¹ b_B from the current inverse (pseudo slots keep their coordinate), and the
+    /// slacks at x.
+    fn recompute_point(&mut self, p: &Prob) -> bool {
+        let (n, m) = (p.n, p.m);
         self.xtmp.iter_mut().for_each(|v| *v = 0.0);
         for (slot, &bi) in self.basis.iter().enumerate() {
             let r = if bi < m { p.b[bi] } else { self.x[bi - m] };
@@ -524,6 +566,17 @@ impl LpWorkspace {
 
     /// Same as [`maximize`], reusing this workspace's buffers.
     pub fn maximize(&mut self, c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
+        self.solve(c, a, b, meq, None)
+    }
+
+    fn solve(
+        &mut self,
+        c: &[f64],
+        a: &[f64],
+        b: &[f64],
+        meq: usize,
+        start: Option<&[f64]>,
+    ) -> LpSolution {
         let n = c.len();
         let m = b.len();
         let fail = LpSolution {
@@ -537,7 +590,7 @@ impl LpWorkspace {
         if !c.iter().chain(a.iter()).all(|v| v.is_finite()) || b.iter().any(|v| v.is_nan()) {
             return fail;
         }
-        match self.dense(c, a, b, meq) {
+        match self.dense(c, a, b, meq, start) {
             Some(sol) => sol,
             None => {
                 note_fallback();
@@ -554,7 +607,14 @@ impl LpWorkspace {
 
     /// Dense path. `None` means "could not certify": the caller falls back. On `None` the
     /// normalised problem is left in `an`, `bn`, `eq`.
-    fn dense(&mut self, c: &[f64], a: &[f64], b: &[f64], meq: usize) -> Option<LpSolution> {
+    fn dense(
+        &mut self,
+        c: &[f64],
+        a: &[f64],
+        b: &[f64],
+        meq: usize,
+        start: Option<&[f64]>,
+    ) -> Option<LpSolution> {
         let n = c.len();
         let m = b.len();
         let infeasible = LpSolution {
@@ -621,11 +681,23 @@ impl LpWorkspace {
                 v / self.weight[i]
             })
             .fold(0.0, f64::max);
+        // A caller's feasible start replaces phase 1 (pseudo basis at that point).
+        let warm = start.filter(|s| {
+            s.len() == n
+                && s.iter().all(|v| v.is_finite())
+                && (0..mr).all(|i| {
+                    let v = dot(&self.an[i * n..i * n + n], s) - self.bn[i];
+                    let v = if self.eq[i] { v.abs() } else { v.max(0.0) };
+                    v <= LP_FEAS_TOL * self.weight[i]
+                })
+        });
         self.core.iterations = 0;
         self.p1_iters = 0;
         let mut start_basis: Option<Vec<usize>> = None;
         let mut x0 = vec![0.0; n];
-        if viol0 > LP_FEAS_TOL {
+        if let Some(s) = warm {
+            x0.copy_from_slice(s);
+        } else if viol0 > LP_FEAS_TOL {
             let n1 = n + 1;
             self.a1.clear();
             self.b1.clear();
@@ -763,7 +835,15 @@ impl LpWorkspace {
             }
             self.core.basis[bslot] = e;
             self.core.in_basis[e] = true;
-            if !self.core.refactor(&p2) {
+            // A well-conditioned exchange is a rank-one update; the final verdict is taken on
+            // a fresh factorisation anyway (see `Core::run`).
+            let ok = if best >= LP_EQ_UPDATE_PIVOT {
+                self.core.update_inverse(n, bslot, row);
+                self.core.recompute_point(&p2)
+            } else {
+                self.core.refactor(&p2)
+            };
+            if !ok {
                 return None;
             }
         }
@@ -981,6 +1061,18 @@ mod tests {
         m: usize,
         meq: usize,
     ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (c, a, b, _) = random_box_lp_with_point(rng, n, m, meq);
+        (c, a, b)
+    }
+
+    /// As [`random_box_lp`], also returning the point that satisfies every row (the
+    /// inequalities strictly).
+    fn random_box_lp_with_point(
+        rng: &mut SplitMix64,
+        n: usize,
+        m: usize,
+        meq: usize,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
         let xc: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
         let mut a = Vec::new();
         let mut b = Vec::new();
@@ -1004,7 +1096,41 @@ mod tests {
             }
         }
         let c = random_row(rng, n);
-        (c, a, b)
+        (c, a, b, xc)
+    }
+
+    /// A feasible start skips phase 1 and gives the same optimum; an infeasible one is ignored.
+    #[test]
+    fn warm_start_skips_phase_one_and_agrees() {
+        let mut rng = SplitMix64::new(11);
+        let before = thread_fallback_count();
+        let mut ws = LpWorkspace::new();
+        for it in 0..300 {
+            let n = 2 + rng.below(8);
+            let meq = it % 3;
+            let m = 5 + rng.below(60);
+            let (c, a, b, xc) = random_box_lp_with_point(&mut rng, n, m, meq);
+            let cold = maximize(&c, &a, &b, meq);
+            let warm = ws.solve(&c, &a, &b, meq, Some(&xc));
+            assert_eq!(
+                ws.last_iterations().0,
+                0,
+                "phase 1 ran from a feasible start"
+            );
+            assert_eq!(warm.status, LpStatus::Optimal);
+            let scale = 1.0 + cold.objective.abs();
+            assert!(
+                (warm.objective - cold.objective).abs() <= 1e-8 * scale,
+                "warm {} vs cold {}",
+                warm.objective,
+                cold.objective
+            );
+            // A start outside the box: ignored, same answer.
+            let outside: Vec<f64> = xc.iter().map(|v| v + 100.0).collect();
+            let ignored = ws.solve(&c, &a, &b, meq, Some(&outside));
+            assert!((ignored.objective - cold.objective).abs() <= 1e-8 * scale);
+        }
+        assert_eq!(thread_fallback_count() - before, 0, "fallbacks");
     }
 
     fn check_against_reference(c: &[f64], a: &[f64], b: &[f64], meq: usize, check_x: bool) {

@@ -8,6 +8,14 @@ use crate::lp::{self, LpStatus};
 /// constraint `0 ≤ b`.
 pub const ZERO_ROW_NORM: f64 = 1e-12;
 
+/// Rows whose in-plane weight is at most this do not set the warm start's radius in
+/// [`Polytope::chebyshev_with`] (nearly parallel to the hyperplane: r₀ would be huge).
+pub const WARM_START_MIN_WEIGHT: f64 = 1e-6;
+
+/// A warm start deeper than this (r₀ < −WARM_START_MAX_DEPTH, in the unit-scaled parameter
+/// space) is not used: phase 1 from the origin is better conditioned then.
+pub const WARM_START_MAX_DEPTH: f64 = 1e3;
+
 /// Two unit rows are the same half-space when normals and offsets agree to this.
 pub const SAME_ROW_TOLERANCE: f64 = 1e-10;
 
@@ -131,6 +139,16 @@ impl Polytope {
             b.push(offset);
             meq = 1;
         }
+        // A feasible start, so that the LP needs no phase 1: r is free, so (θ₀, r₀) with θ₀ on
+        // the hyperplane (the origin's projection) and r₀ the smallest weighted slack there is
+        // feasible, unless a row parallel to the hyperplane is violated (then the set is empty
+        // or the LP decides from scratch).
+        let theta0: Vec<f64> = match hyperplane {
+            Some((normal, offset)) => normal.iter().map(|v| v * offset).collect(),
+            None => vec![0.0; d],
+        };
+        let mut r0 = f64::INFINITY;
+        let mut warm = true;
         let mut add = |g: &[f64], h: f64| {
             // Ball radius measured inside the hyperplane: use the in-plane part of the normal.
             let weight = match hyperplane {
@@ -142,6 +160,12 @@ impl Polytope {
                 }
                 None => 1.0,
             };
+            let slack = h - dot(g, &theta0);
+            if weight > WARM_START_MIN_WEIGHT {
+                r0 = r0.min(slack / weight);
+            } else if slack < 0.0 {
+                warm = false;
+            }
             a.extend_from_slice(g);
             a.push(weight);
             b.push(h);
@@ -159,7 +183,13 @@ impl Polytope {
         // the LP's feasibility tolerance, which scales with max |b_i|.
         let mut c = vec![0.0; n];
         c[d] = 1.0;
-        let sol = lp::maximize(&c, &a, &b, meq);
+        let sol = if warm && r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH {
+            let mut start = theta0;
+            start.push(r0);
+            lp::maximize_from(&c, &a, &b, meq, &start)
+        } else {
+            lp::maximize(&c, &a, &b, meq)
+        };
         match sol.status {
             LpStatus::Optimal => {
                 let r = sol.x[d];
@@ -178,8 +208,14 @@ impl Polytope {
         }
     }
 
-    /// max (g·θ) over the polytope, optionally within a hyperplane. `None` if empty.
-    pub fn support(&self, g: &[f64], hyperplane: Option<(&[f64], f64)>) -> Option<f64> {
+    /// max (g·θ) over the polytope, optionally within a hyperplane. `None` if empty. `start`, a
+    /// point of the set if the caller knows one, spares the LP its phase 1.
+    pub fn support(
+        &self,
+        g: &[f64],
+        hyperplane: Option<(&[f64], f64)>,
+        start: Option<&[f64]>,
+    ) -> Option<f64> {
         let mut a = Vec::with_capacity((self.rows() + 1) * self.dim);
         let mut b = Vec::with_capacity(self.rows() + 1);
         let mut meq = 0;
@@ -190,7 +226,10 @@ impl Polytope {
         }
         a.extend_from_slice(&self.a);
         b.extend_from_slice(&self.b);
-        let sol = lp::maximize(g, &a, &b, meq);
+        let sol = match start {
+            Some(s) => lp::maximize_from(g, &a, &b, meq, s),
+            None => lp::maximize(g, &a, &b, meq),
+        };
         match sol.status {
             LpStatus::Optimal => Some(sol.objective),
             LpStatus::Unbounded => Some(f64::INFINITY),

@@ -14,7 +14,7 @@
 //! that satisfy the KKT conditions there (degenerate points).
 
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use nalgebra::DVector;
@@ -62,24 +62,30 @@ pub struct Explorer<'a> {
     kkt: Kkt,
     qp: Option<DenseQp>,
     tol: &'a Tolerances,
+    /// Every active set whose candidate region was finished (LPs run), shared by all tasks of
+    /// all waves: a region is finished once however many facets lead to it. The result of
+    /// [`finish`] depends on the active set alone, so sharing does not make the outcome depend
+    /// on thread timing; its LP work is counted per entry at the end of [`Explorer::run`].
+    finished: Mutex<HashMap<Vec<usize>, Finished>>,
 }
 
-/// Regions known at the start of a wave (read-only, shared) and those met by one task: an
-/// active set's region is computed at most once per task, and the outcome does not depend on
-/// which thread ran first.
+/// One entry of [`Explorer::finished`].
+#[derive(Clone)]
+struct Finished {
+    /// `None`: lower-dimensional (thinner than `min_radius`).
+    region: Option<Arc<CriticalRegion>>,
+    lps: usize,
+}
+
+/// Regions known at the start of a wave (read-only, no lock needed).
 struct Cache<'k> {
     index: &'k HashMap<Vec<usize>, usize>,
     known: &'k [Arc<CriticalRegion>],
-    local: HashMap<Vec<usize>, Option<Arc<CriticalRegion>>>,
 }
 
 impl<'k> Cache<'k> {
     fn empty(index: &'k HashMap<Vec<usize>, usize>) -> Self {
-        Self {
-            index,
-            known: &[],
-            local: HashMap::new(),
-        }
+        Self { index, known: &[] }
     }
 }
 
@@ -126,6 +132,7 @@ impl<'a> Explorer<'a> {
             kkt: Kkt::new(prep),
             qp,
             tol,
+            finished: Mutex::new(HashMap::new()),
         }
     }
 
@@ -171,6 +178,10 @@ impl<'a> Explorer<'a> {
                 }
             }
             wave = next;
+        }
+        for entry in self.finished.lock().expect("no task panics").values() {
+            counters.lps += entry.lps;
+            counters.lower_dimensional += usize::from(entry.region.is_none());
         }
         Ok((regions, counters))
     }
@@ -272,9 +283,7 @@ impl<'a> Explorer<'a> {
         let prep = self.prep;
         if let Some(hints) = hint {
             for active in hints {
-                if let Some(region) =
-                    self.region_containing(active, theta, -tol.contain, counters, cache)
-                {
+                if let Some(region) = self.region_containing(active, theta, -tol.contain, cache) {
                     return Located::Region(region);
                 }
             }
@@ -285,7 +294,7 @@ impl<'a> Explorer<'a> {
         }
         let Some(qp) = &self.qp else {
             // No free variables: a single region, the parameter set itself.
-            return match self.region_containing(&[], theta, tol.contain, counters, cache) {
+            return match self.region_containing(&[], theta, tol.contain, cache) {
                 Some(r) => Located::Region(r),
                 None => Located::Infeasible,
             };
@@ -319,8 +328,7 @@ impl<'a> Explorer<'a> {
                 if !kkt_holds(prep, subset, &grad, tol) {
                     return;
                 }
-                if let Some(r) = self.region_containing(subset, theta, tol.contain, counters, cache)
-                {
+                if let Some(r) = self.region_containing(subset, theta, tol.contain, cache) {
                     found = Some(r);
                 } else {
                     degenerate_here = true;
@@ -342,7 +350,6 @@ impl<'a> Explorer<'a> {
         active: &[usize],
         theta: &[f64],
         slack: f64,
-        counters: &mut Counters,
         cache: &mut Cache,
     ) -> Option<Arc<CriticalRegion>> {
         let mut sorted = active.to_vec();
@@ -351,11 +358,14 @@ impl<'a> Explorer<'a> {
             let r = &cache.known[i];
             return (r.poly.violation(theta) <= slack).then(|| r.clone());
         }
-        if let Some(entry) = cache.local.get(&sorted) {
-            return entry
-                .as_ref()
-                .filter(|r| r.poly.violation(theta) <= slack)
-                .cloned();
+        let known = self
+            .finished
+            .lock()
+            .expect("no task panics")
+            .get(&sorted)
+            .cloned();
+        if let Some(entry) = known {
+            return entry.region.filter(|r| r.poly.violation(theta) <= slack);
         }
         let cand = candidate(self.prep, &self.kkt, &sorted, self.tol)?;
         if cand.poly.violation(theta) > slack {
@@ -363,11 +373,14 @@ impl<'a> Explorer<'a> {
         }
         let mut work = Work::default();
         let region = finish(cand, self.tol, &mut work).map(Arc::new);
-        counters.lps += work.lps;
-        if region.is_none() {
-            counters.lower_dimensional += 1;
-        }
-        cache.local.insert(sorted, region.clone());
+        let entry = Finished {
+            region: region.clone(),
+            lps: work.lps,
+        };
+        self.finished
+            .lock()
+            .expect("no task panics")
+            .insert(sorted, entry);
         region
     }
 
@@ -383,11 +396,7 @@ impl<'a> Explorer<'a> {
         let tol = self.tol;
         let mut counters = Counters::default();
         let mut found: Vec<Arc<CriticalRegion>> = Vec::new();
-        let mut cache = Cache {
-            index,
-            known,
-            local: HashMap::new(),
-        };
+        let mut cache = Cache { index, known };
         for (j, kind) in region.kinds.iter().enumerate() {
             if *kind == RowKind::Theta {
                 continue;
@@ -528,6 +537,13 @@ impl<'a> Explorer<'a> {
                 if r.poly.violation(&origin) > tol.touch {
                     continue;
                 }
+                // The one-constraint neighbour covers the whole facet: on the facet's
+                // hyperplane its KKT solution (unique, by the LICQ every region satisfies)
+                // equals this region's, so each of its rows holds wherever this region's do
+                // (docs/algorithms.md, "Facet covering"). Nothing is left to subtract.
+                if r.active == hint {
+                    return Ok(Beyond::Neighbour(r, Vec::new()));
+                }
                 let (rest, lps, progress) = self.subtract(region, j, piece, &r);
                 counters.lps += lps;
                 if progress {
@@ -575,7 +591,7 @@ impl<'a> Explorer<'a> {
                 continue; // the piece already lies inside this half-space
             }
             lps += 1;
-            let max = base.support(g, plane);
+            let max = base.support(g, plane, Some(&piece.center));
             match max {
                 Some(v) if v <= h + tol.contain => continue,
                 None => return (Vec::new(), lps, true),

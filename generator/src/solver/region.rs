@@ -218,9 +218,15 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         for d in 0..p {
             e[d] = 1.0;
             work.lps += 2;
-            hi[d] = poly.support(&e, None).unwrap_or(1.0).min(1.0);
+            hi[d] = poly
+                .support(&e, None, Some(&center))
+                .unwrap_or(1.0)
+                .min(1.0);
             e[d] = -1.0;
-            lo[d] = -poly.support(&e, None).unwrap_or(1.0).max(-1.0);
+            lo[d] = -poly
+                .support(&e, None, Some(&center))
+                .unwrap_or(1.0)
+                .max(-1.0);
             e[d] = 0.0;
         }
         let mut i = 0;

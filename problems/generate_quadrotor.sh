@@ -13,5 +13,6 @@ $T model quadrotor --modes 1 --ts 0.1 --inputs paper --scheduling paper -o probl
 $T model quadrotor --modes 1 --ts 0.1 --inputs paper --scheduling paper --wind worst-case -o problems/quadrotor_m1_paper_ts01_gust.toml
 $T model quadrotor --modes 3 --ts 0.5 --inputs torques --scheduling yaw-rate --wind measured -o problems/quadrotor_m3_torques_ts05_wind.toml
 $T model quadrotor --modes 3 --ts 0.5 --inputs paper --scheduling paper --wind measured -o problems/quadrotor_m3_paper_ts05_wind.toml
+$T model quadrotor --modes 5 --ts 0.5 --inputs paper --scheduling paper --wind measured -o problems/quadrotor_m5_paper_ts05_wind.toml
 $T model quadrotor --modes 1 --ts 0.1 --inputs paper --scheduling paper --wind measured -o problems/quadrotor_m1_paper_ts01_wind.toml
 $T model quadrotor --modes 1 --ts 0.5 --inputs paper --wind measured -o problems/quadrotor_m1_paper_ts05_wind.toml

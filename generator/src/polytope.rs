@@ -128,6 +128,19 @@ impl Polytope {
         skip_row: Option<usize>,
         extra: &[(&[f64], f64)],
     ) -> Option<(Vec<f64>, f64)> {
+        self.chebyshev_near(hyperplane, skip_row, extra, None)
+    }
+
+    /// As [`Polytope::chebyshev_with`], with the LP started from `anchor` (projected onto the
+    /// hyperplane) instead of the origin: a point inside or near the set saves pivots. The
+    /// answer does not depend on it beyond the LP's tolerances.
+    pub fn chebyshev_near(
+        &self,
+        hyperplane: Option<(&[f64], f64)>,
+        skip_row: Option<usize>,
+        extra: &[(&[f64], f64)],
+        anchor: Option<&[f64]>,
+    ) -> Option<(Vec<f64>, f64)> {
         let d = self.dim;
         let n = d + 1;
         let mut a = Vec::with_capacity((self.rows() + extra.len() + 2) * n);
@@ -140,13 +153,19 @@ impl Polytope {
             meq = 1;
         }
         // A feasible start, so that the LP needs no phase 1: r is free, so (θ₀, r₀) with θ₀ on
-        // the hyperplane (the origin's projection) and r₀ the smallest weighted slack there is
+        // the hyperplane (the anchor's projection) and r₀ the smallest weighted slack there is
         // feasible, unless a row parallel to the hyperplane is violated (then the set is empty
         // or the LP decides from scratch).
-        let theta0: Vec<f64> = match hyperplane {
-            Some((normal, offset)) => normal.iter().map(|v| v * offset).collect(),
-            None => vec![0.0; d],
+        let mut theta0: Vec<f64> = match anchor {
+            Some(a) if a.len() == d => a.to_vec(),
+            _ => vec![0.0; d],
         };
+        if let Some((normal, offset)) = hyperplane {
+            let shift = offset - dot(normal, &theta0);
+            for (t, n) in theta0.iter_mut().zip(normal) {
+                *t += shift * n;
+            }
+        }
         let mut r0 = f64::INFINITY;
         let mut warm = true;
         let mut add = |g: &[f64], h: f64| {

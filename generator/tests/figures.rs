@@ -208,7 +208,8 @@ fn figure_6(f: &mut Findings, cache: &Path) {
             m.gust_hold_error
         )
     });
-    // Measured: offset-free in and after the gust, and (paper M = 3) inside the hover guard.
+    // Measured: offset-free in and after the gust, and (paper M = 3 and M = 5) inside the hover
+    // guard.
     offset_free(
         f,
         "fig 6",
@@ -216,13 +217,16 @@ fn figure_6(f: &mut Findings, cache: &Path) {
         &[
             "M = 1, gust measured",
             "M = 3, gust measured",
+            "M = 5, gust measured",
             "M = 3 torques, gust measured",
         ],
     );
-    let m = &run(&r, "M = 3, gust measured").metrics;
-    f.check(m.max_abs_rate.iter().all(|r| *r < 0.01), || {
-        format!("fig 6 / paper M = 3 measured: rates {:?}", m.max_abs_rate)
-    });
+    for label in ["M = 3, gust measured", "M = 5, gust measured"] {
+        let m = &run(&r, label).metrics;
+        f.check(m.max_abs_rate.iter().all(|r| *r < 0.01), || {
+            format!("fig 6 / paper {label}: rates {:?}", m.max_abs_rate)
+        });
+    }
 }
 
 fn figure_7(f: &mut Findings, cache: &Path) {

@@ -260,8 +260,8 @@ fn checked_in_files_are_reproducible() {
         checked += 1;
     }
     assert_eq!(
-        checked, 15,
-        "the 15 generated quadrotor files (problems/generate_quadrotor.sh)"
+        checked, 16,
+        "the 16 generated quadrotor files (problems/generate_quadrotor.sh)"
     );
 }
 

@@ -129,23 +129,18 @@ const PANELS: [Panel; 9] = [
     },
 ];
 
-/// Height (px) of the legend strip under the title.
-const LEGEND_HEIGHT: u32 = 44;
+/// Height (px) of one row of the legend strip under the title.
+const LEGEND_ROW_HEIGHT: u32 = 40;
 
 fn gust_shade() -> ShapeStyle {
     RGBColor(120, 120, 120).mix(0.15).filled()
 }
 
-/// One legend line for the whole figure: every configuration, the gust window, the red
-/// "no feasible control" marker.
-fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    scenario: &Scenario,
-    runs: &[Run],
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let font: TextStyle = ("sans-serif", 19).into_font().into();
-    let (width, _) = area.dim_in_pixel();
-    let y = (LEGEND_HEIGHT / 2) as i32;
+/// The legend's entries: every configuration (kind 0, its colour), the gust window (kind 1),
+/// the red "no feasible control" marker (kind 2).
+type LegendItem = (String, Option<RGBColor>, u8);
+
+fn legend_items(scenario: &Scenario, runs: &[Run]) -> Vec<LegendItem> {
     let mut items: Vec<(String, Option<RGBColor>, u8)> = runs
         .iter()
         .enumerate()
@@ -157,6 +152,21 @@ fn draw_legend<DB: DrawingBackend>(
     if runs.iter().any(|r| r.samples.iter().any(|s| s.status != 0)) {
         items.push(("no feasible control (fallback)".into(), None, 2));
     }
+    items
+}
+
+fn legend_font() -> TextStyle<'static> {
+    ("sans-serif", 19).into_font().into()
+}
+
+/// The legend's entries split into rows that fit the figure's width (item indices per row)
+/// and each entry's width in pixels.
+fn legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[LegendItem],
+) -> (Vec<Vec<usize>>, Vec<i32>) {
+    let font = legend_font();
+    let (width, _) = area.dim_in_pixel();
     let widths: Vec<i32> = items
         .iter()
         .map(|(l, _, _)| {
@@ -167,21 +177,81 @@ fn draw_legend<DB: DrawingBackend>(
                 + 30
         })
         .collect();
-    let total: i32 = widths.iter().sum();
-    let mut x = ((width as i32 - total) / 2).max(10);
-    for ((label, colour, kind), w) in items.iter().zip(&widths) {
-        match (kind, colour) {
-            (0, Some(c)) => area.draw(&PathElement::new(
-                vec![(x, y), (x + 32, y)],
-                c.stroke_width(3),
-            ))?,
-            (1, _) => area.draw(&Rectangle::new([(x, y - 9), (x + 32, y + 9)], gust_shade()))?,
-            _ => area.draw(&Circle::new((x + 16, y), 4, RGBColor(220, 0, 0).filled()))?,
+    let mut rows: Vec<Vec<usize>> = vec![Vec::new()];
+    let mut used = 0;
+    for (k, w) in widths.iter().enumerate() {
+        let row = rows.last_mut().expect("one row at least");
+        if !row.is_empty() && used + w > width as i32 - 20 {
+            rows.push(vec![k]);
+            used = *w;
+        } else {
+            row.push(k);
+            used += w;
         }
-        area.draw(&Text::new(label.clone(), (x + 40, y - 10), font.clone()))?;
-        x += w;
+    }
+    (rows, widths)
+}
+
+/// The legend for the whole figure, centred row by row.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[LegendItem],
+    rows: &[Vec<usize>],
+    widths: &[i32],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let font = legend_font();
+    let (width, _) = area.dim_in_pixel();
+    for (r, row) in rows.iter().enumerate() {
+        let y = (LEGEND_ROW_HEIGHT / 2 + r as u32 * LEGEND_ROW_HEIGHT) as i32;
+        let total: i32 = row.iter().map(|&k| widths[k]).sum();
+        let mut x = ((width as i32 - total) / 2).max(10);
+        for &k in row {
+            let (label, colour, kind) = &items[k];
+            match (kind, colour) {
+                (0, Some(c)) => area.draw(&PathElement::new(
+                    vec![(x, y), (x + 32, y)],
+                    c.stroke_width(3),
+                ))?,
+                (1, _) => {
+                    area.draw(&Rectangle::new([(x, y - 9), (x + 32, y + 9)], gust_shade()))?
+                }
+                _ => area.draw(&Circle::new((x + 16, y), 4, RGBColor(220, 0, 0).filled()))?,
+            }
+            area.draw(&Text::new(label.clone(), (x + 40, y - 10), font.clone()))?;
+            x += widths[k];
+        }
     }
     Ok(())
+}
+
+/// The y range of a panel: the samples where a controller was in charge (a run that lost its
+/// feasible set may fly off to thousands of radians under the fallback, which would flatten
+/// every other line), or all samples if there are none such.
+fn panel_range(panel: &Panel, samples: &[&super::Sample]) -> (f64, f64) {
+    let range = |feasible_only: bool| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in samples {
+            if feasible_only && s.status != 0 {
+                continue;
+            }
+            let v = (panel.value)(s);
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        (lo, hi)
+    };
+    let (mut lo, mut hi) = range(true);
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = range(false);
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let mid = 0.5 * (lo + hi);
+    let half = (0.5 * (hi - lo)).max(panel.min_half_span);
+    (mid - 1.08 * half, mid + 1.08 * half)
 }
 
 fn draw<DB: DrawingBackend>(
@@ -201,28 +271,27 @@ where
     let root = root
         .titled(&title, ("sans-serif", 30).into_font())
         .map_err(e)?;
-    let (legend, grid) = root.split_vertically(LEGEND_HEIGHT);
-    draw_legend(&legend, scenario, runs).map_err(e)?;
+    let items = legend_items(scenario, runs);
+    let (rows, widths) = legend_rows(&root, &items);
+    let (legend, grid) = root.split_vertically(LEGEND_ROW_HEIGHT * rows.len() as u32 + 4);
+    draw_legend(&legend, &items, &rows, &widths).map_err(e)?;
     let cells = grid.split_evenly((3, 3));
     let t_end = scenario.duration;
     for (panel, area) in PANELS.iter().zip(cells.iter()) {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for r in runs {
-            for s in &r.samples {
-                let v = (panel.value)(s);
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
-        }
-        if !lo.is_finite() || !hi.is_finite() {
-            lo = -1.0;
-            hi = 1.0;
-        }
-        let mid = 0.5 * (lo + hi);
-        let half = (0.5 * (hi - lo)).max(panel.min_half_span);
-        let (lo, hi) = (mid - 1.08 * half, mid + 1.08 * half);
+        let samples: Vec<&super::Sample> = runs.iter().flat_map(|r| &r.samples).collect();
+        let (lo, hi) = panel_range(panel, &samples);
+        // Values beyond the axis are drawn at its edge, and the caption says so.
+        let clip = |v: f64| v.clamp(lo, hi);
+        let clipped = samples
+            .iter()
+            .any(|s| !((lo..=hi).contains(&(panel.value)(s))));
+        let caption = if clipped {
+            format!("{} (clipped at the axis)", panel.title)
+        } else {
+            panel.title.to_string()
+        };
         let mut chart = ChartBuilder::on(area)
-            .caption(panel.title, ("sans-serif", 22).into_font())
+            .caption(caption, ("sans-serif", 22).into_font())
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(85)
@@ -272,7 +341,7 @@ where
             let style = colour.stroke_width(2);
             chart
                 .draw_series(LineSeries::new(
-                    r.samples.iter().map(|s| (s.t, (panel.value)(s))),
+                    r.samples.iter().map(|s| (s.t, clip((panel.value)(s)))),
                     style,
                 ))
                 .map_err(e)?;
@@ -280,7 +349,7 @@ where
                 .samples
                 .iter()
                 .filter(|s| s.status != 0)
-                .map(|s| (s.t, (panel.value)(s)))
+                .map(|s| (s.t, clip((panel.value)(s))))
                 .collect();
             if !bad.is_empty() {
                 chart
@@ -293,4 +362,39 @@ where
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Sample;
+
+    fn sample(phi: f64, status: u8) -> Sample {
+        Sample {
+            t: 0.0,
+            x: [phi, 0.0, 0.0, 0.0, 0.0, 0.0],
+            u: vec![],
+            applied: [0.0; 4],
+            omega_sq: [0.0; 4],
+            omega_r: 0.0,
+            wind_accel: [0.0; 3],
+            status,
+        }
+    }
+
+    /// A run that tumbles under the fallback does not set the axis; without feasible samples
+    /// the axis covers everything.
+    #[test]
+    fn axis_follows_the_samples_under_control() {
+        let roll = &PANELS[0];
+        let (a, b, c) = (sample(0.6, 0), sample(-0.1, 0), sample(4000.0, 1));
+        let (lo, hi) = panel_range(roll, &[&a, &b, &c]);
+        assert!(lo < -0.1 && lo > -0.2 && hi > 0.6 && hi < 0.7, "{lo} {hi}");
+        let (lo, hi) = panel_range(roll, &[&c]);
+        assert!(lo < 4000.0 && hi > 4000.0, "{lo} {hi}");
+        // A flat signal gets the minimum half-span, not rounding noise.
+        let z = sample(0.0, 0);
+        let (lo, hi) = panel_range(roll, &[&z]);
+        assert!((hi - lo - 2.0 * 1.08 * MIN_HALF_SPAN_STATE).abs() < 1e-12);
+    }
 }

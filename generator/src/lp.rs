@@ -100,25 +100,21 @@ pub(crate) fn note_fallback() {
 /// maximise cᵀx subject to a·x ≤ b, where `a` is m×n row-major and the first `meq` rows are
 /// equalities. x is free.
 pub fn maximize(c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
-    solve_on_this_thread(c, a, b, meq, None)
+    maximize_from(c, a, b, meq, None)
 }
 
 /// As [`maximize`], starting phase 2 from `start` when it is feasible (to [`LP_FEAS_TOL`]), which
 /// skips phase 1; an infeasible or unusable `start` is ignored (phase 1 from x = 0 as usual).
 /// The answer does not depend on `start` beyond the LP's tolerances.
-pub fn maximize_from(c: &[f64], a: &[f64], b: &[f64], meq: usize, start: &[f64]) -> LpSolution {
-    solve_on_this_thread(c, a, b, meq, Some(start))
-}
-
-/// One workspace per thread: the solver's inner loop runs thousands of small LPs, and growing
-/// fresh buffers each time cost as much as the pivots.
-fn solve_on_this_thread(
+pub fn maximize_from(
     c: &[f64],
     a: &[f64],
     b: &[f64],
     meq: usize,
     start: Option<&[f64]>,
 ) -> LpSolution {
+    // One workspace per thread: the solver's inner loop runs thousands of small LPs, and
+    // growing fresh buffers each time cost as much as the pivots.
     WORKSPACE.with(|ws| match ws.try_borrow_mut() {
         Ok(mut ws) => ws.solve(c, a, b, meq, start),
         Err(_) => LpWorkspace::new().solve(c, a, b, meq, start),

@@ -118,23 +118,13 @@ impl Polytope {
         hyperplane: Option<(&[f64], f64)>,
         skip_row: Option<usize>,
     ) -> Option<(Vec<f64>, f64)> {
-        self.chebyshev_with(hyperplane, skip_row, &[])
+        self.chebyshev_with(hyperplane, skip_row, &[], None)
     }
 
-    /// As [`Polytope::chebyshev`], with extra unit rows (g, h) appended.
+    /// As [`Polytope::chebyshev`], with extra unit rows (g, h) appended, and the LP started from
+    /// `anchor` (projected onto the hyperplane; the origin if `None`): a point inside or near
+    /// the set saves pivots. The answer does not depend on it beyond the LP's tolerances.
     pub fn chebyshev_with(
-        &self,
-        hyperplane: Option<(&[f64], f64)>,
-        skip_row: Option<usize>,
-        extra: &[(&[f64], f64)],
-    ) -> Option<(Vec<f64>, f64)> {
-        self.chebyshev_near(hyperplane, skip_row, extra, None)
-    }
-
-    /// As [`Polytope::chebyshev_with`], with the LP started from `anchor` (projected onto the
-    /// hyperplane) instead of the origin: a point inside or near the set saves pivots. The
-    /// answer does not depend on it beyond the LP's tolerances.
-    pub fn chebyshev_near(
         &self,
         hyperplane: Option<(&[f64], f64)>,
         skip_row: Option<usize>,
@@ -154,8 +144,8 @@ impl Polytope {
         }
         // A feasible start, so that the LP needs no phase 1: r is free, so (θ₀, r₀) with θ₀ on
         // the hyperplane (the anchor's projection) and r₀ the smallest weighted slack there is
-        // feasible, unless a row parallel to the hyperplane is violated (then the set is empty
-        // or the LP decides from scratch).
+        // feasible, unless a row parallel to the hyperplane is violated (the LP's own check of
+        // the start then sends it to phase 1).
         let mut theta0: Vec<f64> = match anchor {
             Some(a) if a.len() == d => a.to_vec(),
             _ => vec![0.0; d],
@@ -167,7 +157,6 @@ impl Polytope {
             }
         }
         let mut r0 = f64::INFINITY;
-        let mut warm = true;
         let mut add = |g: &[f64], h: f64| {
             // Ball radius measured inside the hyperplane: use the in-plane part of the normal.
             let weight = match hyperplane {
@@ -179,11 +168,8 @@ impl Polytope {
                 }
                 None => 1.0,
             };
-            let slack = h - dot(g, &theta0);
             if weight > WARM_START_MIN_WEIGHT {
-                r0 = r0.min(slack / weight);
-            } else if slack < 0.0 {
-                warm = false;
+                r0 = r0.min((h - dot(g, &theta0)) / weight);
             }
             a.extend_from_slice(g);
             a.push(weight);
@@ -202,13 +188,12 @@ impl Polytope {
         // the LP's feasibility tolerance, which scales with max |b_i|.
         let mut c = vec![0.0; n];
         c[d] = 1.0;
-        let sol = if warm && r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH {
+        let start = (r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH).then(|| {
             let mut start = theta0;
             start.push(r0);
-            lp::maximize_from(&c, &a, &b, meq, &start)
-        } else {
-            lp::maximize(&c, &a, &b, meq)
-        };
+            start
+        });
+        let sol = lp::maximize_from(&c, &a, &b, meq, start.as_deref());
         match sol.status {
             LpStatus::Optimal => {
                 let r = sol.x[d];
@@ -245,10 +230,7 @@ impl Polytope {
         }
         a.extend_from_slice(&self.a);
         b.extend_from_slice(&self.b);
-        let sol = match start {
-            Some(s) => lp::maximize_from(g, &a, &b, meq, s),
-            None => lp::maximize(g, &a, &b, meq),
-        };
+        let sol = lp::maximize_from(g, &a, &b, meq, start);
         match sol.status {
             LpStatus::Optimal => Some(sol.objective),
             LpStatus::Unbounded => Some(f64::INFINITY),

@@ -277,8 +277,8 @@ where
     draw_legend(&legend, &items, &rows, &widths).map_err(e)?;
     let cells = grid.split_evenly((3, 3));
     let t_end = scenario.duration;
+    let samples: Vec<&super::Sample> = runs.iter().flat_map(|r| &r.samples).collect();
     for (panel, area) in PANELS.iter().zip(cells.iter()) {
-        let samples: Vec<&super::Sample> = runs.iter().flat_map(|r| &r.samples).collect();
         let (lo, hi) = panel_range(panel, &samples);
         // Values beyond the axis are drawn at its edge, and the caption says so.
         let clip = |v: f64| v.clamp(lo, hi);

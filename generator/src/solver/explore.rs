@@ -603,7 +603,7 @@ impl<'a> Explorer<'a> {
                 inside.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
             extra.push((neg.as_slice(), -h));
             lps += 1;
-            if let Some((c, rad)) = base.chebyshev_near(plane, None, &extra, Some(&piece.center)) {
+            if let Some((c, rad)) = base.chebyshev_with(plane, None, &extra, Some(&piece.center)) {
                 if rad > 0.0 {
                     let mut ex = piece.extra.clone();
                     ex.extend(inside.iter().cloned());
@@ -631,7 +631,7 @@ impl<'a> Explorer<'a> {
                 inside.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
             lps += 1;
             let needed = tol.sliver.min(0.1 * piece.radius);
-            matches!(base.chebyshev_near(plane, None, &extra, Some(&piece.center)), Some((_, rad)) if rad > needed)
+            matches!(base.chebyshev_with(plane, None, &extra, Some(&piece.center)), Some((_, rad)) if rad > needed)
         };
         (rest, lps, progress)
     }
@@ -640,7 +640,7 @@ impl<'a> Explorer<'a> {
     fn piece_radius(&self, region: &CriticalRegion, j: usize, piece: &Piece) -> f64 {
         let plane = Some((region.poly.row(j), region.poly.b[j]));
         piece_polytope(region, j, piece)
-            .chebyshev_with(plane, None, &[])
+            .chebyshev_with(plane, None, &[], Some(&piece.center))
             .map_or(0.0, |(_, r)| r)
     }
 

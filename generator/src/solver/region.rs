@@ -260,7 +260,7 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         let h = poly.b[i];
         // Rows far from the centre compared to the region are often redundant; the LP decides.
         work.lps += 1;
-        let facet = poly.chebyshev_near(Some((&g, h)), Some(i), &[], Some(&center));
+        let facet = poly.chebyshev_with(Some((&g, h)), Some(i), &[], Some(&center));
         match facet {
             Some((fc, fr)) if fr > tol.facet_radius && support_ok(&poly, i, &fc, tol) => {
                 facets.push((fc, fr));

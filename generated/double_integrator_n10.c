@@ -134,9 +134,9 @@ static const double double_integrator_n10_law_offset[7] = {
 
 static double double_integrator_n10_dot(const double *row, const double *theta)
 {
-    /* written out: NTHETA is small and fixed (the same sum, left to right, as a loop) */
-    return row[0] * theta[0]
-        + row[1] * theta[1];
+    /* written out: NTHETA is small and fixed; four partial sums over the entries j = k mod 4,
+     * then (0 + 1) + (2 + 3): short dependency chains, and the order of the tree evaluator */
+    return (row[0] * theta[0]) + (row[1] * theta[1]);
 }
 
 /* normal_h . theta */

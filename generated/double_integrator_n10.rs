@@ -234,12 +234,13 @@ pub mod double_integrator_n10 {
         -0.9360105223361547,
         0.9360105223361547,
     ];
+    /// Four partial sums over the entries j ≡ k (mod 4), then (0 + 1) + (2 + 3): short
+    /// dependency chains, and the order of the tree evaluator.
     fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
-        let mut acc: Real = 0.0;
-        for (a, t) in row.iter().zip(theta.iter()) {
-            acc += a * t;
-        }
-        acc
+        let Some(row) = row.first_chunk::<NTHETA>() else {
+            return Real::NAN;
+        };
+        (row[0] * theta[0]) + (row[1] * theta[1])
     }
     fn side(h: usize, theta: &[Real; NTHETA]) -> Real {
         dot(&NORMALS[h * NTHETA..(h + 1) * NTHETA], theta)

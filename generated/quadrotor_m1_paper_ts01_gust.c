@@ -432,13 +432,9 @@ static const double quadrotor_m1_paper_ts01_gust_law_offset[225] = {
 
 static double quadrotor_m1_paper_ts01_gust_dot(const double *row, const double *theta)
 {
-    /* written out: NTHETA is small and fixed (the same sum, left to right, as a loop) */
-    return row[0] * theta[0]
-        + row[1] * theta[1]
-        + row[2] * theta[2]
-        + row[3] * theta[3]
-        + row[4] * theta[4]
-        + row[5] * theta[5];
+    /* written out: NTHETA is small and fixed; four partial sums over the entries j = k mod 4,
+     * then (0 + 1) + (2 + 3): short dependency chains, and the order of the tree evaluator */
+    return ((row[0] * theta[0] + row[4] * theta[4]) + (row[1] * theta[1] + row[5] * theta[5])) + ((row[2] * theta[2]) + (row[3] * theta[3]));
 }
 
 /* normal_h . theta */

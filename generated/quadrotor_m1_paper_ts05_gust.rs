@@ -1303,12 +1303,15 @@ pub mod quadrotor_m1_paper_ts05_gust {
         -0.017800000004592503,
         -4.263202429608729e-11,
     ];
+    /// Four partial sums over the entries j ≡ k (mod 4), then (0 + 1) + (2 + 3): short
+    /// dependency chains, and the order of the tree evaluator.
     fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
-        let mut acc: Real = 0.0;
-        for (a, t) in row.iter().zip(theta.iter()) {
-            acc += a * t;
-        }
-        acc
+        let Some(row) = row.first_chunk::<NTHETA>() else {
+            return Real::NAN;
+        };
+        ((row[0] * theta[0] + row[4] * theta[4])
+            + (row[1] * theta[1] + row[5] * theta[5]))
+            + ((row[2] * theta[2]) + (row[3] * theta[3]))
     }
     fn side(h: usize, theta: &[Real; NTHETA]) -> Real {
         dot(&NORMALS[h * NTHETA..(h + 1) * NTHETA], theta)

@@ -74,6 +74,20 @@ for line in "${controllers[@]}"; do
         done
     fi
 
+    # Tessera's generated C in the peers' harness style (best of $reps passes, clock_gettime, -O2)
+    cbase="$root/tests/${file%.json}"
+    if [ -f "$cbase.c" ]; then
+        cname=$(python3 -c "import re,sys; s=re.sub('[^a-z0-9_]','_',sys.argv[1].lower()); print('c_'+s if s[0].isdigit() or s[0]=='_' else s)" "$name")
+        gcc -std=c99 -O2 -I"$(dirname "$cbase")" -DCTRL_H="\"$(basename "$cbase").h\"" \
+            -DCTRL_EVALUATE="${cname}_evaluate" -DCTRL_NTHETA="$ntheta" -DCTRL_NU="$nu" \
+            "$here/eval/tessera_bench.c" "$cbase.c" -o "$out/$name.tessera_bench"
+        r=$("$out/$name.tessera_bench" "$st" "$count_states" "$reps")
+        log "$name $r"
+        ns=$(sed -n 's/.*ns_per_state=\([0-9.]*\).*/\1/p' <<<"$r")
+        loc=$(sed -n 's/.*located=\([0-9]*\).*/\1/p' <<<"$r")
+        emit "{\"controller\": \"$name\", \"impl\": \"c_double_loop\", \"ns\": $ns, \"note\": \"$loc located\"}"
+    fi
+
     # Tessera's answers on the states, to check the peers against
     tail -n +2 "$st" | tr ' ' ',' > "$out/$name.states.csv"
     "$tessera" eval "$root/tests/$file" --points "$out/$name.states.csv" > "$out/$name.tessera.csv"

@@ -304,6 +304,21 @@ impl Online {
         }
     }
 
+    /// The optimum at θ and the mode sequence that attains it (empty for a single QP; `None`
+    /// when there is no optimum).
+    pub fn solve_with_sequence(
+        &self,
+        theta: &[f64],
+    ) -> Result<(OracleResult, Option<Vec<usize>>), OracleError> {
+        match self {
+            Self::Qp(q) => q.solve_at_shifted(theta, 0.0).map(|r| {
+                let sequence = matches!(r, OracleResult::Optimal { .. }).then(Vec::new);
+                (r, sequence)
+            }),
+            Self::Pwa(w) => w.solve_at_shifted(theta, 0.0),
+        }
+    }
+
     pub fn feasible_box(&self) -> Result<(Vec<f64>, Vec<f64>), OracleError> {
         match self {
             Self::Qp(q) => q.feasible_box(),

@@ -33,6 +33,9 @@
 //! * **tree mismatch** (artifacts with a search tree): the tree, which the generated code walks,
 //!   gives another status than the sequential search, or inputs more than [`TREE_AGREEMENT`]
 //!   apart. This is what certifies a forest too large for the differential tests' generated code.
+//!   On an overlapping artifact a *tie* is not a mismatch: the tree's law is that of another
+//!   region that contains θ (within the containment tolerance) and whose value at θ is within
+//!   `max_value_gap` of the sequential search's winner (counted as `tree_ties`).
 //! * **input error**: max over samples where both answer of ‖u_explicit − u_online‖∞ (absolute,
 //!   in the output's units).
 //! * **value gap**: max over the same samples of (V_explicit(θ) − J_online(θ)) / max(1, |J_online|),
@@ -42,6 +45,21 @@
 //!   online optimum above it is the online solver's inaccuracy (clarabel on the paper-literal
 //!   quadrotor, cond(H) ≈ 5e8, is 2e-6 relative above the KKT point at some states); the input
 //!   error, two-sided, still bounds how far the two solutions differ.
+//! * **excused errors**: a state whose input error or value gap exceeds its tolerance is
+//!   excused *near a region* in two cases, the PWA counterparts of a hole excused near a
+//!   region. (1) *At a jump*: θ lies within β·scale of the boundary of the region whose law the
+//!   evaluator used (largest half-space violation ≥ −β·scale) and a region within β·scale of θ
+//!   carries the online optimum there (its law within `max_input_error` of u_online, its value
+//!   within `max_value_gap` of J_online). Where a PWA value function jumps, the containment
+//!   tolerance admits a state just outside the cheaper side, whose online problem is
+//!   infeasible there. (2) *In a thin crack*: θ lies in no region of the online optimum's mode
+//!   sequence but within β·scale of one (more than the containment tolerance outside it): a
+//!   crack in that sequence's own partition thinner than β·scale (the solver keeps no critical
+//!   region thinner than `min_radius`), covered by a costlier sequence's region. Without the
+//!   overlap it would be a hole excused near a region. A wrong region that contains θ deeply,
+//!   over a region of the optimal sequence that contains θ too, is never excused. Excused
+//!   states are counted (`errors_excused_near_region`) and kept as examples, not added to the
+//!   maxima or to `compared`.
 //!
 //! The report passes when the problem hash matches, there are no holes, no false insides, no
 //! overlaps, no oracle failures, at least one feasible sample (unless the artifact has no
@@ -183,8 +201,17 @@ pub struct VerifyReport {
     pub compared: usize,
     pub max_input_error: f64,
     pub max_input_error_at: Option<SampleReport>,
+    /// States whose input error exceeds `max_input_error` (the first [`EXAMPLES_KEPT`]).
+    pub input_error_examples: Vec<SampleReport>,
     pub max_value_gap: f64,
     pub max_value_gap_at: Option<SampleReport>,
+    /// States whose value gap exceeds `max_value_gap` (the first [`EXAMPLES_KEPT`]).
+    pub value_gap_examples: Vec<SampleReport>,
+    /// States where the input error or the value gap exceeded its tolerance at the boundary of
+    /// the region used, and the online optimum is the law of a region within β·scale of θ (see
+    /// the module docs); not in the maxima above, not in `compared`.
+    pub errors_excused_near_region: usize,
+    pub error_excused_examples: Vec<SampleReport>,
     /// Largest (J_online − V_explicit) / max(1, |J_online|): information, not a failure.
     pub max_value_below_online: f64,
     pub max_value_below_online_at: Option<SampleReport>,
@@ -201,6 +228,10 @@ pub struct VerifyReport {
     /// status, or inputs more than [`TREE_AGREEMENT`] apart (0 without a tree).
     pub tree_mismatches: usize,
     pub tree_mismatch_examples: Vec<SampleReport>,
+    /// States where the tree took another candidate than the sequential search, of equal
+    /// value to `max_value_gap` and containing θ too (overlapping artifacts; not mismatches).
+    pub tree_ties: usize,
+    pub tree_tie_examples: Vec<SampleReport>,
     pub oracle_failures: usize,
     pub oracle_failure_examples: Vec<SampleReport>,
 }
@@ -323,6 +354,9 @@ struct Outcome {
     false_inside_excused: bool,
     overlap: Option<String>,
     tree_mismatch: Option<String>,
+    tree_tie: Option<String>,
+    /// Why an input error or value gap over the tolerance was excused (near a region).
+    error_excused: Option<String>,
 }
 
 /// Verifies `artifact` against `problem` by sampling; never panics on inconsistent input (the
@@ -352,8 +386,12 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         compared: 0,
         max_input_error: 0.0,
         max_input_error_at: None,
+        input_error_examples: Vec::new(),
         max_value_gap: 0.0,
         max_value_gap_at: None,
+        value_gap_examples: Vec::new(),
+        errors_excused_near_region: 0,
+        error_excused_examples: Vec::new(),
         max_value_below_online: 0.0,
         max_value_below_online_at: None,
         holes: 0,
@@ -367,6 +405,8 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         overlap_examples: Vec::new(),
         tree_mismatches: 0,
         tree_mismatch_examples: Vec::new(),
+        tree_ties: 0,
+        tree_tie_examples: Vec::new(),
         oracle_failures: 0,
         oracle_failure_examples: Vec::new(),
     };
@@ -529,12 +569,11 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         report.oracle_infeasible += usize::from(o.oracle_infeasible);
         report.outside_domain += usize::from(o.outside_domain);
         if let Some(msg) = &o.oracle_failure {
-            report.oracle_failures += 1;
-            if report.oracle_failure_examples.len() < EXAMPLES_KEPT {
-                report
-                    .oracle_failure_examples
-                    .push(example(0.0, msg.clone()));
-            }
+            tally(
+                &mut report.oracle_failures,
+                &mut report.oracle_failure_examples,
+                || example(0.0, msg.clone()),
+            );
         }
         if let Some(e) = o.input_error {
             report.compared += 1;
@@ -543,11 +582,19 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
                 report.max_input_error = e;
                 report.max_input_error_at = Some(example(e, String::new()));
             }
+            if !(e <= options.max_input_error) {
+                keep(&mut report.input_error_examples, || {
+                    example(e, String::new())
+                });
+            }
         }
         if let Some(g) = o.value_gap {
             if g > report.max_value_gap || (report.max_value_gap_at.is_none() && g.is_finite()) {
                 report.max_value_gap = g;
                 report.max_value_gap_at = Some(example(g, String::new()));
+            }
+            if !(g <= options.max_value_gap) {
+                keep(&mut report.value_gap_examples, || example(g, String::new()));
             }
         }
         if let Some(g) = o.value_below_online {
@@ -559,32 +606,43 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         report.holes_excused_near_infeasible += usize::from(o.hole_excused_infeasible);
         report.holes_excused_near_region += usize::from(o.hole_excused_region);
         if o.hole {
-            report.holes += 1;
-            if report.hole_examples.len() < EXAMPLES_KEPT {
-                report.hole_examples.push(example(0.0, String::new()));
-            }
+            tally(&mut report.holes, &mut report.hole_examples, || {
+                example(0.0, String::new())
+            });
         }
         report.false_inside_excused += usize::from(o.false_inside_excused);
         if o.false_inside {
-            report.false_inside += 1;
-            if report.false_inside_examples.len() < EXAMPLES_KEPT {
-                report
-                    .false_inside_examples
-                    .push(example(0.0, String::new()));
-            }
+            tally(
+                &mut report.false_inside,
+                &mut report.false_inside_examples,
+                || example(0.0, String::new()),
+            );
         }
-        if let Some(detail) = &o.overlap {
-            report.overlaps += 1;
-            if report.overlap_examples.len() < EXAMPLES_KEPT {
-                report.overlap_examples.push(example(0.0, detail.clone()));
-            }
-        }
-        if let Some(detail) = &o.tree_mismatch {
-            report.tree_mismatches += 1;
-            if report.tree_mismatch_examples.len() < EXAMPLES_KEPT {
-                report
-                    .tree_mismatch_examples
-                    .push(example(0.0, detail.clone()));
+        let detailed = [
+            (
+                &o.error_excused,
+                &mut report.errors_excused_near_region,
+                &mut report.error_excused_examples,
+            ),
+            (
+                &o.overlap,
+                &mut report.overlaps,
+                &mut report.overlap_examples,
+            ),
+            (
+                &o.tree_tie,
+                &mut report.tree_ties,
+                &mut report.tree_tie_examples,
+            ),
+            (
+                &o.tree_mismatch,
+                &mut report.tree_mismatches,
+                &mut report.tree_mismatch_examples,
+            ),
+        ];
+        for (detail, count, examples) in detailed {
+            if let Some(detail) = detail {
+                tally(count, examples, || example(0.0, detail.clone()));
             }
         }
     }
@@ -643,6 +701,8 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
 }
 
 #[allow(clippy::too_many_arguments)]
+// `!(x <= tol)` on purpose: a NaN error must fail.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn assess(
     artifact: &Artifact,
     pqp: &Online,
@@ -661,7 +721,11 @@ fn assess(
             return o;
         }
     };
-    o.tree_mismatch = tree_disagreement(artifact, &s.theta, &explicit);
+    match tree_disagreement(artifact, &s.theta, &explicit, containment, options) {
+        TreeCheck::Agrees => {}
+        TreeCheck::Tie(why) => o.tree_tie = Some(why),
+        TreeCheck::Differs(why) => o.tree_mismatch = Some(why),
+    }
     let oracle = match oracle {
         Ok(r) => r,
         Err(e) => {
@@ -686,11 +750,36 @@ fn assess(
                 .zip(u0)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            o.input_error = Some(err);
             let v = artifact.regions[*region].value.at(&s.theta);
             let relative = (v - cost) / cost.abs().max(1.0);
-            o.value_gap = Some(relative.max(0.0));
-            o.value_below_online = Some((-relative).max(0.0));
+            let wrong = !(err <= options.max_input_error) || !(relative <= options.max_value_gap);
+            let near = wrong
+                .then(|| {
+                    let at = Answer {
+                        region: *region,
+                        u0,
+                        cost: *cost,
+                    };
+                    excused_near_region(
+                        artifact,
+                        pqp,
+                        &s.theta,
+                        &at,
+                        beta * scale,
+                        containment,
+                        options,
+                    )
+                })
+                .flatten();
+            if let Some(why) = near {
+                o.error_excused = Some(format!(
+                    "input error {err:e}, value gap {relative:e} with region {region}: {why}"
+                ));
+            } else {
+                o.input_error = Some(err);
+                o.value_gap = Some(relative.max(0.0));
+                o.value_below_online = Some((-relative).max(0.0));
+            }
         }
         (Evaluation::Outside, OracleResult::Optimal { .. }) => {
             o.oracle_optimal = true;
@@ -751,32 +840,153 @@ fn assess(
     o
 }
 
+/// Keeps an example while fewer than [`EXAMPLES_KEPT`] are kept.
+fn keep(examples: &mut Vec<SampleReport>, example: impl FnOnce() -> SampleReport) {
+    if examples.len() < EXAMPLES_KEPT {
+        examples.push(example());
+    }
+}
+
+/// Counts one state of a kind and keeps it as an example (see [`keep`]).
+fn tally(
+    count: &mut usize,
+    examples: &mut Vec<SampleReport>,
+    example: impl FnOnce() -> SampleReport,
+) {
+    *count += 1;
+    keep(examples, example);
+}
+
+/// The explicit law's region at θ and the online optimum there.
+struct Answer<'a> {
+    region: usize,
+    u0: &'a [f64],
+    cost: f64,
+}
+
+/// Why a wrong answer at θ is excused near a region (see the module docs), if it is:
+/// * *at a jump*: θ lies within `reach` of the boundary of the region used (largest half-space
+///   violation ≥ −`reach`) and a region within `reach` of θ carries the online optimum (its
+///   law within `max_input_error` of u0, its value within `max_value_gap` of the cost);
+/// * *in a thin crack*: θ lies in no region of the online optimum's mode sequence but within
+///   `reach` of one (more than `containment` and at most `reach` outside it): a crack of that
+///   sequence's partition thinner than β·scale, where a hole would be excused.
+///
+/// A wrong region that contains θ deeply, over a region of the optimal sequence that contains
+/// θ too, is never excused.
+fn excused_near_region(
+    artifact: &Artifact,
+    pqp: &Online,
+    theta: &[f64],
+    at: &Answer,
+    reach: f64,
+    containment: f64,
+    options: &VerifyOptions,
+) -> Option<String> {
+    let used = artifact.regions[at.region].violation(theta);
+    if used >= -reach {
+        let carrier = artifact.regions.iter().position(|r| {
+            r.violation(theta) <= reach
+                && (r.value.at(theta) - at.cost).abs() / at.cost.abs().max(1.0)
+                    <= options.max_value_gap
+                && r.law
+                    .apply(theta)
+                    .iter()
+                    .zip(at.u0)
+                    .all(|(a, b)| (a - b).abs() <= options.max_input_error)
+        });
+        if let Some(c) = carrier {
+            return Some(format!(
+                "θ is {used:e} outside it, at a jump; the online optimum is region {c}'s, {:e} outside that",
+                artifact.regions[c].violation(theta)
+            ));
+        }
+    }
+    let Ok((_, Some(sequence))) = pqp.solve_with_sequence(theta) else {
+        return None;
+    };
+    let nearest = artifact
+        .regions
+        .iter()
+        .filter(|r| r.mode_sequence == sequence)
+        .map(|r| r.violation(theta))
+        .fold(f64::INFINITY, f64::min);
+    (nearest > containment && nearest <= reach).then(|| {
+        format!(
+            "θ lies in a crack of the optimal sequence {sequence:?}'s partition, {nearest:e} outside its nearest region"
+        )
+    })
+}
+
 /// Largest |u_tree − u_sequential| allowed at a state both evaluate: the tree merges laws that
 /// differ by at most `LAW_MERGE_TOLERANCE` (`tree::build`) over a region's bounding box, and the
 /// generated code must match the reference to 1e-9 (the differential tests' bound).
 pub const TREE_AGREEMENT: f64 = 1e-9;
 
+/// How the artifact's search tree (what the generated code walks) compares with the sequential
+/// search at θ.
+enum TreeCheck {
+    Agrees,
+    /// Another law, of a region that contains θ too and whose value at θ is within
+    /// `max_value_gap` of the sequential search's: two candidates of an overlapping artifact
+    /// that tie to the verification's precision (at a facet between regions of one sequence,
+    /// or where two sequences' values cross); either answer is optimal to that precision.
+    Tie(String),
+    Differs(String),
+}
+
 /// How the artifact's search tree (what the generated code walks) disagrees with the
 /// sequential search at θ, if it does.
-fn tree_disagreement(artifact: &Artifact, theta: &[f64], explicit: &Evaluation) -> Option<String> {
-    let tree = artifact.tree.as_ref()?;
+fn tree_disagreement(
+    artifact: &Artifact,
+    theta: &[f64],
+    explicit: &Evaluation,
+    containment: f64,
+    options: &VerifyOptions,
+) -> TreeCheck {
+    let Some(tree) = artifact.tree.as_ref() else {
+        return TreeCheck::Agrees;
+    };
     let by_tree = match crate::tree::evaluate_tree(tree, artifact.dimensions.ntheta, theta) {
         Ok(e) => e,
-        Err(e) => return Some(format!("the tree failed: {e}")),
+        Err(e) => return TreeCheck::Differs(format!("the tree failed: {e}")),
     };
     match (&by_tree, explicit) {
-        (Evaluation::Ok { output: a, .. }, Evaluation::Ok { output: b, .. }) => {
+        (Evaluation::Ok { output: a, .. }, Evaluation::Ok { output: b, region }) => {
             let diff = a
                 .iter()
                 .zip(b)
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0, f64::max);
-            (!(diff <= TREE_AGREEMENT))
-                .then(|| format!("tree and sequential search inputs differ by {diff:e}"))
+            if diff <= TREE_AGREEMENT {
+                return TreeCheck::Agrees;
+            }
+            let best = artifact.regions[*region].value.at(theta);
+            let tie = artifact.overlapping.then(|| {
+                artifact.regions.iter().position(|r| {
+                    r.violation(theta) <= containment
+                        && (r.value.at(theta) - best).abs() / best.abs().max(1.0)
+                            <= options.max_value_gap
+                        && r.law
+                            .apply(theta)
+                            .iter()
+                            .zip(a)
+                            .all(|(x, y)| (x - y).abs() <= TREE_AGREEMENT)
+                })
+            });
+            match tie.flatten() {
+                Some(t) => TreeCheck::Tie(format!(
+                    "tree and sequential search inputs differ by {diff:e}: the tree took region {t}'s law, the sequential search region {region}'s; both contain θ, their values differ by {:e} relative",
+                    (artifact.regions[t].value.at(theta) - best).abs() / best.abs().max(1.0)
+                )),
+                None => TreeCheck::Differs(format!(
+                    "tree and sequential search inputs differ by {diff:e}"
+                )),
+            }
         }
         (Evaluation::Outside, Evaluation::Outside)
-        | (Evaluation::NonFinite, Evaluation::NonFinite) => None,
-        (t, e) => Some(format!(
+        | (Evaluation::NonFinite, Evaluation::NonFinite) => TreeCheck::Agrees,
+        (t, e) => TreeCheck::Differs(format!(
             "tree says {}, sequential search {}",
             status_word(t),
             status_word(e)
@@ -1010,6 +1220,40 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn tree_taking_a_tied_candidate_is_a_tie_not_a_mismatch() {
+        // Overlapping: region 3 is region 1 of another sequence, its law 1e-7 off and its value
+        // 1e-12 lower, so the sequential search takes it inside (−1, 1).
+        let mut a = tiny_artifact();
+        a.overlapping = true;
+        let mut twin = a.regions[1].clone();
+        twin.law.offset[0] = 1e-7;
+        twin.value.constant -= 1e-12;
+        twin.mode_sequence = vec![1];
+        a.regions.push(twin);
+        a.tree = Some(crate::tree::build_tree(&a, &Default::default()).unwrap());
+        let options = quick();
+        let tol = evaluate::containment_tolerance(&a);
+        let theta = [0.25];
+        let explicit = evaluate::evaluate(&a, &theta).unwrap();
+        assert!(matches!(explicit, Evaluation::Ok { region: 3, .. }));
+        let check = |a: &Artifact| tree_disagreement(a, &theta, &explicit, tol, &options);
+        assert!(matches!(check(&a), TreeCheck::Agrees));
+        // The tree answers with region 1's law instead: a tie (both contain θ, equal values).
+        let tree = a.tree.as_mut().unwrap();
+        let k = tree.laws.iter().position(|l| l.offset[0] == 1e-7).unwrap();
+        tree.laws[k].offset[0] = 0.0;
+        assert!(matches!(check(&a), TreeCheck::Tie(_)));
+        // With region 1's value far above, the same answer is a mismatch.
+        let mut b = a.clone();
+        b.regions[1].value.constant += 1.0;
+        assert!(matches!(check(&b), TreeCheck::Differs(_)));
+        // And a law no containing region has is a mismatch.
+        b = a.clone();
+        b.tree.as_mut().unwrap().laws[k].offset[0] = 5e-7;
+        assert!(matches!(check(&b), TreeCheck::Differs(_)));
+    }
+
+    #[test]
     fn missing_region_is_a_hole() {
         let mut a = tiny_artifact();
         a.regions.remove(2);
@@ -1057,6 +1301,69 @@ pub(crate) mod tests {
         // Without the crack they find nothing.
         let r = verify(&tiny_artifact(), &tiny_mpqp_problem(), &options);
         assert!(r.passed, "{:?}", r.failures);
+    }
+
+    #[test]
+    fn wrong_answer_is_excused_only_at_a_jump_or_in_a_thin_crack() {
+        let problem = tiny_mpqp_problem();
+        let pqp = Online::from_problem(&problem).unwrap();
+        let options = quick();
+        let online = |t: f64| (vec![-t], -0.5 * t * t); // region 1's law z = −θ, its cost
+        let excused = |a: &Artifact, t: f64, used: usize, du: f64| {
+            let (mut u, j) = online(t);
+            u[0] += du;
+            let reach = options.boundary_tolerance * scale_of(a);
+            let tol = evaluate::containment_tolerance(a);
+            let at = Answer {
+                region: used,
+                u0: &u,
+                cost: j,
+            };
+            excused_near_region(a, &pqp, &[t], &at, reach, tol, &options)
+        };
+
+        // At a jump: region 3 (θ ∈ [−0.5, 0.9], law z = 0) is cheaper than the true region 1
+        // and wrong wherever it holds.
+        let mut a = tiny_artifact();
+        a.overlapping = true;
+        let mut cheap = region(vec![1.0, -1.0], vec![0.9, 0.5], 0.2, 0.7, 0.0, 0.0);
+        cheap.value.constant = -10.0;
+        cheap.mode_sequence = vec![1];
+        a.regions.push(cheap);
+        // Just outside region 3, within the evaluator's containment tolerance: it is used, and
+        // excused, since region 1 holds the online answer.
+        let edge = 0.9 + 0.5 * evaluate::containment_tolerance(&a);
+        assert!(matches!(
+            evaluate::evaluate(&a, &[edge]).unwrap(),
+            Evaluation::Ok { region: 3, .. }
+        ));
+        assert!(excused(&a, edge, 3, 0.0).is_some_and(|w| w.contains("jump")));
+        // Deep inside region 3, or with no region near θ carrying the online answer: not.
+        assert_eq!(excused(&a, 0.5, 3, 0.0), None);
+        assert_eq!(excused(&a, edge, 3, 1e-3), None);
+        // So the wrong region still fails the verification.
+        let r = verify(&a, &problem, &options);
+        assert!(!r.passed && r.max_input_error > 0.1, "{:?}", r.failures);
+
+        // In a thin crack: region 1 ends 1e-8 short of region 2, and a costlier region of
+        // another sequence (law z = 0) covers the gap.
+        let mut a = tiny_artifact();
+        a.overlapping = true;
+        a.regions[1].b[0] = 1.0 - 1e-8;
+        let mut costly = region(vec![1.0, -1.0], vec![1.5, -0.5], 1.0, 0.5, 0.0, 0.0);
+        costly.value.constant = 10.0;
+        costly.mode_sequence = vec![1];
+        a.regions.push(costly);
+        let t = 1.0 - 5e-9;
+        assert!(matches!(
+            evaluate::evaluate(&a, &[t]).unwrap(),
+            Evaluation::Ok { region: 3, .. }
+        ));
+        assert!(excused(&a, t, 3, 0.0).is_some_and(|w| w.contains("crack")));
+        // A crack wider than β·scale is not excused, nor a state inside the optimal
+        // sequence's region under a wrong cheaper one (above).
+        a.regions[1].b[0] = 1.0 - 1e-5;
+        assert_eq!(excused(&a, 1.0 - 5e-6, 3, 0.0), None);
     }
 
     #[test]

@@ -127,3 +127,12 @@ fn generated_rust_source_of_a_small_problem() {
         emit_rust_file(&a, &RustOptions::default()).unwrap()
     );
 }
+
+#[test]
+fn generated_c_source_of_a_small_problem() {
+    let p = tessera::problem::load(&root().join("problems/double_integrator_n2.toml")).unwrap();
+    let a = synthesize(&p, &SynthOptions::default()).unwrap();
+    let files = tessera::emit::c::emit_c(&a, &Default::default()).unwrap();
+    insta::assert_snapshot!("double_integrator_n2_h", files.header);
+    insta::assert_snapshot!("double_integrator_n2_c", files.source);
+}

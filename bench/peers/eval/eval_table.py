@@ -13,6 +13,7 @@ import sys
 
 ROWS = [
     ("c_double", "generated C, double"),
+    ("c_double_loop", "generated C, double, in the peers' harness (`tessera_bench.c`: best of REPS passes, as PPOPT's and DAQP's)"),
     ("c_float", "generated C, float"),
     ("rust_f64", "generated Rust, f64"),
     ("rust_f32", "generated Rust, f32"),
@@ -69,16 +70,20 @@ def main():
     for ctrl, c in info.items():
         print(f"\n**{ctrl}**: {c['regions']} regions, θ ∈ R^{c['ntheta']}, {c['nu']} outputs; "
               f"{c['states']} states, {c['feasible']} feasible\n")
-        print("| evaluator | ns / eval | instructions / eval | × generated C (ns) | × generated C (instr) |")
-        print("| --- | ---: | ---: | ---: | ---: |")
+        # Times are compared with the generated C timed the way the peers are (best pass of a
+        # C loop) when that was measured; instructions with the callgrind count of the C.
         base = res.get((ctrl, "c_double"), {})
+        base_ns = res.get((ctrl, "c_double_loop"), base).get("ns")
+        which = "peers' harness" if (ctrl, "c_double_loop") in res else "divan"
+        print(f"| evaluator | ns / eval | instructions / eval | × generated C (ns, {which}) | × generated C (instr) |")
+        print("| --- | ---: | ---: | ---: | ---: |")
         notes = []
         for key, label in ROWS:
             r = res.get((ctrl, key))
             if not r:
                 continue
             ns, ins = r.get("ns"), r.get("instr")
-            rn = f"{ns / base['ns']:.1f}" if ns and base.get("ns") else "–"
+            rn = f"{ns / base_ns:.1f}" if ns and base_ns else "–"
             ri = f"{ins / base['instr']:.1f}" if ins and base.get("instr") else "–"
             if r.get("note"):
                 notes.append(f"{len(notes) + 1}. " + r["note"].replace("|du|", "Δu").strip())

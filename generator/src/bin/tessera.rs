@@ -1078,6 +1078,12 @@ fn run_verify(
         if let Some(at) = &r.max_input_error_at {
             println!("               at θ = {:?} ({:?})", at.theta, at.source);
         }
+        for e in &r.input_error_examples {
+            println!(
+                "               over: {:e} at θ = {:?} ({:?})",
+                e.value, e.theta, e.source
+            );
+        }
         println!(
             "value gap:     max {:e} relative (explicit above online; tolerance {:e})",
             r.max_value_gap, options.max_value_gap
@@ -1085,10 +1091,23 @@ fn run_verify(
         if let Some(at) = &r.max_value_gap_at {
             println!("               at θ = {:?} ({:?})", at.theta, at.source);
         }
+        for e in &r.value_gap_examples {
+            println!(
+                "               over: {:e} at θ = {:?} ({:?})",
+                e.value, e.theta, e.source
+            );
+        }
         println!(
             "below online:  max {:e} relative (online optimum above the explicit KKT point: the online solver's error, not a failure)",
             r.max_value_below_online
         );
+        println!(
+            "excused:       {} state(s) over a tolerance where the online optimum is the law of a region within β·scale of θ",
+            r.errors_excused_near_region
+        );
+        for e in &r.error_excused_examples {
+            println!("               θ = {:?}: {}", e.theta, e.detail);
+        }
         println!(
             "holes:         {} ({} excused near infeasible, {} excused near a region)",
             r.holes, r.holes_excused_near_infeasible, r.holes_excused_near_region
@@ -1107,7 +1126,10 @@ fn run_verify(
         for e in &r.overlap_examples {
             println!("               θ = {:?}: {}", e.theta, e.detail);
         }
-        println!("tree mismatch: {}", r.tree_mismatches);
+        println!(
+            "tree mismatch: {} (and {} ties: another candidate of equal value that contains θ)",
+            r.tree_mismatches, r.tree_ties
+        );
         for e in &r.tree_mismatch_examples {
             println!("               θ = {:?}: {}", e.theta, e.detail);
         }

@@ -24,9 +24,32 @@ use std::path::{Path, PathBuf};
 
 const HEADER_TEMPLATE: &str = include_str!("../../../templates/controller.h.tera");
 const SOURCE_TEMPLATE: &str = include_str!("../../../templates/controller.c.tera");
-/// Up to this many parameters the dot products are written out as one sum instead of a loop
-/// (the loop's control was a third of an evaluation's instructions on the paper quadrotor).
-pub const DOT_UNROLL_MAX: usize = 16;
+pub use crate::tree::DOT_UNROLL_MAX;
+
+/// The written-out sum of `row[j] * theta[j]` in [`crate::tree::lane_dot`]'s order: lane k
+/// holds the entries j ≡ k (mod 4) left to right, then (lane 0 + lane 1) + (lane 2 + lane 3);
+/// empty lanes (θ shorter than 4) are left out, as adding their zero changes nothing.
+fn lane_dot_sum(ntheta: usize) -> String {
+    let lanes: Vec<String> = crate::tree::dot_lanes(ntheta)
+        .iter()
+        .map(|lane| {
+            lane.iter()
+                .map(|j| format!("row[{j}] * theta[{j}]"))
+                .collect::<Vec<_>>()
+                .join(" + ")
+        })
+        .collect();
+    let pair = |a: &[String]| match a {
+        [x] => x.clone(),
+        [x, y] => format!("({x}) + ({y})"),
+        _ => String::new(),
+    };
+    match lanes.len() {
+        0 => "0".into(),
+        1 | 2 => pair(&lanes),
+        _ => format!("({}) + ({})", pair(&lanes[..2]), pair(&lanes[2..])),
+    }
+}
 
 /// Scalar type of the generated tables, of θ and of u.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -585,6 +608,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("zero", &real_literal(0.0, real));
     ctx.insert("ntheta", &ntheta);
     ctx.insert("unroll_max", &DOT_UNROLL_MAX);
+    ctx.insert("dot_sum", &lane_dot_sum(ntheta));
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
     ctx.insert("nroots", &roots.len());

@@ -149,6 +149,63 @@ fn parse_visibility(visibility: &str) -> Result<TokenStream, EmitError> {
 
 use super::check_tree;
 
+/// The generated `dot`: [`crate::tree::lane_dot`]'s order (four partial sums over the entries
+/// j ≡ k (mod 4), then (0 + 1) + (2 + 3)), written out as one expression over a fixed-size row
+/// up to [`crate::tree::DOT_UNROLL_MAX`] parameters, a loop beyond.
+fn dot_function(ntheta: usize) -> TokenStream {
+    use crate::tree::DOT_UNROLL_MAX;
+    let doc = quote! {
+        /// Four partial sums over the entries j ≡ k (mod 4), then (0 + 1) + (2 + 3): short
+        /// dependency chains, and the order of the tree evaluator.
+    };
+    if ntheta == 0 || ntheta > DOT_UNROLL_MAX {
+        return quote! {
+            #doc
+            fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
+                let mut s: [Real; 4] = [0.0; 4];
+                for (j, (a, t)) in row.iter().zip(theta.iter()).enumerate() {
+                    s[j % 4] += a * t;
+                }
+                (s[0] + s[1]) + (s[2] + s[3])
+            }
+        };
+    }
+    let lanes: Vec<TokenStream> = crate::tree::dot_lanes(ntheta)
+        .iter()
+        .map(|lane| {
+            let mut terms = lane.iter().map(|&j| {
+                let j = Literal::usize_unsuffixed(j);
+                quote!(row[#j] * theta[#j])
+            });
+            let first = terms.next().unwrap_or_default();
+            terms.fold(first, |acc, t| quote!(#acc + #t))
+        })
+        .collect();
+    let pair = |a: &[TokenStream]| match a {
+        [x] => x.clone(),
+        [x, y] => quote!((#x) + (#y)),
+        _ => TokenStream::new(),
+    };
+    let sum = match lanes.len() {
+        1 | 2 => pair(&lanes),
+        _ => {
+            let (l, r) = (pair(&lanes[..2]), pair(&lanes[2..]));
+            quote!((#l) + (#r))
+        }
+    };
+    quote! {
+        #doc
+        fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
+            // Every call passes NTHETA entries; a shorter row (impossible) gives NaN, which no
+            // comparison accepts.
+            let Some(row) = row.first_chunk::<NTHETA>() else {
+                return Real::NAN;
+            };
+            #sum
+        }
+    }
+}
+
 /// A float literal that reads back as exactly `x` in the chosen precision (finite `x` only; the
 /// tables are checked first). Negative numbers are a `-` and a literal, as Rust parses them.
 fn real(x: f64, precision: Precision) -> TokenStream {
@@ -224,6 +281,7 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     let real_ty = p.ty();
     let d = &artifact.dimensions;
     let (ntheta, nu) = (d.ntheta, d.nout);
+    let dot_fn = dot_function(ntheta);
 
     // ---- tables --------------------------------------------------------------------------
     let nh = tree.hyperplanes.len();
@@ -474,13 +532,7 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             /// Offsets of the laws, `NU` each.
             static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
 
-            fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
-                let mut acc: Real = 0.0;
-                for (a, t) in row.iter().zip(theta.iter()) {
-                    acc += a * t;
-                }
-                acc
-            }
+            #dot_fn
 
             fn side(h: usize, theta: &[Real; NTHETA]) -> Real {
                 dot(&NORMALS[h * NTHETA..(h + 1) * NTHETA], theta)

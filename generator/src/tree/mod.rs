@@ -6,7 +6,7 @@
 //! The evaluation semantics are those documented on [`SearchTree`]; [`evaluate_tree`] is their
 //! reference implementation.
 
-use crate::artifact::{dot, SearchTree, TreeNode, TreeStats};
+use crate::artifact::{SearchTree, TreeNode, TreeStats};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
 #[cfg(feature = "synthesis")]
@@ -47,7 +47,7 @@ pub fn evaluate_tree(
     let corrupt = |s: String| Err(TreeEvalError::Corrupt(s));
     let side = |h: u32| -> Result<f64, TreeEvalError> {
         match tree.hyperplanes.get(h as usize) {
-            Some(hp) if hp.normal.len() == ntheta => Ok(dot(&hp.normal, theta) - hp.offset),
+            Some(hp) if hp.normal.len() == ntheta => Ok(lane_dot(&hp.normal, theta) - hp.offset),
             _ => Err(TreeEvalError::Corrupt(format!("hyperplane {h} missing"))),
         }
     };
@@ -118,6 +118,33 @@ pub fn evaluate_tree(
             None => corrupt(format!("law {law} missing")),
         },
     }
+}
+
+/// Partial sums of [`lane_dot`].
+pub const DOT_LANES: usize = 4;
+/// Up to this many parameters the emitters write the dot products out as one expression
+/// instead of a loop (the loop's control was a third of an evaluation's instructions on the
+/// paper quadrotor).
+pub const DOT_UNROLL_MAX: usize = 16;
+
+/// The dot product of a hyperplane side, in the one order the tree evaluator and the generated
+/// Rust and C all use, so that they round alike: lane k (k < [`DOT_LANES`]) sums the products of
+/// the entries j ≡ k (mod 4) left to right, and the result is (s₀ + s₁) + (s₂ + s₃). Four
+/// short dependency chains instead of one long one: the descent waits on each side's sum.
+pub fn lane_dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0_f64; DOT_LANES];
+    for (j, (x, y)) in a.iter().zip(b).enumerate() {
+        s[j % DOT_LANES] += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
+/// The entries of each non-empty lane of [`lane_dot`] for θ of length `ntheta`, for the
+/// emitters that write the sum out: lane k holds k, k + 4, k + 8, …
+pub fn dot_lanes(ntheta: usize) -> Vec<Vec<usize>> {
+    (0..DOT_LANES.min(ntheta))
+        .map(|k| (k..ntheta).step_by(DOT_LANES).collect())
+        .collect()
 }
 
 /// Bytes of the smallest unsigned integer type that holds `max_value`.

@@ -207,9 +207,9 @@ pub struct VerifyReport {
     pub max_value_gap_at: Option<SampleReport>,
     /// States whose value gap exceeds `max_value_gap` (the first [`EXAMPLES_KEPT`]).
     pub value_gap_examples: Vec<SampleReport>,
-    /// States where the input error or the value gap exceeded its tolerance at the boundary of
-    /// the region used, and the online optimum is the law of a region within β·scale of θ (see
-    /// the module docs); not in the maxima above, not in `compared`.
+    /// States where the input error or the value gap exceeded its tolerance and an excuse of
+    /// the module docs applies (at a jump, or in a thin crack of the optimal sequence); not in
+    /// the maxima above, not in `compared`.
     pub errors_excused_near_region: usize,
     pub error_excused_examples: Vec<SampleReport>,
     /// Largest (J_online − V_explicit) / max(1, |J_online|): information, not a failure.
@@ -745,25 +745,17 @@ fn assess(
         (_, OracleResult::OutsideDomain) => o.outside_domain = true,
         (Evaluation::Ok { region, output }, OracleResult::Optimal { u0, cost, .. }) => {
             o.oracle_optimal = true;
-            let err = output
-                .iter()
-                .zip(u0)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            let v = artifact.regions[*region].value.at(&s.theta);
-            let relative = (v - cost) / cost.abs().max(1.0);
+            let err = max_abs_diff(output, u0);
+            let relative = relative_to(artifact.regions[*region].value.at(&s.theta), *cost);
             let wrong = !(err <= options.max_input_error) || !(relative <= options.max_value_gap);
             let near = wrong
                 .then(|| {
-                    let at = Answer {
-                        region: *region,
-                        u0,
-                        cost: *cost,
-                    };
+                    let at = Answer { u0, cost: *cost };
                     excused_near_region(
                         artifact,
                         pqp,
                         &s.theta,
+                        *region,
                         &at,
                         beta * scale,
                         containment,
@@ -823,11 +815,7 @@ fn assess(
             let base = artifact.regions[first].law.apply(&s.theta);
             for &other in rest {
                 let out = artifact.regions[other].law.apply(&s.theta);
-                let diff = base
-                    .iter()
-                    .zip(&out)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
+                let diff = max_abs_diff(&base, &out);
                 if diff > options.max_input_error {
                     o.overlap = Some(format!(
                         "regions {first} and {other} both contain θ; their laws differ by {diff:e}"
@@ -857,11 +845,41 @@ fn tally(
     keep(examples, example);
 }
 
-/// The explicit law's region at θ and the online optimum there.
+/// An answer at θ: an input and its cost.
 struct Answer<'a> {
-    region: usize,
     u0: &'a [f64],
     cost: f64,
+}
+
+/// ‖a − b‖∞.
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// (v − reference) / max(1, |reference|), the value gap's measure.
+fn relative_to(v: f64, reference: f64) -> f64 {
+    (v - reference) / reference.abs().max(1.0)
+}
+
+/// The first region within `reach` of θ (largest half-space violation ≤ `reach`) whose law at θ
+/// is within `input_tolerance` of the answer's input and whose value is within `max_value_gap`
+/// (relative) of its cost.
+fn region_carrying(
+    artifact: &Artifact,
+    theta: &[f64],
+    answer: &Answer,
+    reach: f64,
+    input_tolerance: f64,
+    options: &VerifyOptions,
+) -> Option<usize> {
+    artifact.regions.iter().position(|r| {
+        r.violation(theta) <= reach
+            && relative_to(r.value.at(theta), answer.cost).abs() <= options.max_value_gap
+            && max_abs_diff(&r.law.apply(theta), answer.u0) <= input_tolerance
+    })
 }
 
 /// Why a wrong answer at θ is excused near a region (see the module docs), if it is:
@@ -874,27 +892,20 @@ struct Answer<'a> {
 ///
 /// A wrong region that contains θ deeply, over a region of the optimal sequence that contains
 /// θ too, is never excused.
+#[allow(clippy::too_many_arguments)]
 fn excused_near_region(
     artifact: &Artifact,
     pqp: &Online,
     theta: &[f64],
+    used: usize,
     at: &Answer,
     reach: f64,
     containment: f64,
     options: &VerifyOptions,
 ) -> Option<String> {
-    let used = artifact.regions[at.region].violation(theta);
+    let used = artifact.regions[used].violation(theta);
     if used >= -reach {
-        let carrier = artifact.regions.iter().position(|r| {
-            r.violation(theta) <= reach
-                && (r.value.at(theta) - at.cost).abs() / at.cost.abs().max(1.0)
-                    <= options.max_value_gap
-                && r.law
-                    .apply(theta)
-                    .iter()
-                    .zip(at.u0)
-                    .all(|(a, b)| (a - b).abs() <= options.max_input_error)
-        });
+        let carrier = region_carrying(artifact, theta, at, reach, options.max_input_error, options);
         if let Some(c) = carrier {
             return Some(format!(
                 "θ is {used:e} outside it, at a jump; the online optimum is region {c}'s, {:e} outside that",
@@ -902,6 +913,8 @@ fn excused_near_region(
             ));
         }
     }
+    // The sample's oracle answer kept no sequence; solving again for it costs one PWA solve,
+    // only at the few states that reach this point.
     let Ok((_, Some(sequence))) = pqp.solve_with_sequence(theta) else {
         return None;
     };
@@ -953,31 +966,26 @@ fn tree_disagreement(
     };
     match (&by_tree, explicit) {
         (Evaluation::Ok { output: a, .. }, Evaluation::Ok { output: b, region }) => {
-            let diff = a
-                .iter()
-                .zip(b)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
+            let diff = max_abs_diff(a, b);
             if diff <= TREE_AGREEMENT {
                 return TreeCheck::Agrees;
             }
             let best = artifact.regions[*region].value.at(theta);
+            let answer = Answer { u0: a, cost: best };
             let tie = artifact.overlapping.then(|| {
-                artifact.regions.iter().position(|r| {
-                    r.violation(theta) <= containment
-                        && (r.value.at(theta) - best).abs() / best.abs().max(1.0)
-                            <= options.max_value_gap
-                        && r.law
-                            .apply(theta)
-                            .iter()
-                            .zip(a)
-                            .all(|(x, y)| (x - y).abs() <= TREE_AGREEMENT)
-                })
+                region_carrying(
+                    artifact,
+                    theta,
+                    &answer,
+                    containment,
+                    TREE_AGREEMENT,
+                    options,
+                )
             });
             match tie.flatten() {
                 Some(t) => TreeCheck::Tie(format!(
                     "tree and sequential search inputs differ by {diff:e}: the tree took region {t}'s law, the sequential search region {region}'s; both contain θ, their values differ by {:e} relative",
-                    (artifact.regions[t].value.at(theta) - best).abs() / best.abs().max(1.0)
+                    relative_to(artifact.regions[t].value.at(theta), best).abs()
                 )),
                 None => TreeCheck::Differs(format!(
                     "tree and sequential search inputs differ by {diff:e}"
@@ -1314,12 +1322,8 @@ pub(crate) mod tests {
             u[0] += du;
             let reach = options.boundary_tolerance * scale_of(a);
             let tol = evaluate::containment_tolerance(a);
-            let at = Answer {
-                region: used,
-                u0: &u,
-                cost: j,
-            };
-            excused_near_region(a, &pqp, &[t], &at, reach, tol, &options)
+            let at = Answer { u0: &u, cost: j };
+            excused_near_region(a, &pqp, &[t], used, &at, reach, tol, &options)
         };
 
         // At a jump: region 3 (θ ∈ [−0.5, 0.9], law z = 0) is cheaper than the true region 1

@@ -98,16 +98,22 @@ static const uint8_t double_integrator_n10_cand_law[18] = {
     1, 4,
 };
 
-/* Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1]. */
+/* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint8_t double_integrator_n10_cand_check_start[19] = {
     0, 2, 2, 4, 5, 9, 10, 10, 13, 14, 18, 19, 21, 21, 23, 26,
     26, 26, 26,
 };
 
-/* Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol). */
+/* First reversed (>=) check of each candidate in checks. */
+static const uint8_t double_integrator_n10_cand_reversed[18] = {
+    0, 2, 3, 5, 5, 9, 10, 13, 14, 18, 18, 20, 21, 23, 23, 26,
+    26, 26,
+};
+
+/* Hyperplanes of the candidates' boundary checks. */
 static const uint8_t double_integrator_n10_checks[26] = {
-    29, 31, 32, 31, 32, 35, 37, 39, 41, 35, 42, 44, 46, 32, 32, 48,
-    50, 42, 35, 52, 35, 46, 52, 41, 55, 29,
+    14, 15, 16, 15, 16, 17, 18, 19, 20, 17, 21, 22, 23, 16, 16, 24,
+    25, 21, 17, 26, 17, 23, 26, 20, 27, 14,
 };
 
 /* Gains of the 7 laws, row-major, one NU x NTHETA block each. */
@@ -145,22 +151,23 @@ static double double_integrator_n10_side(size_t h, const double *theta)
     return double_integrator_n10_dot(double_integrator_n10_hp_normal + h * DOUBLE_INTEGRATOR_N10_NTHETA, theta);
 }
 
-/* 1 when every boundary check of candidate c holds at theta. */
+/* 1 when every boundary check of candidate c holds at theta: first the checks that must hold
+ * as <=, then the reversed ones (>=), each list a loop of its own (no per-check decoding). */
 static int double_integrator_n10_matches(size_t c, const double *theta)
 {
     size_t k;
-    for (k = double_integrator_n10_cand_check_start[c]; k < double_integrator_n10_cand_check_start[c + 1]; ++k) {
-        size_t code = double_integrator_n10_checks[k];
-        size_t h = code >> 1;
-        double s = double_integrator_n10_side(h, theta);
-        if (code & 1u) {
-            if (!(s >= double_integrator_n10_hp_offset[h] - double_integrator_n10_tol)) {
-                return 0;
-            }
-        } else {
-            if (!(s <= double_integrator_n10_hp_offset[h] + double_integrator_n10_tol)) {
-                return 0;
-            }
+    const size_t reversed = double_integrator_n10_cand_reversed[c];
+    const size_t end = double_integrator_n10_cand_check_start[c + 1];
+    for (k = double_integrator_n10_cand_check_start[c]; k < reversed; ++k) {
+        size_t h = double_integrator_n10_checks[k];
+        if (!(double_integrator_n10_side(h, theta) <= double_integrator_n10_hp_offset[h] + double_integrator_n10_tol)) {
+            return 0;
+        }
+    }
+    for (k = reversed; k < end; ++k) {
+        size_t h = double_integrator_n10_checks[k];
+        if (!(double_integrator_n10_side(h, theta) >= double_integrator_n10_hp_offset[h] - double_integrator_n10_tol)) {
+            return 0;
         }
     }
     return 1;

@@ -17,8 +17,8 @@
  *                7 distinct laws, at most 1 candidates per leaf
  * Worst case:    8 comparisons, 18 multiply-adds per evaluation,
  *                of which 4 boundary checks (what saying "outside" costs)
- * Tables:        1027 bytes of static const data in this file's precision
- *                (tree tables: 1027 bytes with double, 607 with float)
+ * Tables:        1045 bytes of static const data in this file's precision
+ *                (tree tables: 1045 bytes with double, 625 with float)
  * Boundary tolerance: 1e-8 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

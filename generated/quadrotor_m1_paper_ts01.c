@@ -112,7 +112,7 @@ static const uint8_t quadrotor_m1_paper_ts01_cand_law[63] = {
     8, 0, 2, 6, 28, 6, 16, 4, 24, 4, 14, 22, 44, 22, 36,
 };
 
-/* Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1]. */
+/* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint16_t quadrotor_m1_paper_ts01_cand_check_start[64] = {
     0, 8, 15, 23, 30, 36, 43, 51, 58, 66, 73, 79, 86, 94, 101, 109,
     116, 124, 131, 139, 145, 150, 156, 163, 169, 176, 183, 189, 196, 204, 211, 219,
@@ -120,36 +120,44 @@ static const uint16_t quadrotor_m1_paper_ts01_cand_check_start[64] = {
     336, 342, 347, 353, 359, 366, 372, 379, 385, 392, 398, 405, 412, 420, 427, 435,
 };
 
-/* Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol). */
+/* First reversed (>=) check of each candidate in checks. */
+static const uint16_t quadrotor_m1_paper_ts01_cand_reversed[63] = {
+    2, 10, 18, 25, 32, 39, 46, 54, 62, 68, 75, 82, 89, 97, 105, 111,
+    119, 127, 135, 141, 147, 153, 159, 166, 173, 179, 186, 193, 200, 208, 216, 221,
+    228, 235, 242, 248, 256, 264, 272, 277, 284, 291, 298, 304, 312, 320, 328, 333,
+    339, 345, 351, 356, 363, 370, 377, 382, 389, 396, 403, 409, 417, 425, 433,
+};
+
+/* Hyperplanes of the candidates' boundary checks. */
 static const uint8_t quadrotor_m1_paper_ts01_checks[435] = {
-    20, 22, 25, 27, 29, 31, 33, 35, 20, 22, 25, 27, 33, 35, 37, 20,
-    22, 38, 25, 27, 33, 35, 37, 20, 22, 25, 27, 29, 31, 33, 20, 22,
-    25, 27, 33, 37, 20, 22, 38, 25, 27, 33, 37, 20, 22, 40, 25, 27,
-    29, 31, 33, 20, 22, 40, 25, 27, 33, 37, 20, 22, 38, 40, 25, 27,
-    33, 37, 20, 22, 25, 27, 29, 31, 35, 20, 22, 25, 27, 35, 37, 20,
-    22, 38, 25, 27, 35, 37, 20, 22, 42, 25, 27, 29, 31, 35, 20, 22,
-    42, 25, 27, 35, 37, 20, 22, 38, 42, 25, 27, 35, 37, 20, 22, 25,
-    27, 29, 33, 35, 20, 22, 44, 25, 27, 29, 33, 35, 20, 22, 38, 25,
-    27, 33, 35, 20, 22, 38, 46, 25, 27, 33, 35, 20, 22, 25, 27, 29,
-    31, 20, 22, 25, 27, 37, 20, 22, 38, 25, 27, 37, 20, 22, 40, 25,
-    27, 29, 31, 20, 22, 40, 25, 27, 37, 20, 22, 38, 40, 25, 27, 37,
-    20, 22, 42, 25, 27, 29, 31, 20, 22, 42, 25, 27, 37, 20, 22, 38,
-    42, 25, 27, 37, 20, 22, 42, 40, 25, 27, 29, 31, 20, 22, 42, 40,
-    25, 27, 37, 20, 22, 38, 42, 40, 25, 27, 37, 20, 22, 25, 27, 29,
-    33, 20, 22, 44, 25, 27, 29, 33, 20, 22, 38, 25, 27, 33, 20, 22,
-    38, 46, 25, 27, 33, 20, 22, 40, 25, 27, 29, 33, 20, 22, 40, 44,
-    25, 27, 29, 33, 20, 22, 38, 40, 25, 27, 33, 20, 22, 38, 46, 40,
-    25, 27, 33, 20, 22, 25, 27, 29, 35, 20, 22, 44, 25, 27, 29, 35,
-    20, 22, 38, 25, 27, 35, 20, 22, 38, 46, 25, 27, 35, 20, 22, 42,
-    25, 27, 29, 35, 20, 22, 42, 44, 25, 27, 29, 35, 20, 22, 38, 42,
-    25, 27, 35, 20, 22, 38, 46, 42, 25, 27, 35, 20, 22, 25, 27, 29,
-    20, 22, 44, 25, 27, 29, 20, 22, 38, 25, 27, 20, 22, 38, 46, 25,
-    27, 20, 22, 40, 25, 27, 29, 20, 22, 40, 44, 25, 27, 29, 20, 22,
-    38, 40, 25, 27, 20, 22, 38, 46, 40, 25, 27, 20, 22, 42, 25, 27,
-    29, 20, 22, 42, 44, 25, 27, 29, 20, 22, 38, 42, 25, 27, 20, 22,
-    38, 46, 42, 25, 27, 20, 22, 42, 40, 25, 27, 29, 20, 22, 42, 40,
-    44, 25, 27, 29, 20, 22, 38, 42, 40, 25, 27, 20, 22, 38, 46, 42,
-    40, 25, 27,
+    10, 11, 12, 13, 14, 15, 16, 17, 10, 11, 12, 13, 16, 17, 18, 10,
+    11, 19, 12, 13, 16, 17, 18, 10, 11, 12, 13, 14, 15, 16, 10, 11,
+    12, 13, 16, 18, 10, 11, 19, 12, 13, 16, 18, 10, 11, 20, 12, 13,
+    14, 15, 16, 10, 11, 20, 12, 13, 16, 18, 10, 11, 19, 20, 12, 13,
+    16, 18, 10, 11, 12, 13, 14, 15, 17, 10, 11, 12, 13, 17, 18, 10,
+    11, 19, 12, 13, 17, 18, 10, 11, 21, 12, 13, 14, 15, 17, 10, 11,
+    21, 12, 13, 17, 18, 10, 11, 19, 21, 12, 13, 17, 18, 10, 11, 12,
+    13, 14, 16, 17, 10, 11, 22, 12, 13, 14, 16, 17, 10, 11, 19, 12,
+    13, 16, 17, 10, 11, 19, 23, 12, 13, 16, 17, 10, 11, 12, 13, 14,
+    15, 10, 11, 12, 13, 18, 10, 11, 19, 12, 13, 18, 10, 11, 20, 12,
+    13, 14, 15, 10, 11, 20, 12, 13, 18, 10, 11, 19, 20, 12, 13, 18,
+    10, 11, 21, 12, 13, 14, 15, 10, 11, 21, 12, 13, 18, 10, 11, 19,
+    21, 12, 13, 18, 10, 11, 21, 20, 12, 13, 14, 15, 10, 11, 21, 20,
+    12, 13, 18, 10, 11, 19, 21, 20, 12, 13, 18, 10, 11, 12, 13, 14,
+    16, 10, 11, 22, 12, 13, 14, 16, 10, 11, 19, 12, 13, 16, 10, 11,
+    19, 23, 12, 13, 16, 10, 11, 20, 12, 13, 14, 16, 10, 11, 20, 22,
+    12, 13, 14, 16, 10, 11, 19, 20, 12, 13, 16, 10, 11, 19, 23, 20,
+    12, 13, 16, 10, 11, 12, 13, 14, 17, 10, 11, 22, 12, 13, 14, 17,
+    10, 11, 19, 12, 13, 17, 10, 11, 19, 23, 12, 13, 17, 10, 11, 21,
+    12, 13, 14, 17, 10, 11, 21, 22, 12, 13, 14, 17, 10, 11, 19, 21,
+    12, 13, 17, 10, 11, 19, 23, 21, 12, 13, 17, 10, 11, 12, 13, 14,
+    10, 11, 22, 12, 13, 14, 10, 11, 19, 12, 13, 10, 11, 19, 23, 12,
+    13, 10, 11, 20, 12, 13, 14, 10, 11, 20, 22, 12, 13, 14, 10, 11,
+    19, 20, 12, 13, 10, 11, 19, 23, 20, 12, 13, 10, 11, 21, 12, 13,
+    14, 10, 11, 21, 22, 12, 13, 14, 10, 11, 19, 21, 12, 13, 10, 11,
+    19, 23, 21, 12, 13, 10, 11, 21, 20, 12, 13, 14, 10, 11, 21, 20,
+    22, 12, 13, 14, 10, 11, 19, 21, 20, 12, 13, 10, 11, 19, 23, 21,
+    20, 12, 13,
 };
 
 /* Gains of the 45 laws, row-major, one NU x NTHETA block each. */
@@ -443,22 +451,23 @@ static double quadrotor_m1_paper_ts01_side(size_t h, const double *theta)
     return quadrotor_m1_paper_ts01_dot(quadrotor_m1_paper_ts01_hp_normal + h * QUADROTOR_M1_PAPER_TS01_NTHETA, theta);
 }
 
-/* 1 when every boundary check of candidate c holds at theta. */
+/* 1 when every boundary check of candidate c holds at theta: first the checks that must hold
+ * as <=, then the reversed ones (>=), each list a loop of its own (no per-check decoding). */
 static int quadrotor_m1_paper_ts01_matches(size_t c, const double *theta)
 {
     size_t k;
-    for (k = quadrotor_m1_paper_ts01_cand_check_start[c]; k < quadrotor_m1_paper_ts01_cand_check_start[c + 1]; ++k) {
-        size_t code = quadrotor_m1_paper_ts01_checks[k];
-        size_t h = code >> 1;
-        double s = quadrotor_m1_paper_ts01_side(h, theta);
-        if (code & 1u) {
-            if (!(s >= quadrotor_m1_paper_ts01_hp_offset[h] - quadrotor_m1_paper_ts01_tol)) {
-                return 0;
-            }
-        } else {
-            if (!(s <= quadrotor_m1_paper_ts01_hp_offset[h] + quadrotor_m1_paper_ts01_tol)) {
-                return 0;
-            }
+    const size_t reversed = quadrotor_m1_paper_ts01_cand_reversed[c];
+    const size_t end = quadrotor_m1_paper_ts01_cand_check_start[c + 1];
+    for (k = quadrotor_m1_paper_ts01_cand_check_start[c]; k < reversed; ++k) {
+        size_t h = quadrotor_m1_paper_ts01_checks[k];
+        if (!(quadrotor_m1_paper_ts01_side(h, theta) <= quadrotor_m1_paper_ts01_hp_offset[h] + quadrotor_m1_paper_ts01_tol)) {
+            return 0;
+        }
+    }
+    for (k = reversed; k < end; ++k) {
+        size_t h = quadrotor_m1_paper_ts01_checks[k];
+        if (!(quadrotor_m1_paper_ts01_side(h, theta) >= quadrotor_m1_paper_ts01_hp_offset[h] - quadrotor_m1_paper_ts01_tol)) {
+            return 0;
         }
     }
     return 1;

@@ -25,8 +25,8 @@
  *                45 distinct laws, at most 1 candidates per leaf
  * Worst case:    16 comparisons, 126 multiply-adds per evaluation,
  *                of which 8 boundary checks (what saying "outside" costs)
- * Tables:        15009 bytes of static const data in this file's precision
- *                (tree tables: 15009 bytes with double, 8037 with float)
+ * Tables:        15135 bytes of static const data in this file's precision
+ *                (tree tables: 15135 bytes with double, 8163 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

@@ -99,30 +99,36 @@ static const uint8_t quadrotor_m1_paper_ts05_cand_law[27] = {
     24, 13, 25, 0, 6, 4, 18, 2, 14, 12, 26,
 };
 
-/* Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1]. */
+/* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint8_t quadrotor_m1_paper_ts05_cand_check_start[28] = {
     0, 11, 21, 32, 41, 52, 61, 72, 80, 89, 99, 110, 118, 127, 134, 143,
     153, 164, 173, 184, 190, 197, 205, 214, 222, 231, 241, 252,
 };
 
-/* Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol). */
+/* First reversed (>=) check of each candidate in checks. */
+static const uint8_t quadrotor_m1_paper_ts05_cand_reversed[27] = {
+    3, 14, 25, 35, 46, 55, 66, 75, 84, 94, 105, 113, 122, 130, 139, 148,
+    159, 169, 180, 187, 194, 202, 211, 219, 228, 238, 249,
+};
+
+/* Hyperplanes of the candidates' boundary checks. */
 static const uint8_t quadrotor_m1_paper_ts05_checks[252] = {
-    20, 22, 24, 27, 29, 31, 33, 35, 37, 39, 41, 20, 22, 24, 27, 29,
-    31, 33, 35, 37, 39, 20, 22, 24, 42, 27, 29, 31, 33, 35, 37, 39,
-    20, 22, 24, 27, 29, 33, 35, 37, 41, 20, 44, 22, 24, 46, 27, 29,
-    33, 35, 37, 41, 20, 22, 24, 29, 31, 33, 35, 39, 41, 48, 20, 22,
-    24, 50, 29, 31, 33, 35, 39, 41, 20, 22, 24, 27, 29, 33, 35, 37,
-    20, 22, 24, 42, 27, 29, 33, 35, 37, 20, 44, 22, 24, 46, 27, 29,
-    33, 35, 37, 20, 44, 22, 24, 46, 42, 27, 29, 33, 35, 37, 20, 22,
-    24, 29, 31, 33, 35, 39, 20, 22, 24, 42, 29, 31, 33, 35, 39, 20,
-    22, 24, 29, 33, 35, 41, 20, 44, 22, 24, 46, 29, 33, 35, 41, 48,
-    20, 22, 24, 50, 29, 31, 33, 35, 39, 48, 20, 22, 24, 50, 42, 29,
-    31, 33, 35, 39, 48, 20, 22, 24, 50, 29, 33, 35, 41, 48, 20, 44,
-    22, 24, 50, 46, 29, 33, 35, 41, 20, 22, 24, 29, 33, 35, 20, 22,
-    24, 42, 29, 33, 35, 20, 44, 22, 24, 46, 29, 33, 35, 20, 44, 22,
-    24, 46, 42, 29, 33, 35, 48, 20, 22, 24, 50, 29, 33, 35, 48, 20,
-    22, 24, 50, 42, 29, 33, 35, 48, 20, 44, 22, 24, 50, 46, 29, 33,
-    35, 48, 20, 44, 22, 24, 50, 46, 42, 29, 33, 35,
+    10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 10, 11, 12, 13, 14,
+    15, 16, 17, 18, 19, 10, 11, 12, 21, 13, 14, 15, 16, 17, 18, 19,
+    10, 11, 12, 13, 14, 16, 17, 18, 20, 10, 22, 11, 12, 23, 13, 14,
+    16, 17, 18, 20, 10, 11, 12, 14, 15, 16, 17, 19, 20, 24, 10, 11,
+    12, 25, 14, 15, 16, 17, 19, 20, 10, 11, 12, 13, 14, 16, 17, 18,
+    10, 11, 12, 21, 13, 14, 16, 17, 18, 10, 22, 11, 12, 23, 13, 14,
+    16, 17, 18, 10, 22, 11, 12, 23, 21, 13, 14, 16, 17, 18, 10, 11,
+    12, 14, 15, 16, 17, 19, 10, 11, 12, 21, 14, 15, 16, 17, 19, 10,
+    11, 12, 14, 16, 17, 20, 10, 22, 11, 12, 23, 14, 16, 17, 20, 24,
+    10, 11, 12, 25, 14, 15, 16, 17, 19, 24, 10, 11, 12, 25, 21, 14,
+    15, 16, 17, 19, 24, 10, 11, 12, 25, 14, 16, 17, 20, 24, 10, 22,
+    11, 12, 25, 23, 14, 16, 17, 20, 10, 11, 12, 14, 16, 17, 10, 11,
+    12, 21, 14, 16, 17, 10, 22, 11, 12, 23, 14, 16, 17, 10, 22, 11,
+    12, 23, 21, 14, 16, 17, 24, 10, 11, 12, 25, 14, 16, 17, 24, 10,
+    11, 12, 25, 21, 14, 16, 17, 24, 10, 22, 11, 12, 25, 23, 14, 16,
+    17, 24, 10, 22, 11, 12, 25, 23, 21, 14, 16, 17,
 };
 
 /* Gains of the 27 laws, row-major, one NU x NTHETA block each. */
@@ -308,22 +314,23 @@ static double quadrotor_m1_paper_ts05_side(size_t h, const double *theta)
     return quadrotor_m1_paper_ts05_dot(quadrotor_m1_paper_ts05_hp_normal + h * QUADROTOR_M1_PAPER_TS05_NTHETA, theta);
 }
 
-/* 1 when every boundary check of candidate c holds at theta. */
+/* 1 when every boundary check of candidate c holds at theta: first the checks that must hold
+ * as <=, then the reversed ones (>=), each list a loop of its own (no per-check decoding). */
 static int quadrotor_m1_paper_ts05_matches(size_t c, const double *theta)
 {
     size_t k;
-    for (k = quadrotor_m1_paper_ts05_cand_check_start[c]; k < quadrotor_m1_paper_ts05_cand_check_start[c + 1]; ++k) {
-        size_t code = quadrotor_m1_paper_ts05_checks[k];
-        size_t h = code >> 1;
-        double s = quadrotor_m1_paper_ts05_side(h, theta);
-        if (code & 1u) {
-            if (!(s >= quadrotor_m1_paper_ts05_hp_offset[h] - quadrotor_m1_paper_ts05_tol)) {
-                return 0;
-            }
-        } else {
-            if (!(s <= quadrotor_m1_paper_ts05_hp_offset[h] + quadrotor_m1_paper_ts05_tol)) {
-                return 0;
-            }
+    const size_t reversed = quadrotor_m1_paper_ts05_cand_reversed[c];
+    const size_t end = quadrotor_m1_paper_ts05_cand_check_start[c + 1];
+    for (k = quadrotor_m1_paper_ts05_cand_check_start[c]; k < reversed; ++k) {
+        size_t h = quadrotor_m1_paper_ts05_checks[k];
+        if (!(quadrotor_m1_paper_ts05_side(h, theta) <= quadrotor_m1_paper_ts05_hp_offset[h] + quadrotor_m1_paper_ts05_tol)) {
+            return 0;
+        }
+    }
+    for (k = reversed; k < end; ++k) {
+        size_t h = quadrotor_m1_paper_ts05_checks[k];
+        if (!(quadrotor_m1_paper_ts05_side(h, theta) >= quadrotor_m1_paper_ts05_hp_offset[h] - quadrotor_m1_paper_ts05_tol)) {
+            return 0;
         }
     }
     return 1;

@@ -25,8 +25,8 @@
  *                27 distinct laws, at most 1 candidates per leaf
  * Worst case:    17 comparisons, 132 multiply-adds per evaluation,
  *                of which 11 boundary checks (what saying "outside" costs)
- * Tables:        9510 bytes of static const data in this file's precision
- *                (tree tables: 9510 bytes with double, 5002 with float)
+ * Tables:        9537 bytes of static const data in this file's precision
+ *                (tree tables: 9537 bytes with double, 5029 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

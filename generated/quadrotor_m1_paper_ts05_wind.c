@@ -104,37 +104,43 @@ static const uint8_t quadrotor_m1_paper_ts05_wind_cand_law[27] = {
     24, 13, 25, 0, 6, 4, 18, 2, 14, 12, 26,
 };
 
-/* Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1]. */
+/* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint16_t quadrotor_m1_paper_ts05_wind_cand_check_start[28] = {
     0, 15, 29, 44, 57, 72, 85, 100, 112, 125, 139, 154, 166, 179, 190, 203,
     217, 232, 245, 260, 270, 281, 293, 306, 318, 331, 345, 360,
 };
 
-/* Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol). */
+/* First reversed (>=) check of each candidate in checks. */
+static const uint16_t quadrotor_m1_paper_ts05_wind_cand_reversed[27] = {
+    5, 20, 35, 49, 64, 77, 92, 105, 118, 132, 147, 159, 172, 184, 197, 210,
+    225, 239, 254, 265, 276, 288, 301, 313, 326, 340, 355,
+};
+
+/* Hyperplanes of the candidates' boundary checks. */
 static const uint8_t quadrotor_m1_paper_ts05_wind_checks[360] = {
-    20, 22, 24, 26, 28, 31, 33, 35, 37, 39, 41, 43, 45, 47, 49, 20,
-    22, 24, 26, 28, 31, 33, 35, 37, 39, 41, 43, 45, 47, 20, 22, 24,
-    26, 28, 50, 31, 33, 35, 37, 39, 41, 43, 45, 47, 20, 22, 24, 26,
-    28, 31, 33, 37, 39, 41, 43, 45, 49, 20, 52, 22, 24, 26, 28, 54,
-    31, 33, 37, 39, 41, 43, 45, 49, 20, 22, 24, 26, 28, 33, 35, 37,
-    39, 41, 43, 47, 49, 56, 20, 22, 24, 26, 28, 58, 33, 35, 37, 39,
-    41, 43, 47, 49, 20, 22, 24, 26, 28, 31, 33, 37, 39, 41, 43, 45,
-    20, 22, 24, 26, 28, 50, 31, 33, 37, 39, 41, 43, 45, 20, 52, 22,
-    24, 26, 28, 54, 31, 33, 37, 39, 41, 43, 45, 20, 52, 22, 24, 26,
-    28, 54, 50, 31, 33, 37, 39, 41, 43, 45, 20, 22, 24, 26, 28, 33,
-    35, 37, 39, 41, 43, 47, 20, 22, 24, 26, 28, 50, 33, 35, 37, 39,
-    41, 43, 47, 20, 22, 24, 26, 28, 33, 37, 39, 41, 43, 49, 20, 52,
-    22, 24, 26, 28, 54, 33, 37, 39, 41, 43, 49, 56, 20, 22, 24, 26,
-    28, 58, 33, 35, 37, 39, 41, 43, 47, 56, 20, 22, 24, 26, 28, 58,
-    50, 33, 35, 37, 39, 41, 43, 47, 56, 20, 22, 24, 26, 28, 58, 33,
-    37, 39, 41, 43, 49, 56, 20, 52, 22, 24, 26, 28, 58, 54, 33, 37,
-    39, 41, 43, 49, 20, 22, 24, 26, 28, 33, 37, 39, 41, 43, 20, 22,
-    24, 26, 28, 50, 33, 37, 39, 41, 43, 20, 52, 22, 24, 26, 28, 54,
-    33, 37, 39, 41, 43, 20, 52, 22, 24, 26, 28, 54, 50, 33, 37, 39,
-    41, 43, 56, 20, 22, 24, 26, 28, 58, 33, 37, 39, 41, 43, 56, 20,
-    22, 24, 26, 28, 58, 50, 33, 37, 39, 41, 43, 56, 20, 52, 22, 24,
-    26, 28, 58, 54, 33, 37, 39, 41, 43, 56, 20, 52, 22, 24, 26, 28,
-    58, 54, 50, 33, 37, 39, 41, 43,
+    10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 10,
+    11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 10, 11, 12,
+    13, 14, 25, 15, 16, 17, 18, 19, 20, 21, 22, 23, 10, 11, 12, 13,
+    14, 15, 16, 18, 19, 20, 21, 22, 24, 10, 26, 11, 12, 13, 14, 27,
+    15, 16, 18, 19, 20, 21, 22, 24, 10, 11, 12, 13, 14, 16, 17, 18,
+    19, 20, 21, 23, 24, 28, 10, 11, 12, 13, 14, 29, 16, 17, 18, 19,
+    20, 21, 23, 24, 10, 11, 12, 13, 14, 15, 16, 18, 19, 20, 21, 22,
+    10, 11, 12, 13, 14, 25, 15, 16, 18, 19, 20, 21, 22, 10, 26, 11,
+    12, 13, 14, 27, 15, 16, 18, 19, 20, 21, 22, 10, 26, 11, 12, 13,
+    14, 27, 25, 15, 16, 18, 19, 20, 21, 22, 10, 11, 12, 13, 14, 16,
+    17, 18, 19, 20, 21, 23, 10, 11, 12, 13, 14, 25, 16, 17, 18, 19,
+    20, 21, 23, 10, 11, 12, 13, 14, 16, 18, 19, 20, 21, 24, 10, 26,
+    11, 12, 13, 14, 27, 16, 18, 19, 20, 21, 24, 28, 10, 11, 12, 13,
+    14, 29, 16, 17, 18, 19, 20, 21, 23, 28, 10, 11, 12, 13, 14, 29,
+    25, 16, 17, 18, 19, 20, 21, 23, 28, 10, 11, 12, 13, 14, 29, 16,
+    18, 19, 20, 21, 24, 28, 10, 26, 11, 12, 13, 14, 29, 27, 16, 18,
+    19, 20, 21, 24, 10, 11, 12, 13, 14, 16, 18, 19, 20, 21, 10, 11,
+    12, 13, 14, 25, 16, 18, 19, 20, 21, 10, 26, 11, 12, 13, 14, 27,
+    16, 18, 19, 20, 21, 10, 26, 11, 12, 13, 14, 27, 25, 16, 18, 19,
+    20, 21, 28, 10, 11, 12, 13, 14, 29, 16, 18, 19, 20, 21, 28, 10,
+    11, 12, 13, 14, 29, 25, 16, 18, 19, 20, 21, 28, 10, 26, 11, 12,
+    13, 14, 29, 27, 16, 18, 19, 20, 21, 28, 10, 26, 11, 12, 13, 14,
+    29, 27, 25, 16, 18, 19, 20, 21,
 };
 
 /* Gains of the 27 laws, row-major, one NU x NTHETA block each. */
@@ -320,22 +326,23 @@ static double quadrotor_m1_paper_ts05_wind_side(size_t h, const double *theta)
     return quadrotor_m1_paper_ts05_wind_dot(quadrotor_m1_paper_ts05_wind_hp_normal + h * QUADROTOR_M1_PAPER_TS05_WIND_NTHETA, theta);
 }
 
-/* 1 when every boundary check of candidate c holds at theta. */
+/* 1 when every boundary check of candidate c holds at theta: first the checks that must hold
+ * as <=, then the reversed ones (>=), each list a loop of its own (no per-check decoding). */
 static int quadrotor_m1_paper_ts05_wind_matches(size_t c, const double *theta)
 {
     size_t k;
-    for (k = quadrotor_m1_paper_ts05_wind_cand_check_start[c]; k < quadrotor_m1_paper_ts05_wind_cand_check_start[c + 1]; ++k) {
-        size_t code = quadrotor_m1_paper_ts05_wind_checks[k];
-        size_t h = code >> 1;
-        double s = quadrotor_m1_paper_ts05_wind_side(h, theta);
-        if (code & 1u) {
-            if (!(s >= quadrotor_m1_paper_ts05_wind_hp_offset[h] - quadrotor_m1_paper_ts05_wind_tol)) {
-                return 0;
-            }
-        } else {
-            if (!(s <= quadrotor_m1_paper_ts05_wind_hp_offset[h] + quadrotor_m1_paper_ts05_wind_tol)) {
-                return 0;
-            }
+    const size_t reversed = quadrotor_m1_paper_ts05_wind_cand_reversed[c];
+    const size_t end = quadrotor_m1_paper_ts05_wind_cand_check_start[c + 1];
+    for (k = quadrotor_m1_paper_ts05_wind_cand_check_start[c]; k < reversed; ++k) {
+        size_t h = quadrotor_m1_paper_ts05_wind_checks[k];
+        if (!(quadrotor_m1_paper_ts05_wind_side(h, theta) <= quadrotor_m1_paper_ts05_wind_hp_offset[h] + quadrotor_m1_paper_ts05_wind_tol)) {
+            return 0;
+        }
+    }
+    for (k = reversed; k < end; ++k) {
+        size_t h = quadrotor_m1_paper_ts05_wind_checks[k];
+        if (!(quadrotor_m1_paper_ts05_wind_side(h, theta) >= quadrotor_m1_paper_ts05_wind_hp_offset[h] - quadrotor_m1_paper_ts05_wind_tol)) {
+            return 0;
         }
     }
     return 1;

@@ -27,8 +27,8 @@
  *                27 distinct laws, at most 1 candidates per leaf
  * Worst case:    21 comparisons, 208 multiply-adds per evaluation,
  *                of which 15 boundary checks (what saying "outside" costs)
- * Tables:        12510 bytes of static const data in this file's precision
- *                (tree tables: 12510 bytes with double, 6570 with float)
+ * Tables:        12564 bytes of static const data in this file's precision
+ *                (tree tables: 12564 bytes with double, 6624 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

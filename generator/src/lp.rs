@@ -121,6 +121,23 @@ pub fn maximize_from(
     })
 }
 
+/// maximise each `objectives[k]ᵀx` subject to a·x ≤ b (no equalities), in order. The rows are
+/// normalised once and each LP starts from the previous one's final basis (a vertex, when it
+/// was optimal), which is a few pivots from the next optimum when the objectives are close (the
+/// bounding box of a region: +e₁ … +e_p, then −e₁ … −e_p); the first LP starts from `start` as
+/// in [`maximize_from`]. Each answer is that of [`maximize_from`] up to the LP's tolerances.
+pub fn maximize_each(
+    objectives: &[&[f64]],
+    a: &[f64],
+    b: &[f64],
+    start: Option<&[f64]>,
+) -> Vec<LpSolution> {
+    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => ws.solve_each(objectives, a, b, start),
+        Err(_) => LpWorkspace::new().solve_each(objectives, a, b, start),
+    })
+}
+
 thread_local! {
     static WORKSPACE: std::cell::RefCell<LpWorkspace> = std::cell::RefCell::new(LpWorkspace::new());
 }
@@ -145,6 +162,23 @@ struct Prob<'a> {
     /// Per-row primal feasibility tolerance (see [`LP_FEAS_TOL`]).
     ftol: &'a [f64],
     dtol: f64,
+}
+
+impl<'a> Prob<'a> {
+    /// Phase 2 over the normalised rows, with the dual tolerance relative to ‖c‖₂.
+    fn phase2(a: &'a [f64], b: &'a [f64], eq: &'a [bool], ftol: &'a [f64], c: &'a [f64]) -> Self {
+        let dtol = LP_DUAL_TOL * dot(c, c).sqrt().max(f64::MIN_POSITIVE);
+        Prob {
+            n: c.len(),
+            m: b.len(),
+            a,
+            b,
+            eq,
+            c,
+            ftol,
+            dtol,
+        }
+    }
 }
 
 /// Dense simplex state and scratch; reused between calls by [`LpWorkspace`].
@@ -189,7 +223,8 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// In-place Gauss–Jordan inverse of the n×n row-major `m` (using `inv` as output). Returns false
-/// if a pivot falls below `tol`.
+/// if a pivot falls below `tol`. Row operations on slices (no index arithmetic, no bounds
+/// checks in the inner loops: this runs before every LP verdict).
 fn invert(n: usize, m: &mut [f64], inv: &mut [f64], tol: f64) -> bool {
     inv.iter_mut().for_each(|v| *v = 0.0);
     for i in 0..n {
@@ -209,30 +244,45 @@ fn invert(n: usize, m: &mut [f64], inv: &mut [f64], tol: f64) -> bool {
             return false;
         }
         if piv != col {
-            for k in 0..n {
-                m.swap(piv * n + k, col * n + k);
-                inv.swap(piv * n + k, col * n + k);
-            }
+            swap_rows(m, n, piv, col);
+            swap_rows(inv, n, piv, col);
         }
         let p = 1.0 / m[col * n + col];
-        for k in 0..n {
-            m[col * n + k] *= p;
-            inv[col * n + k] *= p;
-        }
-        for r in 0..n {
-            if r == col {
-                continue;
-            }
-            let f = m[r * n + col];
+        m[col * n..(col + 1) * n].iter_mut().for_each(|v| *v *= p);
+        inv[col * n..(col + 1) * n].iter_mut().for_each(|v| *v *= p);
+        let (m_before, m_rest) = m.split_at_mut(col * n);
+        let (m_pivot, m_after) = m_rest.split_at_mut(n);
+        let (i_before, i_rest) = inv.split_at_mut(col * n);
+        let (i_pivot, i_after) = i_rest.split_at_mut(n);
+        let m_rows = m_before
+            .chunks_exact_mut(n)
+            .chain(m_after.chunks_exact_mut(n));
+        let i_rows = i_before
+            .chunks_exact_mut(n)
+            .chain(i_after.chunks_exact_mut(n));
+        for (m_row, i_row) in m_rows.zip(i_rows) {
+            let f = m_row[col];
             if f != 0.0 {
-                for k in 0..n {
-                    m[r * n + k] -= f * m[col * n + k];
-                    inv[r * n + k] -= f * inv[col * n + k];
-                }
+                axpy_neg(m_row, f, m_pivot);
+                axpy_neg(i_row, f, i_pivot);
             }
         }
     }
     true
+}
+
+/// Swaps rows `a` and `b` (a ≠ b) of the row-major matrix with `n` columns.
+fn swap_rows(m: &mut [f64], n: usize, a: usize, b: usize) {
+    let (lo, hi) = (a.min(b), a.max(b));
+    let (first, second) = m.split_at_mut(hi * n);
+    first[lo * n..(lo + 1) * n].swap_with_slice(&mut second[..n]);
+}
+
+/// x ← x − f·y, entry by entry.
+fn axpy_neg(x: &mut [f64], f: f64, y: &[f64]) {
+    for (x, y) in x.iter_mut().zip(y) {
+        *x -= f * y;
+    }
 }
 
 impl Core {
@@ -273,8 +323,8 @@ impl Core {
         for (slot, &bi) in self.basis.iter().enumerate() {
             if bi < m {
                 let row = &p.a[bi * n..bi * n + n];
-                for k in 0..n {
-                    self.scratch[k * n + slot] = row[k];
+                for (k, &v) in row.iter().enumerate() {
+                    self.scratch[k * n + slot] = v;
                 }
             } else {
                 for k in 0..n {
@@ -293,11 +343,10 @@ impl Core {
     fn recompute_point(&mut self, p: &Prob) -> bool {
         let (n, m) = (p.n, p.m);
         self.xtmp.iter_mut().for_each(|v| *v = 0.0);
-        for (slot, &bi) in self.basis.iter().enumerate() {
+        for (&bi, col) in self.basis.iter().zip(self.binv.chunks_exact(n)) {
             let r = if bi < m { p.b[bi] } else { self.x[bi - m] };
-            let col = &self.binv[slot * n..slot * n + n];
-            for k in 0..n {
-                self.xtmp[k] += r * col[k];
+            for (x, c) in self.xtmp.iter_mut().zip(col) {
+                *x += r * c;
             }
         }
         std::mem::swap(&mut self.x, &mut self.xtmp);
@@ -359,7 +408,7 @@ impl Core {
                             n + b
                         }
                     };
-                    if choice.map_or(true, |c| idx(slot) < idx(c)) {
+                    if choice.is_none_or(|c| idx(slot) < idx(c)) {
                         choice = Some(slot);
                     }
                     continue;
@@ -393,26 +442,34 @@ impl Core {
                 -1.0
             };
             let mut dn = 0.0f64;
-            for k in 0..n {
-                self.d[k] = sigma * self.binv[slot * n + k];
-                dn = dn.max(self.d[k].abs());
+            for (d, b) in self.d.iter_mut().zip(&self.binv[slot * n..(slot + 1) * n]) {
+                *d = sigma * b;
+                dn = dn.max(d.abs());
             }
             // Ratio test, pass 1 (Harris bound).
             let ptol = LP_PIVOT_TOL * dn;
             let mut tmax = f64::INFINITY;
             let mut any = false;
-            for j in 0..m {
-                if self.in_basis[j] || p.eq[j] {
-                    self.alpha[j] = 0.0;
+            // Zipped slices, not indices: this loop is most of an LP's time.
+            let rows = p.a[..m * n].chunks_exact(n).zip(&p.eq[..m]);
+            let state = self.in_basis[..m]
+                .iter()
+                .zip(&self.slack[..m])
+                .zip(&p.ftol[..m]);
+            for (((row, &eq), ((&basic, &slack), &ftol)), alpha) in
+                rows.zip(state).zip(&mut self.alpha[..m])
+            {
+                if basic || eq {
+                    *alpha = 0.0;
                     continue;
                 }
-                let al = dot(&p.a[j * n..j * n + n], &self.d);
-                self.alpha[j] = al;
+                let al = dot(row, &self.d);
+                *alpha = al;
                 // Rows with a pivot below ptol may not enter, but they still bound the step:
                 // on the long edges of thin polytopes t·al would otherwise exceed the
                 // feasibility tolerance.
                 if al > 0.0 {
-                    let t = (self.slack[j] + p.ftol[j]) / al;
+                    let t = (slack + ftol) / al;
                     if t < tmax {
                         tmax = t;
                     }
@@ -446,9 +503,8 @@ impl Core {
             let mut best_al = 0.0;
             let mut tiny = usize::MAX;
             let mut best_tiny = 0.0;
-            for j in 0..m {
-                let al = self.alpha[j];
-                if al <= 0.0 || self.slack[j] > tmax * al {
+            for (j, (&al, &slack)) in self.alpha[..m].iter().zip(&self.slack[..m]).enumerate() {
+                if al <= 0.0 || slack > tmax * al {
                     continue;
                 }
                 if al <= ptol {
@@ -482,12 +538,12 @@ impl Core {
                 return CoreStatus::Failed;
             }
             // Move.
-            for k in 0..n {
-                self.x[k] += t * self.d[k];
+            for (x, d) in self.x.iter_mut().zip(&self.d) {
+                *x += t * d;
             }
             if t != 0.0 {
-                for j in 0..m {
-                    self.slack[j] -= t * self.alpha[j];
+                for (s, al) in self.slack[..m].iter_mut().zip(&self.alpha[..m]) {
+                    *s -= t * al;
                 }
             }
             if leaving < m {
@@ -518,20 +574,21 @@ impl Core {
 
     /// Replaces the row in `slot` by `row` in the explicit inverse (rank-one update).
     fn update_inverse(&mut self, n: usize, slot: usize, row: &[f64]) {
-        for q in 0..n {
-            self.w[q] = dot(row, &self.binv[q * n..q * n + n]);
+        for (w, col) in self.w.iter_mut().zip(self.binv.chunks_exact(n)) {
+            *w = dot(row, col);
         }
         let inv = 1.0 / self.w[slot];
-        for k in 0..n {
-            self.binv[slot * n + k] *= inv;
-        }
-        for q in 0..n {
-            if q == slot || self.w[q] == 0.0 {
-                continue;
-            }
-            let f = self.w[q];
-            for k in 0..n {
-                self.binv[q * n + k] -= f * self.binv[slot * n + k];
+        self.binv[slot * n..(slot + 1) * n]
+            .iter_mut()
+            .for_each(|v| *v *= inv);
+        let (before, rest) = self.binv.split_at_mut(slot * n);
+        let (pivot, after) = rest.split_at_mut(n);
+        let w_before = &self.w[..slot];
+        let w_after = &self.w[slot + 1..n];
+        let cols = before.chunks_exact_mut(n).chain(after.chunks_exact_mut(n));
+        for (col, &f) in cols.zip(w_before.iter().chain(w_after)) {
+            if f != 0.0 {
+                axpy_neg(col, f, pivot);
             }
         }
     }
@@ -545,6 +602,8 @@ pub struct LpWorkspace {
     bn: Vec<f64>,
     eq: Vec<bool>,
     rows: Vec<usize>,
+    /// ‖a_i‖₂ of the caller's rows.
+    norms: Vec<f64>,
     /// Row weights 1 + |b_i| and per-row tolerances (phase 2, phase 1).
     weight: Vec<f64>,
     ftol: Vec<f64>,
@@ -608,6 +667,86 @@ impl LpWorkspace {
         }
     }
 
+    /// See [`maximize_each`].
+    fn solve_each(
+        &mut self,
+        objectives: &[&[f64]],
+        a: &[f64],
+        b: &[f64],
+        start: Option<&[f64]>,
+    ) -> Vec<LpSolution> {
+        let mut out = Vec::with_capacity(objectives.len());
+        // Whether the core holds a basis of these rows that the next objective may start from.
+        let mut warm = false;
+        for &c in objectives {
+            let resolved =
+                if warm && c.len() == self.core.x.len() && c.iter().all(|v| v.is_finite()) {
+                    self.resolve(c)
+                } else {
+                    None
+                };
+            let sol = match resolved {
+                Some(sol) => sol,
+                None => {
+                    // A fresh solve (which may fall back to clarabel and leave the core unusable).
+                    let before = thread_fallback_count();
+                    let sol = self.solve(c, a, b, 0, start);
+                    warm = thread_fallback_count() == before
+                        && matches!(sol.status, LpStatus::Optimal | LpStatus::Unbounded);
+                    sol
+                }
+            };
+            out.push(sol);
+        }
+        out
+    }
+
+    /// Phase 2 for a new objective over the rows of the last dense solve, from the basis it
+    /// ended with (feasible, freshly factorised: `Core::run` returns a verdict only then).
+    /// `None` when it cannot certify an answer (the caller solves afresh).
+    fn resolve(&mut self, c: &[f64]) -> Option<LpSolution> {
+        let (n, mr) = (c.len(), self.bn.len());
+        let p2 = Prob::phase2(&self.an, &self.bn, &self.eq, &self.ftol, c);
+        self.core.iterations = 0;
+        self.p1_iters = 0;
+        let st = self.core.run(&p2, None, 100 + 10 * (mr + n));
+        self.verdict(st, c)
+    }
+
+    /// The answer of a phase 2 that ended in `st`, with the final feasibility check of an
+    /// optimal point; `None` when it cannot be certified.
+    fn verdict(&self, st: CoreStatus, c: &[f64]) -> Option<LpSolution> {
+        let mr = self.bn.len();
+        match st {
+            CoreStatus::Failed | CoreStatus::Stopped => None,
+            CoreStatus::Unbounded => Some(LpSolution {
+                status: LpStatus::Unbounded,
+                x: self.core.x.clone(),
+                objective: f64::INFINITY,
+            }),
+            CoreStatus::Optimal => {
+                // Final check on the freshly refactorised point.
+                for j in 0..mr {
+                    let s = self.core.slack[j];
+                    let bad = if self.eq[j] {
+                        s.abs() > 10.0 * self.ftol[j]
+                    } else {
+                        s < -10.0 * self.ftol[j]
+                    };
+                    if bad {
+                        return None;
+                    }
+                }
+                let x = self.core.x.clone();
+                Some(LpSolution {
+                    status: LpStatus::Optimal,
+                    objective: dot(c, &x),
+                    x,
+                })
+            }
+        }
+    }
+
     /// Dense path. `None` means "could not certify": the caller falls back. On `None` the
     /// normalised problem is left in `an`, `bn`, `eq`.
     fn dense(
@@ -626,9 +765,13 @@ impl LpWorkspace {
             objective: f64::NEG_INFINITY,
         };
         // Normalise rows, drop zero rows and +∞ right-hand sides.
-        let maxnorm = (0..m)
-            .map(|i| dot(&a[i * n..i * n + n], &a[i * n..i * n + n]).sqrt())
-            .fold(0.0, f64::max);
+        self.norms.clear();
+        self.norms.extend(
+            a.chunks_exact(n.max(1))
+                .take(m)
+                .map(|row| dot(row, row).sqrt()),
+        );
+        let maxnorm = self.norms.iter().copied().fold(0.0, f64::max);
         self.an.clear();
         self.bn.clear();
         self.eq.clear();
@@ -636,7 +779,7 @@ impl LpWorkspace {
         let mut zero_rows: Vec<(f64, bool)> = Vec::new();
         for i in 0..m {
             let row = &a[i * n..i * n + n];
-            let nrm = dot(row, row).sqrt();
+            let nrm = self.norms.get(i).copied().unwrap_or(0.0);
             let is_eq = i < meq;
             if b[i] == f64::INFINITY && !is_eq {
                 continue;
@@ -669,8 +812,6 @@ impl LpWorkspace {
                 return Some(infeasible);
             }
         }
-        let cn = dot(c, c).sqrt();
-        let dtol = LP_DUAL_TOL * cn.max(f64::MIN_POSITIVE);
         let max_iter = 100 + 10 * (mr + n);
 
         // Phase 1 if x = 0 is infeasible; s measures violation relative to each row's weight.
@@ -723,7 +864,7 @@ impl LpWorkspace {
                 }
             }
             let srow = self.b1.len();
-            self.a1.extend(std::iter::repeat(0.0).take(n));
+            self.a1.extend(std::iter::repeat_n(0.0, n));
             self.a1.push(-1.0);
             self.b1.push(0.0);
             self.ftol1.push(LP_FEAS_TOL);
@@ -780,16 +921,7 @@ impl LpWorkspace {
         }
 
         // Phase 2.
-        let p2 = Prob {
-            n,
-            m: mr,
-            a: &self.an,
-            b: &self.bn,
-            eq: &self.eq,
-            c,
-            ftol: &self.ftol,
-            dtol,
-        };
+        let p2 = Prob::phase2(&self.an, &self.bn, &self.eq, &self.ftol, c);
         self.core.setup(n, mr);
         self.core.x.copy_from_slice(&x0);
         if let Some(bs) = start_basis {
@@ -855,34 +987,7 @@ impl LpWorkspace {
             return None;
         }
         let st = self.core.run(&p2, None, max_iter);
-        match st {
-            CoreStatus::Failed | CoreStatus::Stopped => None,
-            CoreStatus::Unbounded => Some(LpSolution {
-                status: LpStatus::Unbounded,
-                x: self.core.x.clone(),
-                objective: f64::INFINITY,
-            }),
-            CoreStatus::Optimal => {
-                // Final check on the freshly refactorised point.
-                for j in 0..mr {
-                    let s = self.core.slack[j];
-                    let bad = if self.eq[j] {
-                        s.abs() > 10.0 * self.ftol[j]
-                    } else {
-                        s < -10.0 * self.ftol[j]
-                    };
-                    if bad {
-                        return None;
-                    }
-                }
-                let x = self.core.x.clone();
-                Some(LpSolution {
-                    status: LpStatus::Optimal,
-                    objective: dot(c, &x),
-                    x,
-                })
-            }
-        }
+        self.verdict(st, c)
     }
 }
 
@@ -1419,5 +1524,71 @@ mod tests {
         let s = maximize(&[1.0], &[1.0, 1.0], &[f64::INFINITY, 2.0], 0);
         assert_eq!(s.status, LpStatus::Optimal);
         assert!((s.x[0] - 2.0).abs() < 1e-12);
+    }
+
+    /// The bounding-box sequence gives each LP's own answer: on random bounded polytopes the
+    /// 2n supports agree with independent solves, a direction in which the set is unbounded
+    /// says so (and the next LP still starts well), and an empty set is infeasible throughout.
+    #[test]
+    fn each_objective_in_sequence_matches_an_independent_solve() {
+        let mut rng = SplitMix64::new(17);
+        for trial in 0..40 {
+            let n = 2 + trial % 5;
+            let m = 3 * n + trial % 7;
+            let mut a = Vec::new();
+            let mut b = Vec::new();
+            for _ in 0..m {
+                a.extend(random_row(&mut rng, n));
+                b.push(0.5 + rng.uniform());
+            }
+            // The box |x_k| <= 3 keeps it bounded; x = 0 is strictly inside.
+            for k in 0..n {
+                for sign in [1.0, -1.0] {
+                    let mut row = vec![0.0; n];
+                    row[k] = sign;
+                    a.extend(row);
+                    b.push(3.0);
+                }
+            }
+            let dirs: Vec<Vec<f64>> = [1.0, -1.0]
+                .iter()
+                .flat_map(|&s| {
+                    (0..n).map(move |k| {
+                        let mut e = vec![0.0; n];
+                        e[k] = s;
+                        e
+                    })
+                })
+                .chain((0..3).map(|_| random_row(&mut rng, n)))
+                .collect();
+            let objectives: Vec<&[f64]> = dirs.iter().map(|d| d.as_slice()).collect();
+            let start = vec![0.0; n];
+            let each = maximize_each(&objectives, &a, &b, Some(&start));
+            assert_eq!(each.len(), objectives.len());
+            for (c, sol) in objectives.iter().zip(&each) {
+                let alone = maximize_from(c, &a, &b, 0, Some(&start));
+                assert_eq!(sol.status, LpStatus::Optimal, "trial {trial}");
+                assert!(
+                    (sol.objective - alone.objective).abs() <= 1e-9 * (1.0 + alone.objective.abs()),
+                    "trial {trial}: {} in sequence, {} alone",
+                    sol.objective,
+                    alone.objective
+                );
+                assert!(max_violation(&a, &b, 0, &sol.x) <= 1e-8, "trial {trial}");
+            }
+        }
+        // x ≥ 0, x₁ ≤ 1, unbounded in x₂: +e₁ optimal, +e₂ a ray, then −e₁, −e₂ optimal again.
+        let a = [-1.0, 0.0, 0.0, -1.0, 1.0, 0.0];
+        let b = [0.0, 0.0, 1.0];
+        let dirs: [&[f64]; 4] = [&[1.0, 0.0], &[0.0, 1.0], &[-1.0, 0.0], &[0.0, -1.0]];
+        let each = maximize_each(&dirs, &a, &b, None);
+        let status: Vec<LpStatus> = each.iter().map(|s| s.status).collect();
+        use LpStatus::*;
+        assert_eq!(status, [Optimal, Unbounded, Optimal, Optimal]);
+        assert!((each[0].objective - 1.0).abs() < 1e-12);
+        assert!(each[2].objective.abs() < 1e-12 && each[3].objective.abs() < 1e-12);
+        // x ≤ −1 and x ≥ 1: empty.
+        let each = maximize_each(&[&[1.0], &[-1.0]], &[1.0, -1.0], &[-1.0, -1.0], None);
+        assert!(each.iter().all(|s| s.status == Infeasible));
     }
 }

@@ -133,8 +133,8 @@ pub const PWA_MAX_PREFIXES: usize = 200_000;
 /// (k < N−1) is abandoned when its rows (dynamics, bounds and the guards of σ_0..σ_k, in the
 /// sparse form of the module docs, truncated to k+1 steps) are infeasible at θ: first the rows
 /// that involve no variable (at step 0, x(0) = θ, so a guard with Hu = 0 is a condition on θ),
-/// then, for prefixes of 2 or more steps, the phase-1 LP (relative violation
-/// > [`PHASE1_INFEASIBILITY`]). Every complete surviving sequence is a sparse QP solved with
+/// then, for prefixes of 2 or more steps, the phase-1 LP (relative violation above
+/// [`PHASE1_INFEASIBILITY`]). Every complete surviving sequence is a sparse QP solved with
 /// clarabel; the lowest cost wins (ties: the first sequence in lexicographic order).
 /// Built from the validated problem only (no `condense`, no `pwa`).
 #[derive(Clone, Debug)]

@@ -2,6 +2,8 @@
 //! hyperplane), cut tests and redundancy removal. Rows are stored row-major in one `Vec` so that
 //! they go to the dense LP without copying.
 
+use std::cell::RefCell;
+
 use crate::lp::{self, LpStatus};
 
 /// A row whose normal is shorter than this (after the caller's scaling) is treated as a constant
@@ -32,15 +34,36 @@ pub enum NormalisedRow {
 
 /// Scales `g·θ ≤ h` to a unit normal; constant rows are classified with tolerance `tol`.
 pub fn normalise_row(g: &[f64], h: f64, tol: f64) -> NormalisedRow {
+    let mut unit = Vec::new();
+    match normalise_row_into(g, h, tol, &mut unit) {
+        UnitRow::Offset(h) => NormalisedRow::Row(unit, h),
+        UnitRow::AlwaysTrue => NormalisedRow::AlwaysTrue,
+        UnitRow::Empty => NormalisedRow::Empty,
+    }
+}
+
+/// [`normalise_row`] without the allocation: the unit normal goes to `unit` (cleared first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum UnitRow {
+    /// A proper half-space `unit·θ ≤ offset`.
+    Offset(f64),
+    AlwaysTrue,
+    Empty,
+}
+
+/// As [`normalise_row`], writing the unit normal into `unit` (for loops over many rows).
+pub fn normalise_row_into(g: &[f64], h: f64, tol: f64, unit: &mut Vec<f64>) -> UnitRow {
+    unit.clear();
     let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
     if norm <= ZERO_ROW_NORM {
         return if h >= -tol {
-            NormalisedRow::AlwaysTrue
+            UnitRow::AlwaysTrue
         } else {
-            NormalisedRow::Empty
+            UnitRow::Empty
         };
     }
-    NormalisedRow::Row(g.iter().map(|v| v / norm).collect(), h / norm)
+    unit.extend(g.iter().map(|v| v / norm));
+    UnitRow::Offset(h / norm)
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -131,10 +154,21 @@ impl Polytope {
         extra: &[(&[f64], f64)],
         anchor: Option<&[f64]>,
     ) -> Option<(Vec<f64>, f64)> {
+        with_lp_scratch(|lp| self.chebyshev_lp(hyperplane, skip_row, extra, anchor, lp))
+    }
+
+    /// The LP of [`Polytope::chebyshev_with`], built in `lp`.
+    fn chebyshev_lp(
+        &self,
+        hyperplane: Option<(&[f64], f64)>,
+        skip_row: Option<usize>,
+        extra: &[(&[f64], f64)],
+        anchor: Option<&[f64]>,
+        lp: &mut LpScratch,
+    ) -> Option<(Vec<f64>, f64)> {
         let d = self.dim;
         let n = d + 1;
-        let mut a = Vec::with_capacity((self.rows() + extra.len() + 2) * n);
-        let mut b = Vec::with_capacity(self.rows() + extra.len() + 2);
+        let LpScratch { a, b, c, start } = lp;
         let mut meq = 0;
         if let Some((normal, offset)) = hyperplane {
             a.extend_from_slice(normal);
@@ -146,16 +180,17 @@ impl Polytope {
         // the hyperplane (the anchor's projection) and r₀ the smallest weighted slack there is
         // feasible, unless a row parallel to the hyperplane is violated (the LP's own check of
         // the start then sends it to phase 1).
-        let mut theta0: Vec<f64> = match anchor {
-            Some(a) if a.len() == d => a.to_vec(),
-            _ => vec![0.0; d],
-        };
+        match anchor {
+            Some(p) if p.len() == d => start.extend_from_slice(p),
+            _ => start.resize(d, 0.0),
+        }
         if let Some((normal, offset)) = hyperplane {
-            let shift = offset - dot(normal, &theta0);
-            for (t, n) in theta0.iter_mut().zip(normal) {
+            let shift = offset - dot(normal, start);
+            for (t, n) in start.iter_mut().zip(normal) {
                 *t += shift * n;
             }
         }
+        let theta0: &[f64] = start;
         let mut r0 = f64::INFINITY;
         let mut add = |g: &[f64], h: f64| {
             // Ball radius measured inside the hyperplane: use the in-plane part of the normal.
@@ -169,7 +204,7 @@ impl Polytope {
                 None => 1.0,
             };
             if weight > WARM_START_MIN_WEIGHT {
-                r0 = r0.min((h - dot(g, &theta0)) / weight);
+                r0 = r0.min((h - dot(g, theta0)) / weight);
             }
             a.extend_from_slice(g);
             a.push(weight);
@@ -186,14 +221,11 @@ impl Polytope {
         // No artificial cap on r: every polytope here is bounded (it contains the domain box
         // rows or is an irredundant description of a bounded set), and a large cap would widen
         // the LP's feasibility tolerance, which scales with max |b_i|.
-        let mut c = vec![0.0; n];
+        c.resize(n, 0.0);
         c[d] = 1.0;
-        let start = (r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH).then(|| {
-            let mut start = theta0;
-            start.push(r0);
-            start
-        });
-        let sol = lp::maximize_from(&c, &a, &b, meq, start.as_deref());
+        let warm = r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH;
+        start.push(r0);
+        let sol = lp::maximize_from(c, a, b, meq, warm.then_some(&start[..]));
         match sol.status {
             LpStatus::Optimal => {
                 let r = sol.x[d];
@@ -212,6 +244,15 @@ impl Polytope {
         }
     }
 
+    /// max (g·θ) over the polytope for each g of `objectives`, in order, each LP started
+    /// from the previous one's vertex ([`lp::maximize_each`]); `None` where it is empty.
+    pub fn supports(&self, objectives: &[&[f64]], start: Option<&[f64]>) -> Vec<Option<f64>> {
+        lp::maximize_each(objectives, &self.a, &self.b, start)
+            .iter()
+            .map(support_value)
+            .collect()
+    }
+
     /// max (g·θ) over the polytope, optionally within a hyperplane. `None` if empty. `start`, a
     /// point of the set if the caller knows one, spares the LP its phase 1.
     pub fn support(
@@ -220,23 +261,57 @@ impl Polytope {
         hyperplane: Option<(&[f64], f64)>,
         start: Option<&[f64]>,
     ) -> Option<f64> {
-        let mut a = Vec::with_capacity((self.rows() + 1) * self.dim);
-        let mut b = Vec::with_capacity(self.rows() + 1);
-        let mut meq = 0;
-        if let Some((normal, offset)) = hyperplane {
-            a.extend_from_slice(normal);
-            b.push(offset);
-            meq = 1;
-        }
-        a.extend_from_slice(&self.a);
-        b.extend_from_slice(&self.b);
-        let sol = lp::maximize_from(g, &a, &b, meq, start);
-        match sol.status {
-            LpStatus::Optimal => Some(sol.objective),
-            LpStatus::Unbounded => Some(f64::INFINITY),
-            _ => None,
-        }
+        let sol = match hyperplane {
+            // The rows as they are: no copy.
+            None => lp::maximize_from(g, &self.a, &self.b, 0, start),
+            Some((normal, offset)) => with_lp_scratch(|lp| {
+                lp.a.extend_from_slice(normal);
+                lp.b.push(offset);
+                lp.a.extend_from_slice(&self.a);
+                lp.b.extend_from_slice(&self.b);
+                lp::maximize_from(g, &lp.a, &lp.b, 1, start)
+            }),
+        };
+        support_value(&sol)
     }
+}
+
+/// The value of a support LP: its optimum, +∞ when unbounded, `None` when the set is empty.
+fn support_value(sol: &lp::LpSolution) -> Option<f64> {
+    match sol.status {
+        LpStatus::Optimal => Some(sol.objective),
+        LpStatus::Unbounded => Some(f64::INFINITY),
+        _ => None,
+    }
+}
+
+/// The rows, objective and start of one LP as the Chebyshev and support LPs build them: kept per
+/// thread, because the solver runs them by the hundred thousand and fresh buffers for each
+/// were a tenth of its instructions (malloc, free, copies).
+#[derive(Default)]
+struct LpScratch {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    start: Vec<f64>,
+}
+
+thread_local! {
+    static LP_SCRATCH: RefCell<LpScratch> = RefCell::new(LpScratch::default());
+}
+
+/// Runs `f` on this thread's cleared [`LpScratch`] (on fresh buffers if it is in use).
+fn with_lp_scratch<R>(f: impl FnOnce(&mut LpScratch) -> R) -> R {
+    LP_SCRATCH.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut lp) => {
+            lp.a.clear();
+            lp.b.clear();
+            lp.c.clear();
+            lp.start.clear();
+            f(&mut lp)
+        }
+        Err(_) => f(&mut LpScratch::default()),
+    })
 }
 
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -379,13 +379,15 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     let mut cand_law = Vec::new();
     let mut cand_value = Vec::new();
     let mut cand_check_start = vec![0usize];
+    let mut cand_reversed = Vec::new();
     let mut checks = Vec::new();
     for leaf in &tree.leaves {
         for c in &leaf.candidates {
             cand_law.push(c.law as usize);
             cand_value.push(c.value.unwrap_or(0) as usize);
-            checks.extend(c.checks.iter().map(|h| 2 * *h as usize));
-            checks.extend(c.checks_reversed.iter().map(|h| 2 * *h as usize + 1));
+            checks.extend(c.checks.iter().map(|h| *h as usize));
+            cand_reversed.push(checks.len());
+            checks.extend(c.checks_reversed.iter().map(|h| *h as usize));
             cand_check_start.push(checks.len());
         }
         leaf_start.push(cand_law.len());
@@ -489,15 +491,21 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         ),
         index_table(
             "cand_check_start",
-            "Candidate c checks checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1].",
+            "Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1].",
             &cand_check_start,
             checks.len(),
         ),
         index_table(
+            "cand_reversed",
+            "First reversed (>=) check of each candidate in checks.",
+            &cand_reversed,
+            checks.len(),
+        ),
+        index_table(
             "checks",
-            "Boundary checks, 2 h + r: hyperplane h must hold (r = 0: normal . theta <= offset + tol; r = 1: >= offset - tol).",
+            "Hyperplanes of the candidates' boundary checks.",
             &checks,
-            2 * nh + 1,
+            nh,
         ),
     ];
     let roots = tree.root_nodes();

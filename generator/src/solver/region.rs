@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::polytope::{dot, normalise_row, NormalisedRow, Polytope};
+use crate::polytope::{dot, normalise_row_into, Polytope, UnitRow};
 
 use super::prepare::Prepared;
 use super::Tolerances;
@@ -127,22 +127,26 @@ pub fn candidate(
     };
     let mut poly = Polytope::new(p);
     let mut kinds = Vec::new();
-    let mut push = |g: Vec<f64>, h: f64, kind: RowKind, poly: &mut Polytope| -> bool {
-        match normalise_row(&g, h, tol.feasibility) {
-            NormalisedRow::Row(g, h) => {
-                if poly.find_row(&g, h).is_none() {
-                    poly.push(&g, h);
+    // One buffer for the row being built and one for its unit normal: a candidate has m + 2p
+    // rows and the explorer builds thousands of candidates.
+    let mut unit = Vec::with_capacity(p);
+    let mut g = Vec::with_capacity(p);
+    let mut push = |g: &[f64], h: f64, kind: RowKind, poly: &mut Polytope| -> bool {
+        match normalise_row_into(g, h, tol.feasibility, &mut unit) {
+            UnitRow::Offset(h) => {
+                if poly.find_row(&unit, h).is_none() {
+                    poly.push(&unit, h);
                     kinds.push(kind);
                 }
                 true
             }
-            NormalisedRow::AlwaysTrue => true,
-            NormalisedRow::Empty => false,
+            UnitRow::AlwaysTrue => true,
+            UnitRow::Empty => false,
         }
     };
     for i in 0..prep.theta_set.rows() {
         push(
-            prep.theta_set.row(i).to_vec(),
+            prep.theta_set.row(i),
             prep.theta_set.b[i],
             RowKind::Theta,
             &mut poly,
@@ -150,8 +154,9 @@ pub fn candidate(
     }
     for (r, &i) in active.iter().enumerate() {
         // −λ_i(θ̃) ≤ 0.
-        let g: Vec<f64> = lam_gain.row(r).iter().map(|v| -v).collect();
-        if !push(g, lam_offset[r], RowKind::Dual(i), &mut poly) {
+        g.clear();
+        g.extend(lam_gain.row(r).iter().map(|v| -v));
+        if !push(&g, lam_offset[r], RowKind::Dual(i), &mut poly) {
             return None;
         }
     }
@@ -163,11 +168,10 @@ pub fn candidate(
         }
         // A_j (Kθ̃ + k) ≤ b_j + B_j θ̃.
         let aj = prep.a.row(j);
-        let g: Vec<f64> = (0..p)
-            .map(|c| (aj * w_gain.column(c))[0] - prep.b_theta[(j, c)])
-            .collect();
+        g.clear();
+        g.extend((0..p).map(|c| (aj * w_gain.column(c))[0] - prep.b_theta[(j, c)]));
         let h = prep.b[j] - (aj * &w_offset)[0];
-        if !push(g, h, RowKind::Primal(j), &mut poly) {
+        if !push(&g, h, RowKind::Primal(j), &mut poly) {
             return None;
         }
     }
@@ -212,23 +216,25 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     }
     // Second filter, when it pays: rows implied by the region's bounding box (2p LPs).
     if poly.rows() > 4 * p {
-        let mut lo = vec![0.0; p];
-        let mut hi = vec![0.0; p];
-        let mut e = vec![0.0; p];
-        for d in 0..p {
-            e[d] = 1.0;
-            work.lps += 2;
-            hi[d] = poly
-                .support(&e, None, Some(&center))
-                .unwrap_or(1.0)
-                .min(1.0);
-            e[d] = -1.0;
-            lo[d] = -poly
-                .support(&e, None, Some(&center))
-                .unwrap_or(1.0)
-                .max(-1.0);
-            e[d] = 0.0;
-        }
+        // +e₁ … +e_p, then −e₁ … −e_p: each LP starts at the vertex of the one before, which
+        // is a few pivots from its own optimum (one long crossing in the middle).
+        let directions: Vec<Vec<f64>> = [1.0, -1.0]
+            .iter()
+            .flat_map(|&sign| {
+                (0..p).map(move |d| {
+                    let mut e = vec![0.0; p];
+                    e[d] = sign;
+                    e
+                })
+            })
+            .collect();
+        let objectives: Vec<&[f64]> = directions.iter().map(|e| e.as_slice()).collect();
+        work.lps += 2 * p;
+        let support = poly.supports(&objectives, Some(&center));
+        let hi: Vec<f64> = (0..p).map(|d| support[d].unwrap_or(1.0).min(1.0)).collect();
+        let lo: Vec<f64> = (0..p)
+            .map(|d| -support[p + d].unwrap_or(1.0).max(-1.0))
+            .collect();
         let mut i = 0;
         while i < poly.rows() {
             let g = poly.row(i);
@@ -256,11 +262,10 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     let mut facets = Vec::new();
     let mut i = 0;
     while i < poly.rows() {
-        let g = poly.row(i).to_vec();
-        let h = poly.b[i];
         // Rows far from the centre compared to the region are often redundant; the LP decides.
         work.lps += 1;
-        let facet = poly.chebyshev_with(Some((&g, h)), Some(i), &[], Some(&center));
+        let plane = (poly.row(i), poly.b[i]);
+        let facet = poly.chebyshev_with(Some(plane), Some(i), &[], Some(&center));
         match facet {
             Some((fc, fr)) if fr > tol.facet_radius && support_ok(&poly, i, &fc, tol) => {
                 facets.push((fc, fr));

@@ -169,7 +169,8 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `cand_law` | `candidates` | index fitting laws |
 /// | `cand_value` (overlapping only) | `candidates` | index fitting values |
 /// | `cand_check_start` | `candidates+1` | index fitting checks |
-/// | `checks` (2·hyperplane + reversed) | `checks` | index fitting 2·nh |
+/// | `cand_reversed` (first reversed check of each candidate) | `candidates` | index fitting checks |
+/// | `checks` (hyperplane of each check) | `checks` | index fitting nh |
 /// | `law_gain`, `law_offset` | `laws·nout·(nθ+1)` | real |
 /// | `value_*` (overlapping only) | `values·(nθ²+nθ+1)` | real |
 /// | `roots` (forests only) | `roots` | index fitting nodes |
@@ -200,7 +201,8 @@ impl TableLayout {
             (leaves + 1, index_bytes(candidates)),
             (candidates, index_bytes(laws)),
             (candidates + 1, index_bytes(checks)),
-            (checks, index_bytes(2 * nh + 1)),
+            (candidates, index_bytes(checks)),
+            (checks, index_bytes(nh)),
         ];
         if values > 0 {
             indices.push((candidates, index_bytes(values)));

@@ -27,6 +27,8 @@
 //!   as its starting basis. `s* > LP_FEAS_TOL` ⇒ infeasible.
 //! * Equality rows are pivoted into the basis at the start of phase 2 (a degenerate exchange) and
 //!   never leave; an equality row that is a combination of basic equalities is redundant.
+//! * A sequence of objectives over the same rows ([`maximize_each`]) runs phase 2 again from
+//!   the basis the previous objective ended with (feasible and freshly factorised).
 //!
 //! If the dense path cannot certify its answer (iteration limit, singular basis, failed final
 //! check) it falls back to clarabel; [`fallback_count`] counts those calls (process-wide).

@@ -641,6 +641,19 @@ impl LpWorkspace {
         meq: usize,
         start: Option<&[f64]>,
     ) -> LpSolution {
+        self.solve_reporting(c, a, b, meq, start).0
+    }
+
+    /// [`LpWorkspace::solve`], and whether the dense path gave the answer (not clarabel, not a
+    /// rejected input).
+    fn solve_reporting(
+        &mut self,
+        c: &[f64],
+        a: &[f64],
+        b: &[f64],
+        meq: usize,
+        start: Option<&[f64]>,
+    ) -> (LpSolution, bool) {
         let n = c.len();
         let m = b.len();
         let fail = LpSolution {
@@ -649,22 +662,23 @@ impl LpWorkspace {
             objective: f64::NAN,
         };
         if a.len() != m * n || meq > m {
-            return fail;
+            return (fail, false);
         }
         if !c.iter().chain(a.iter()).all(|v| v.is_finite()) || b.iter().any(|v| v.is_nan()) {
-            return fail;
+            return (fail, false);
         }
         match self.dense(c, a, b, meq, start) {
-            Some(sol) => sol,
+            Some(sol) => (sol, true),
             None => {
                 note_fallback();
                 let sol = clarabel_lp(c, &self.an, &self.bn, &self.eq, n);
-                if sol.status == LpStatus::Optimal {
+                let sol = if sol.status == LpStatus::Optimal {
                     let objective = dot(c, &sol.x);
                     LpSolution { objective, ..sol }
                 } else {
                     sol
-                }
+                };
+                (sol, false)
             }
         }
     }
@@ -690,11 +704,9 @@ impl LpWorkspace {
             let sol = match resolved {
                 Some(sol) => sol,
                 None => {
-                    // A fresh solve (which may fall back to clarabel and leave the core unusable).
-                    let before = thread_fallback_count();
-                    let sol = self.solve(c, a, b, 0, start);
-                    warm = thread_fallback_count() == before
-                        && matches!(sol.status, LpStatus::Optimal | LpStatus::Unbounded);
+                    let (sol, dense) = self.solve_reporting(c, a, b, 0, start);
+                    // The core holds a usable basis only after a dense answer with a point.
+                    warm = dense && matches!(sol.status, LpStatus::Optimal | LpStatus::Unbounded);
                     sol
                 }
             };
@@ -781,6 +793,7 @@ impl LpWorkspace {
         let mut zero_rows: Vec<(f64, bool)> = Vec::new();
         for i in 0..m {
             let row = &a[i * n..i * n + n];
+            // (n = 0: nothing to chunk, every norm is 0)
             let nrm = self.norms.get(i).copied().unwrap_or(0.0);
             let is_eq = i < meq;
             if b[i] == f64::INFINITY && !is_eq {

@@ -17,6 +17,7 @@
 //!
 //! Output is deterministic: the same artifact and options give byte-identical files.
 
+use super::{candidate_tables, CandidateTables};
 use crate::artifact::{Artifact, ArtifactError, ArtifactKind, TreeNode};
 use crate::tree::{compute_stats, index_bytes, TableLayout};
 use serde::Serialize;
@@ -375,23 +376,14 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
             }
         }
     }
-    let mut leaf_start = vec![0usize];
-    let mut cand_law = Vec::new();
-    let mut cand_value = Vec::new();
-    let mut cand_check_start = vec![0usize];
-    let mut cand_reversed = Vec::new();
-    let mut checks = Vec::new();
-    for leaf in &tree.leaves {
-        for c in &leaf.candidates {
-            cand_law.push(c.law as usize);
-            cand_value.push(c.value.unwrap_or(0) as usize);
-            checks.extend(c.checks.iter().map(|h| *h as usize));
-            cand_reversed.push(checks.len());
-            checks.extend(c.checks_reversed.iter().map(|h| *h as usize));
-            cand_check_start.push(checks.len());
-        }
-        leaf_start.push(cand_law.len());
-    }
+    let CandidateTables {
+        leaf_start,
+        law: cand_law,
+        value: cand_value,
+        check_start: cand_check_start,
+        reversed: cand_reversed,
+        checks,
+    } = candidate_tables(tree);
     let ncand = cand_law.len();
 
     let normals: Vec<f64> = tree

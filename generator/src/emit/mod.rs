@@ -28,6 +28,46 @@ pub(crate) fn identifier_chars(artifact_name: &str) -> String {
         .collect()
 }
 
+/// The leaves' candidates as the flat index tables both emitters write (the order of
+/// [`crate::tree::TableLayout`]): candidates `leaf_start[l]..leaf_start[l + 1]` belong to leaf
+/// l; candidate c checks `checks[check_start[c]..reversed[c]]` as `≤` and
+/// `checks[reversed[c]..check_start[c + 1]]` as `≥`.
+#[cfg_attr(not(any(feature = "emit-rust", feature = "emit-c")), allow(dead_code))]
+pub(crate) struct CandidateTables {
+    pub leaf_start: Vec<usize>,
+    pub law: Vec<usize>,
+    /// 0 for a candidate without a value function (non-overlapping artifacts).
+    pub value: Vec<usize>,
+    pub check_start: Vec<usize>,
+    pub reversed: Vec<usize>,
+    pub checks: Vec<usize>,
+}
+
+#[cfg_attr(not(any(feature = "emit-rust", feature = "emit-c")), allow(dead_code))]
+pub(crate) fn candidate_tables(tree: &SearchTree) -> CandidateTables {
+    let mut t = CandidateTables {
+        leaf_start: vec![0],
+        law: Vec::new(),
+        value: Vec::new(),
+        check_start: vec![0],
+        reversed: Vec::new(),
+        checks: Vec::new(),
+    };
+    for leaf in &tree.leaves {
+        for cand in &leaf.candidates {
+            t.law.push(cand.law as usize);
+            t.value.push(cand.value.unwrap_or(0) as usize);
+            t.checks.extend(cand.checks.iter().map(|h| *h as usize));
+            t.reversed.push(t.checks.len());
+            t.checks
+                .extend(cand.checks_reversed.iter().map(|h| *h as usize));
+            t.check_start.push(t.checks.len());
+        }
+        t.leaf_start.push(t.law.len());
+    }
+    t
+}
+
 /// The tree, checked against every promise the generated code relies on: indices in range,
 /// children after their parent (so the descent terminates), dimensions, finite numbers.
 #[cfg_attr(not(any(feature = "emit-rust", feature = "emit-c")), allow(dead_code))]

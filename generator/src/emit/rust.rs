@@ -147,7 +147,7 @@ fn parse_visibility(visibility: &str) -> Result<TokenStream, EmitError> {
     }
 }
 
-use super::check_tree;
+use super::{candidate_tables, check_tree, CandidateTables};
 
 /// The generated `dot`: [`crate::tree::lane_dot`]'s order (four partial sums over the entries
 /// j ≡ k (mod 4), then (0 + 1) + (2 + 3)), written out as one expression over a fixed-size row
@@ -308,23 +308,14 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
         quote!([#(#lits),*])
     });
 
-    let mut leaf_start = vec![0usize];
-    let mut cand_law = Vec::new();
-    let mut cand_checks = vec![0usize];
-    let mut cand_reversed = Vec::new();
-    let mut cand_value = Vec::new();
-    let mut checks = Vec::new();
-    for leaf in &tree.leaves {
-        for cand in &leaf.candidates {
-            cand_law.push(cand.law as usize);
-            checks.extend(cand.checks.iter().map(|h| *h as usize));
-            cand_reversed.push(checks.len());
-            checks.extend(cand.checks_reversed.iter().map(|h| *h as usize));
-            cand_checks.push(checks.len());
-            cand_value.push(cand.value.unwrap_or(0) as usize);
-        }
-        leaf_start.push(cand_law.len());
-    }
+    let CandidateTables {
+        leaf_start,
+        law: cand_law,
+        value: cand_value,
+        check_start: cand_checks,
+        reversed: cand_reversed,
+        checks,
+    } = candidate_tables(tree);
 
     let nlaws = tree.laws.len();
     let gains = reals(tree.laws.iter().flat_map(|l| l.gain.iter().flatten()), p);

@@ -218,17 +218,12 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     if poly.rows() > 4 * p {
         // +e₁ … +e_p, then −e₁ … −e_p: each LP starts at the vertex of the one before, which
         // is a few pivots from its own optimum (one long crossing in the middle).
-        let directions: Vec<Vec<f64>> = [1.0, -1.0]
-            .iter()
-            .flat_map(|&sign| {
-                (0..p).map(move |d| {
-                    let mut e = vec![0.0; p];
-                    e[d] = sign;
-                    e
-                })
-            })
-            .collect();
-        let objectives: Vec<&[f64]> = directions.iter().map(|e| e.as_slice()).collect();
+        let mut directions = vec![0.0; 2 * p * p];
+        for d in 0..p {
+            directions[d * p + d] = 1.0;
+            directions[(p + d) * p + d] = -1.0;
+        }
+        let objectives: Vec<&[f64]> = directions.chunks_exact(p).collect();
         work.lps += 2 * p;
         let support = poly.supports(&objectives, Some(&center));
         let hi: Vec<f64> = (0..p).map(|d| support[d].unwrap_or(1.0).min(1.0)).collect();

@@ -1,7 +1,7 @@
 //! The reference evaluator: the explicit law by sequential search over the artifact's regions.
 //! Slow and obviously correct; the search tree and the generated code are tested against it.
 
-use crate::artifact::Artifact;
+use crate::artifact::{dot, Artifact};
 
 /// A state is inside a region when every half-space holds to within
 /// `CONTAINMENT_TOLERANCE · max(1, largest |domain bound|)`. Rows are unit-normalised, so this is
@@ -39,7 +39,25 @@ pub fn containment_tolerance(artifact: &Artifact) -> f64 {
 
 /// Evaluates the explicit law at θ. With overlapping regions (PWA), the region of lowest value
 /// among those that contain θ wins; ties go to the lower index, so the result is deterministic.
+/// For many states of a large artifact, a [`SequentialSearch`] built once is faster.
 pub fn evaluate(artifact: &Artifact, theta: &[f64]) -> Result<Evaluation, DimensionMismatch> {
+    let tol = containment_tolerance(artifact);
+    search(artifact, theta, |index| {
+        let r = &artifact.regions[index];
+        r.a.iter()
+            .zip(&r.b)
+            .all(|(row, b)| dot(row, theta) - b <= tol)
+    })
+}
+
+/// The sequential search, given "does region i contain θ (every row within the containment
+/// tolerance)". That is the same test as "its largest violation is within the tolerance",
+/// row by row the same arithmetic ([`dot`]); it stops at the first row that fails.
+fn search(
+    artifact: &Artifact,
+    theta: &[f64],
+    contains: impl Fn(usize) -> bool,
+) -> Result<Evaluation, DimensionMismatch> {
     let d = &artifact.dimensions;
     if theta.len() != d.ntheta {
         return Err(DimensionMismatch {
@@ -61,7 +79,7 @@ pub fn evaluate(artifact: &Artifact, theta: &[f64]) -> Result<Evaluation, Dimens
     }
     let mut best: Option<(usize, f64)> = None;
     for (index, region) in artifact.regions.iter().enumerate() {
-        if region.violation(theta) > tol {
+        if !contains(index) {
             continue;
         }
         if !artifact.overlapping {
@@ -80,4 +98,125 @@ pub fn evaluate(artifact: &Artifact, theta: &[f64]) -> Result<Evaluation, Dimens
         },
         None => Evaluation::Outside,
     })
+}
+
+/// [`evaluate`] with the artifact's half-spaces packed into one flat array, region after
+/// region, built once for many states: a scan then streams memory instead of following one
+/// heap allocation per row (the M = 5 quadrotor has 2 million rows; `tessera verify` there
+/// became 4× faster). Same answers as [`evaluate`].
+pub struct SequentialSearch<'a> {
+    artifact: &'a Artifact,
+    tol: f64,
+    /// a_i of every row, `ntheta` entries each.
+    a: Vec<f64>,
+    b: Vec<f64>,
+    /// The rows of region r are `starts[r]..starts[r + 1]`.
+    starts: Vec<usize>,
+}
+
+impl<'a> SequentialSearch<'a> {
+    pub fn new(artifact: &'a Artifact) -> Self {
+        let rows: usize = artifact.regions.iter().map(|r| r.b.len()).sum();
+        let mut a = Vec::with_capacity(rows * artifact.dimensions.ntheta);
+        let mut b = Vec::with_capacity(rows);
+        let mut starts = Vec::with_capacity(artifact.regions.len() + 1);
+        starts.push(0);
+        for region in &artifact.regions {
+            for (row, rhs) in region.a.iter().zip(&region.b) {
+                a.extend_from_slice(row);
+                b.push(*rhs);
+            }
+            starts.push(b.len());
+        }
+        Self {
+            artifact,
+            tol: containment_tolerance(artifact),
+            a,
+            b,
+            starts,
+        }
+    }
+
+    pub fn artifact(&self) -> &'a Artifact {
+        self.artifact
+    }
+
+    /// As [`evaluate`].
+    pub fn evaluate(&self, theta: &[f64]) -> Result<Evaluation, DimensionMismatch> {
+        let p = theta.len();
+        search(self.artifact, theta, |index| {
+            let rows = self.starts[index]..self.starts[index + 1];
+            self.a[rows.start * p..rows.end * p]
+                .chunks_exact(p)
+                .zip(&self.b[rows])
+                .all(|(row, b)| dot(row, theta) - b <= self.tol)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::artifact::Artifact;
+
+    /// The scan as it was written before the packing: every region's largest violation.
+    fn by_largest_violation(a: &Artifact, theta: &[f64]) -> Option<usize> {
+        let tol = containment_tolerance(a);
+        let mut best: Option<(usize, f64)> = None;
+        for (i, r) in a.regions.iter().enumerate() {
+            if r.violation(theta) > tol {
+                continue;
+            }
+            let v = r.value.at(theta);
+            if best.is_none_or(|(_, b)| v < b) {
+                best = Some((i, v));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    #[test]
+    fn both_searches_answer_as_the_largest_violation() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../tests/fixtures/pwa_two_mode_n3.json");
+        let a = Artifact::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
+        assert!(a.overlapping);
+        let search = SequentialSearch::new(&a);
+        let mut rng = crate::rng::SplitMix64::new(5);
+        let mut inside = 0;
+        for i in 0..3000 {
+            // Random states, and states on the hyperplane of a region's row, straight out from
+            // its Chebyshev centre (a facet, or where the row is redundant, outside).
+            let theta: Vec<f64> = if i % 2 == 0 {
+                vec![rng.range(-10.5, 10.5), rng.range(-10.5, 10.5)]
+            } else {
+                let r = &a.regions[rng.below(a.regions.len())];
+                let row = rng.below(r.b.len());
+                let gap = r.b[row] - dot(&r.a[row], &r.center);
+                r.center
+                    .iter()
+                    .zip(&r.a[row])
+                    .map(|(c, n)| c + n * gap)
+                    .collect()
+            };
+            let expected = by_largest_violation(&a, &theta);
+            let answer = search.evaluate(&theta).unwrap();
+            assert_eq!(answer, evaluate(&a, &theta).unwrap());
+            match answer {
+                Evaluation::Ok { region, output } => {
+                    inside += 1;
+                    assert_eq!(Some(region), expected, "{theta:?}");
+                    assert_eq!(output, a.regions[region].law.apply(&theta));
+                }
+                Evaluation::Outside => assert_eq!(expected, None, "{theta:?}"),
+                Evaluation::NonFinite => panic!("finite θ"),
+            }
+        }
+        assert!(inside > 1000, "{inside}");
+        assert_eq!(
+            search.evaluate(&[f64::NAN, 0.0]).unwrap(),
+            Evaluation::NonFinite
+        );
+        assert!(search.evaluate(&[0.0]).is_err());
+    }
 }

@@ -10,6 +10,9 @@
 //! 1/(1 − tol) for whose offset the tolerance is taken), so every law that `within` accepts
 //! lies in the key window searched, and the answer, the lowest index that `within` accepts, is
 //! the one the scan gives.
+//!
+//! [`count_distinct`] is the same idea for `tessera info`'s coefficient-wise count: the key is a
+//! weighted sum of all coefficients, and laws equal to tol lie within a key window.
 
 use std::collections::BTreeMap;
 
@@ -134,6 +137,47 @@ impl LawIndex {
     }
 }
 
+/// Are `a` and `b` equal coefficient by coefficient, |a_j − b_j| ≤ tol·max(1, |a_j|) (gains
+/// and offsets)? `a` is the representative whose size sets the tolerance.
+pub fn coefficients_close(a: &AffineLaw, b: &AffineLaw, tol: f64) -> bool {
+    let close = |x: &f64, y: &f64| (x - y).abs() <= tol * x.abs().max(1.0);
+    a.offset.len() == b.offset.len()
+        && a.gain.iter().map(Vec::len).eq(b.gain.iter().map(Vec::len))
+        && a.offset.iter().zip(&b.offset).all(|(x, y)| close(x, y))
+        && a.gain
+            .iter()
+            .flatten()
+            .zip(b.gain.iter().flatten())
+            .all(|(x, y)| close(x, y))
+}
+
+/// How many representatives the scan "keep a law unless an earlier representative is
+/// [`coefficients_close`] to it" keeps (tol ≤ 1/2), without comparing every pair: a
+/// representative x close to y has |key(x) − key(y)| ≤ Σ_j w_j·tol·max(1, |x_j|)
+/// ≤ 2·tol·Σ_j w_j·max(1, |y_j|), so only that key window is searched.
+pub fn count_distinct<'a>(laws: impl IntoIterator<Item = &'a AffineLaw>, tol: f64) -> usize {
+    let coefficients = |l: &'a AffineLaw| l.offset.iter().chain(l.gain.iter().flatten());
+    let mut by_key: BTreeMap<LawKey, Vec<&AffineLaw>> = BTreeMap::new();
+    let mut count = 0;
+    for law in laws {
+        let (mut key, mut size) = (0.0, 0.0);
+        for (j, c) in coefficients(law).enumerate() {
+            key += output_weight(j) * c;
+            size += output_weight(j) * c.abs().max(1.0);
+        }
+        let window = 2.0 * tol * size + 4e-12 * size;
+        let known = by_key
+            .range(LawKey(key - window)..=LawKey(key + window))
+            .flat_map(|(_, reps)| reps.iter())
+            .any(|r| coefficients_close(r, law, tol));
+        if !known {
+            by_key.entry(LawKey(key)).or_default().push(law);
+            count += 1;
+        }
+    }
+    count
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -234,5 +278,21 @@ mod tests {
         assert_eq!(by_index, by_scan);
         let n = distinct(&by_scan);
         assert!(n > 40 && n < 1800, "{n} distinct laws");
+    }
+
+    #[test]
+    fn distinct_count_is_the_scans() {
+        let mut rng = SplitMix64::new(21);
+        let laws = laws(&mut rng);
+        for tol in [1e-9, 1e-8, 1e-3] {
+            let mut reps: Vec<&AffineLaw> = Vec::new();
+            for l in &laws {
+                if !reps.iter().any(|r| coefficients_close(r, l, tol)) {
+                    reps.push(l);
+                }
+            }
+            assert_eq!(count_distinct(&laws, tol), reps.len(), "tol {tol}");
+            assert!(reps.len() > 40 && reps.len() < laws.len(), "{}", reps.len());
+        }
     }
 }

@@ -129,14 +129,31 @@ pub fn feasible_box(problem: &Problem) -> Result<(Vec<f64>, Vec<f64>), OracleErr
 /// Most prefixes (Σ_k M^k, k = 1..N) the PWA oracle builds; more is reported as unsupported.
 pub const PWA_MAX_PREFIXES: usize = 200_000;
 
-/// The PWA online oracle: at θ, mode sequences are enumerated depth-first; a prefix σ_0..σ_k
-/// (k < N−1) is abandoned when its rows (dynamics, bounds and the guards of σ_0..σ_k, in the
-/// sparse form of the module docs, truncated to k+1 steps) are infeasible at θ: first the rows
-/// that involve no variable (at step 0, x(0) = θ, so a guard with Hu = 0 is a condition on θ),
-/// then, for prefixes of 2 or more steps, the phase-1 LP (relative violation above
-/// [`PHASE1_INFEASIBILITY`]). Every complete surviving sequence is a sparse QP solved with
-/// clarabel; the lowest cost wins (ties: the first sequence in lexicographic order).
-/// Built from the validated problem only (no `condense`, no `pwa`).
+/// A prefix whose lower bound exceeds the cost of the best complete mode sequence by more than
+/// `PWA_BOUND_MARGIN · max(1, |best|)` is pruned ([`PwaOracle`]). Costs are certified optima to
+/// about 1e-12 relative (`polish`), so a margin this wide prunes only prefixes whose every
+/// completion is truly costlier, and still far below the 1e-6 value-gap tolerance of
+/// `tessera verify`: a near-tie is always solved, never guessed.
+pub const PWA_BOUND_MARGIN: f64 = 1e-6;
+
+/// The PWA online oracle: at θ, mode sequences are enumerated depth-first, branch and bound.
+/// A prefix σ_0..σ_k (k < N−1) is a QP of its own: the rows of the first k+1 steps (dynamics,
+/// bounds and the guards of σ_0..σ_k, in the sparse form of the module docs) and the cost of
+/// those steps with x(k+1) weighted by Q instead of P. Every term the full cost adds to that
+/// (u(k+1)ᵀRu(k+1), later stages, x(N)ᵀPx(N)) is ≥ 0 and every row of the prefix is a row of
+/// its completions, so the prefix's optimum is a lower bound on the cost of every sequence that
+/// extends it. A prefix is abandoned when
+/// - it is infeasible at θ: first the rows that involve no variable (at step 0, x(0) = θ, so a
+///   guard with Hu = 0 is a condition on θ), then, for prefixes of 2 or more steps, the phase-1
+///   LP (relative violation above [`PHASE1_INFEASIBILITY`]; asked only when the prefix QP
+///   finds no certified optimum, so the verdict is the phase-1 LP's as before the bounds);
+/// - or its bound exceeds the best complete sequence found so far by more than
+///   [`PWA_BOUND_MARGIN`] (relative): none of its completions can be optimal.
+///
+/// The children of a prefix are visited in the order of their bounds, so that a good
+/// incumbent comes early. Every complete surviving sequence is a sparse QP solved with
+/// clarabel; the lowest cost wins (ties: the first sequence in lexicographic order, as without
+/// pruning). Built from the validated problem only (no `condense`, no `pwa`).
 #[derive(Clone, Debug)]
 pub struct PwaOracle {
     modes: usize,
@@ -206,30 +223,66 @@ impl PwaOracle {
         if !first.in_domain(theta) {
             return Ok((OracleResult::OutsideDomain, None));
         }
-        let mut best: Option<(OracleResult, f64, usize)> = None;
-        // Depth-first over prefixes (codes in base M, most significant = step 0).
-        let mut stack: Vec<(usize, usize)> = (0..self.modes).rev().map(|m| (1, m)).collect();
-        while let Some((len, code)) = stack.pop() {
-            let qp = &self.prefixes[len - 1][code];
-            if len == self.horizon {
-                if let r @ OracleResult::Optimal { cost, .. } = qp.solve_at_shifted(theta, shift)? {
-                    if best.as_ref().is_none_or(|(_, c, _)| cost < *c) {
-                        best = Some((r, cost, code));
-                    }
-                }
-                continue;
-            }
-            if !qp.feasible_at_shifted(theta, shift, len >= 2)? {
-                continue;
-            }
-            for m in (0..self.modes).rev() {
-                stack.push((len + 1, code * self.modes + m));
-            }
-        }
+        let mut best = None;
+        self.extend(theta, shift, 0, 0, &mut best)?;
         Ok(match best {
-            Some((r, _, code)) => (r, Some(decode(code, self.modes, self.horizon))),
+            Some(b) => (b.result, Some(decode(b.code, self.modes, self.horizon))),
             None => (OracleResult::Infeasible, None),
         })
+    }
+
+    /// Branch and bound below the prefix of length `len` with base-M code `code` (len 0: the
+    /// root): children that are complete sequences are solved, the others bounded, sorted by
+    /// bound and extended while their bound can still beat `best`.
+    fn extend(
+        &self,
+        theta: &[f64],
+        shift: f64,
+        len: usize,
+        code: usize,
+        best: &mut Option<Incumbent>,
+    ) -> Result<(), OracleError> {
+        let child_len = len + 1;
+        let children = (0..self.modes).map(|m| code * self.modes + m);
+        let level = &self.prefixes[child_len - 1];
+        if child_len == self.horizon {
+            for child in children {
+                if let r @ OracleResult::Optimal { cost, .. } =
+                    level[child].solve_at_shifted(theta, shift)?
+                {
+                    // Ties: the lexicographically first sequence, whatever the visiting order.
+                    if best
+                        .as_ref()
+                        .is_none_or(|b| cost < b.cost || (cost == b.cost && child < b.code))
+                    {
+                        *best = Some(Incumbent {
+                            result: r,
+                            cost,
+                            code: child,
+                        });
+                    }
+                }
+            }
+            return Ok(());
+        }
+        let mut open = Vec::with_capacity(self.modes);
+        for child in children {
+            if let Some(bound) = level[child].prefix_bound(theta, shift, child_len >= 2)? {
+                open.push((bound, child));
+            }
+        }
+        open.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for (bound, child) in open {
+            if best
+                .as_ref()
+                .is_some_and(|b| bound > b.cost + PWA_BOUND_MARGIN * b.cost.abs().max(1.0))
+            {
+                // Sorted by bound: every later child is pruned as well.
+                break;
+            }
+            self.extend(theta, shift, child_len, child, best)?;
+        }
+        Ok(())
     }
 
     /// Bounding box of the union of the sequences' feasible parameter sets.
@@ -252,6 +305,13 @@ impl PwaOracle {
         }
         out.ok_or(OracleError::EmptyFeasibleSet)
     }
+}
+
+/// The best complete mode sequence found so far by [`PwaOracle::extend`].
+struct Incumbent {
+    result: OracleResult,
+    cost: f64,
+    code: usize,
 }
 
 /// The prefix of length `len` whose base-`m` code is `code` (step 0 most significant).
@@ -428,7 +488,14 @@ impl ParametricQp {
             push_block(&c.cost.q, &|i| xi(k, i));
         }
         if n_h > 0 {
-            push_block(&c.cost.p, &|i| xi(n_h, i));
+            // A prefix (n_h < N) ends in a stage, weighted by Q, so that its optimum is a lower
+            // bound on every completion's cost (PwaOracle); the whole horizon ends in P.
+            let last = if n_h == c.horizon {
+                &c.cost.p
+            } else {
+                &c.cost.q
+            };
+            push_block(last, &|i| xi(n_h, i));
         }
         let mut rows = Vec::new();
         // Dynamics: x(k+1) − A x(k) − B u(k) = c  (for k = 0: x(1) − B u(0) = c + A θ).
@@ -806,6 +873,26 @@ impl ParametricQp {
             Some(t) => t <= PHASE1_INFEASIBILITY,
             None => true,
         })
+    }
+
+    /// A prefix of a PWA mode sequence at θ ([`PwaOracle`]): `None` when it is infeasible,
+    /// else a lower bound on its completions' costs — its own optimum, or −∞ when the QP gives
+    /// no certified optimum but the feasibility test of [`Self::feasible_at_shifted`] does not
+    /// rule it out (nothing is pruned on doubt).
+    fn prefix_bound(
+        &self,
+        theta: &[f64],
+        shift: f64,
+        use_lp: bool,
+    ) -> Result<Option<f64>, OracleError> {
+        if use_lp {
+            if let Ok(OracleResult::Optimal { cost, .. }) = self.solve_at_shifted(theta, shift) {
+                return Ok(Some(cost));
+            }
+        }
+        Ok(self
+            .feasible_at_shifted(theta, shift, use_lp)?
+            .then_some(f64::NEG_INFINITY))
     }
 
     /// Active-set polishing. An interior-point solution is only about √tol accurate where a
@@ -1342,5 +1429,100 @@ pub(crate) mod tests {
             }
         }
         assert!(feasible > 30, "{feasible}");
+    }
+
+    /// The classic two-mode PWA benchmark at N = 4 (16 sequences), terminal weight P = `scale`·Q
+    /// (with 30, a prefix weighted by P would not be a lower bound).
+    fn two_mode_n4(scale: f64) -> Cftoc {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../problems/pwa_two_mode_n4.toml");
+        let p = crate::problem::load(&path).unwrap();
+        let ProblemKind::Cftoc(mut c) = p.kind else {
+            panic!("a CFTOC");
+        };
+        c.cost.p = &c.cost.q * scale;
+        c
+    }
+
+    /// Every sequence's QP, the lowest cost (ties: the first sequence): the oracle without
+    /// branch and bound.
+    fn exhaustive(o: &PwaOracle, theta: &[f64]) -> Option<(f64, usize, Vec<f64>)> {
+        let mut best: Option<(f64, usize, Vec<f64>)> = None;
+        for (code, qp) in o.full().iter().enumerate() {
+            if let OracleResult::Optimal { cost, u0, .. } = qp.solve_at_shifted(theta, 0.0).unwrap()
+            {
+                if best.as_ref().is_none_or(|b| cost < b.0) {
+                    best = Some((cost, code, u0));
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn pwa_prefix_optimum_bounds_every_completion() {
+        let (mut checked, mut would_prune) = (0, 0);
+        for (scale, seed) in [(1.0, 11), (30.0, 13)] {
+            let o = PwaOracle::new(&two_mode_n4(scale)).unwrap();
+            let mut rng = crate::rng::SplitMix64::new(seed);
+            for _ in 0..80 {
+                let theta = [rng.range(-10.0, 10.0), rng.range(-10.0, 10.0)];
+                let full: Vec<Option<f64>> = o
+                    .full()
+                    .iter()
+                    .map(|qp| match qp.solve_at_shifted(&theta, 0.0).unwrap() {
+                        OracleResult::Optimal { cost, .. } => Some(cost),
+                        _ => None,
+                    })
+                    .collect();
+                let best = full.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+                for len in 2..o.horizon {
+                    let span = o.modes.pow((o.horizon - len) as u32);
+                    for (code, qp) in o.prefixes[len - 1].iter().enumerate() {
+                        let Some(bound) = qp.prefix_bound(&theta, 0.0, true).unwrap() else {
+                            // An infeasible prefix has no feasible completion either.
+                            assert!(full[code * span..(code + 1) * span]
+                                .iter()
+                                .all(Option::is_none));
+                            continue;
+                        };
+                        for cost in full[code * span..(code + 1) * span].iter().flatten() {
+                            assert!(
+                                bound <= cost * (1.0 + 1e-9),
+                                "{theta:?} {len} {code}: {bound} > {cost}"
+                            );
+                            checked += 1;
+                        }
+                        would_prune += usize::from(bound > best * (1.0 + PWA_BOUND_MARGIN));
+                    }
+                }
+            }
+        }
+        // Some prefixes can be pruned, else the bound would not be tested where it matters.
+        assert!(checked > 400 && would_prune > 10, "{checked} {would_prune}");
+    }
+
+    #[test]
+    fn pwa_branch_and_bound_matches_exhaustive_enumeration() {
+        let mut optimal = 0;
+        for (scale, seed) in [(1.0, 12), (30.0, 14)] {
+            let o = PwaOracle::new(&two_mode_n4(scale)).unwrap();
+            let mut rng = crate::rng::SplitMix64::new(seed);
+            for _ in 0..100 {
+                let theta = [rng.range(-10.0, 10.0), rng.range(-10.0, 10.0)];
+                let (r, sequence) = o.solve_at_shifted(&theta, 0.0).unwrap();
+                match (r, exhaustive(&o, &theta)) {
+                    (OracleResult::Optimal { cost, u0, .. }, Some((best, code, best_u0))) => {
+                        optimal += 1;
+                        assert_eq!(cost, best, "{theta:?}");
+                        assert_eq!(u0, best_u0, "{theta:?}");
+                        assert_eq!(sequence, Some(decode(code, o.modes, o.horizon)));
+                    }
+                    (OracleResult::Infeasible, None) => assert_eq!(sequence, None),
+                    (r, e) => panic!("{theta:?}: {r:?} vs exhaustive {e:?}"),
+                }
+            }
+        }
+        assert!(optimal > 100, "{optimal}");
     }
 }

@@ -544,6 +544,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
 
     let beta = options.boundary_tolerance;
     let containment = evaluate::containment_tolerance(artifact);
+    let search = evaluate::SequentialSearch::new(artifact);
     let outcomes: Vec<Outcome> = samples
         .par_iter()
         .map(|s| {
@@ -551,7 +552,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
                 Some(r) => r.clone(),
                 None => pqp.solve_at(&s.theta),
             };
-            assess(artifact, &pqp, s, oracle, beta, scale, containment, options)
+            assess(&search, &pqp, s, oracle, beta, scale, containment, options)
         })
         .collect();
 
@@ -704,7 +705,7 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
 // `!(x <= tol)` on purpose: a NaN error must fail.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn assess(
-    artifact: &Artifact,
+    search: &evaluate::SequentialSearch,
     pqp: &Online,
     s: &Sample,
     oracle: Result<OracleResult, OracleError>,
@@ -714,7 +715,8 @@ fn assess(
     options: &VerifyOptions,
 ) -> Outcome {
     let mut o = Outcome::default();
-    let explicit = match evaluate::evaluate(artifact, &s.theta) {
+    let artifact = search.artifact();
+    let explicit = match search.evaluate(&s.theta) {
         Ok(e) => e,
         Err(e) => {
             o.oracle_failure = Some(format!("evaluator: {e}"));

@@ -744,25 +744,12 @@ struct Info<'a> {
 /// Laws are equal when every gain and offset entry agrees to 1e-9·max(1, |entry|).
 const LAW_EQUALITY_TOLERANCE: f64 = 1e-9;
 
-fn laws_equal(a: &tessera::artifact::AffineLaw, b: &tessera::artifact::AffineLaw) -> bool {
-    let close = |x: &f64, y: &f64| (x - y).abs() <= LAW_EQUALITY_TOLERANCE * x.abs().max(1.0);
-    a.offset.len() == b.offset.len()
-        && a.offset.iter().zip(&b.offset).all(|(x, y)| close(x, y))
-        && a.gain
-            .iter()
-            .flatten()
-            .zip(b.gain.iter().flatten())
-            .all(|(x, y)| close(x, y))
-}
-
 fn info(path: &Path, json: bool) -> Result<(), Failure> {
     let a = load_artifact(path)?;
-    let mut reps: Vec<&tessera::artifact::AffineLaw> = Vec::new();
-    for r in &a.regions {
-        if !reps.iter().any(|l| laws_equal(l, &r.law)) {
-            reps.push(&r.law);
-        }
-    }
+    let distinct_laws = tessera::law_index::count_distinct(
+        a.regions.iter().map(|r| &r.law),
+        LAW_EQUALITY_TOLERANCE,
+    );
     let counts: Vec<usize> = a.regions.iter().map(|r| r.b.len()).collect();
     let total: usize = counts.iter().sum();
     let info = Info {
@@ -780,7 +767,7 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
         domain_max: &a.domain.max,
         overlapping: a.overlapping,
         regions: a.regions.len(),
-        distinct_laws: reps.len(),
+        distinct_laws,
         law_equality_tolerance: LAW_EQUALITY_TOLERANCE,
         halfspaces_total: total,
         halfspaces_min: counts.iter().copied().min().unwrap_or(0),

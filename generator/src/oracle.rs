@@ -57,6 +57,9 @@ pub const ORACLE_FALLBACK_TOL: f64 = 1e-8;
 pub const POLISH_FEASIBILITY: f64 = 1e-9;
 /// Active-set corrections tried by the polishing step before keeping clarabel's point.
 pub const POLISH_ITERATIONS: usize = 8;
+/// Steps of iterative refinement of the polishing step's KKT solve (residual recomputed in
+/// f64, the same LU factors reused).
+pub const KKT_REFINEMENT_STEPS: usize = 2;
 /// When the QP solve fails, the phase-1 LP decides: the state is infeasible when the smallest
 /// achievable relative violation of the inequalities exceeds this.
 pub const PHASE1_INFEASIBILITY: f64 = 1e-9;
@@ -953,10 +956,25 @@ impl ParametricQp {
             }
             rhs[n + k] = rows[r].1;
         }
-        let sol = kkt.clone().lu().solve(&rhs).filter(|x| {
-            let res = &kkt * x - &rhs;
-            res.amax() <= 1e-9 * rhs.amax().max(1.0) && x.iter().all(|v| v.is_finite())
-        });
+        let lu = kkt.clone().lu();
+        let sol = lu
+            .solve(&rhs)
+            .map(|mut x| {
+                // Iterative refinement: at cond(H) ≈ 5e8 one LU solve leaves residuals of
+                // 1e-9 in the terminal equality, which a multiplier of 5e6 turns into a cost
+                // 1e-6 (relative) below the true optimum (docs/pwa.md).
+                for _ in 0..KKT_REFINEMENT_STEPS {
+                    match lu.solve(&(&rhs - &kkt * &x)) {
+                        Some(dx) if dx.iter().all(|v| v.is_finite()) => x += dx,
+                        _ => break,
+                    }
+                }
+                x
+            })
+            .filter(|x| {
+                let res = &kkt * x - &rhs;
+                res.amax() <= 1e-9 * rhs.amax().max(1.0) && x.iter().all(|v| v.is_finite())
+            });
         let sol = match sol {
             Some(x) => x,
             None => kkt.svd(true, true).solve(&rhs, 1e-12).ok()?,

@@ -152,6 +152,15 @@ impl Region {
             .map(|(row, b)| dot(row, theta) - b)
             .fold(f64::NEG_INFINITY, f64::max)
     }
+
+    /// Every half-space holds at θ to within `tol`. Same arithmetic as [`Region::violation`]
+    /// (`violation ≤ tol` exactly when this holds), but it stops at the first row that fails.
+    pub fn contains(&self, theta: &[f64], tol: f64) -> bool {
+        self.a
+            .iter()
+            .zip(&self.b)
+            .all(|(row, b)| dot(row, theta) - b <= tol)
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

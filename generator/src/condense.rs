@@ -520,15 +520,6 @@ max = [0.5, 0.4]
             let text = DI_W.replace("u_max = [1]\n", &format!("u_max = [1]\n{extra}"));
             let (p, c) = cftoc_of(&text);
             let m = condense(&c, &[0; 4]);
-            // Equalities first for DenseQp.
-            let order: Vec<usize> = m
-                .equalities
-                .iter()
-                .copied()
-                .chain((0..m.m()).filter(|i| !m.is_equality(*i)))
-                .collect();
-            let a = DMatrix::from_fn(order.len(), m.n(), |i, j| m.a[(order[i], j)]);
-            let qp = crate::qp::DenseQp::new(m.h.clone()).unwrap();
             let mut rng = crate::rng::SplitMix64::new(5);
             let (mut optimal, mut infeasible) = (0, 0);
             for _ in 0..200 {
@@ -541,10 +532,7 @@ max = [0.5, 0.4]
                         rng.range(lo, hi)
                     }
                 });
-                let rhs = &m.b + &m.b_theta * &theta;
-                let b = DVector::from_fn(order.len(), |i, _| rhs[order[i]]);
-                let g = &m.f + &m.f_theta * &theta;
-                let sol = qp.solve(&g, &a, &b, m.equalities.len());
+                let sol = m.solve_dense_at(&theta).unwrap();
                 let th: Vec<f64> = theta.iter().copied().collect();
                 match (sol.status, crate::oracle::solve_at(&p, &th).unwrap()) {
                     (

@@ -42,20 +42,17 @@ pub fn containment_tolerance(artifact: &Artifact) -> f64 {
 /// For many states of a large artifact, a [`SequentialSearch`] built once is faster.
 pub fn evaluate(artifact: &Artifact, theta: &[f64]) -> Result<Evaluation, DimensionMismatch> {
     let tol = containment_tolerance(artifact);
-    search(artifact, theta, |index| {
-        let r = &artifact.regions[index];
-        r.a.iter()
-            .zip(&r.b)
-            .all(|(row, b)| dot(row, theta) - b <= tol)
+    search(artifact, theta, tol, |index| {
+        artifact.regions[index].contains(theta, tol)
     })
 }
 
-/// The sequential search, given "does region i contain θ (every row within the containment
-/// tolerance)". That is the same test as "its largest violation is within the tolerance",
-/// row by row the same arithmetic ([`dot`]); it stops at the first row that fails.
+/// The sequential search, given the artifact's containment tolerance and "does region i contain
+/// θ (every row within `tol`)", row by row the arithmetic of [`Region::contains`](crate::artifact::Region::contains).
 fn search(
     artifact: &Artifact,
     theta: &[f64],
+    tol: f64,
     contains: impl Fn(usize) -> bool,
 ) -> Result<Evaluation, DimensionMismatch> {
     let d = &artifact.dimensions;
@@ -69,7 +66,6 @@ fn search(
     if theta.iter().any(|t| !t.is_finite()) {
         return Ok(Evaluation::NonFinite);
     }
-    let tol = containment_tolerance(artifact);
     let in_domain = theta
         .iter()
         .zip(artifact.domain.min.iter().zip(&artifact.domain.max))
@@ -144,7 +140,7 @@ impl<'a> SequentialSearch<'a> {
     /// As [`evaluate`].
     pub fn evaluate(&self, theta: &[f64]) -> Result<Evaluation, DimensionMismatch> {
         let p = theta.len();
-        search(self.artifact, theta, |index| {
+        search(self.artifact, theta, self.tol, |index| {
             let rows = self.starts[index]..self.starts[index + 1];
             self.a[rows.start * p..rows.end * p]
                 .chunks_exact(p)

@@ -39,6 +39,11 @@ impl Ord for LawKey {
     }
 }
 
+/// Relative bound on the rounding error of a key: a key sums at most a few hundred products
+/// (≈ n·ε·size ≤ 1e-13·size), and every tolerance it is compared with is far larger. A window
+/// widened by it only looks at more candidates; the exact comparison decides.
+const KEY_ROUNDING: f64 = 1e-12;
+
 /// Output weight α_k of the key: positive and distinct, so that laws differing in any output
 /// get different keys (generically).
 fn output_weight(k: usize) -> f64 {
@@ -93,7 +98,7 @@ impl LawIndex {
                             .sum::<f64>())
             })
             .sum();
-        1e-12 * (1.0 + size)
+        KEY_ROUNDING * (1.0 + size)
     }
 
     /// Index of the first representative `l` with `l.within(law, bound, tol)` (tol ≤ 1/2).
@@ -165,7 +170,8 @@ pub fn count_distinct<'a>(laws: impl IntoIterator<Item = &'a AffineLaw>, tol: f6
             key += output_weight(j) * c;
             size += output_weight(j) * c.abs().max(1.0);
         }
-        let window = 2.0 * tol * size + 4e-12 * size;
+        // Both keys are rounded: twice the bound, with room for y's size up to 2× x's.
+        let window = 2.0 * tol * size + 4.0 * KEY_ROUNDING * (1.0 + size);
         let known = by_key
             .range(LawKey(key - window)..=LawKey(key + window))
             .flat_map(|(_, reps)| reps.iter())

@@ -118,8 +118,8 @@ pub fn maximize_from(
     // One workspace per thread: the solver's inner loop runs thousands of small LPs, and
     // growing fresh buffers each time cost as much as the pivots.
     WORKSPACE.with(|ws| match ws.try_borrow_mut() {
-        Ok(mut ws) => ws.solve(c, a, b, meq, start),
-        Err(_) => LpWorkspace::new().solve(c, a, b, meq, start),
+        Ok(mut ws) => ws.solve_reporting(c, a, b, meq, start).0,
+        Err(_) => LpWorkspace::new().solve_reporting(c, a, b, meq, start).0,
     })
 }
 
@@ -630,22 +630,11 @@ impl LpWorkspace {
 
     /// Same as [`maximize`], reusing this workspace's buffers.
     pub fn maximize(&mut self, c: &[f64], a: &[f64], b: &[f64], meq: usize) -> LpSolution {
-        self.solve(c, a, b, meq, None)
+        self.solve_reporting(c, a, b, meq, None).0
     }
 
-    fn solve(
-        &mut self,
-        c: &[f64],
-        a: &[f64],
-        b: &[f64],
-        meq: usize,
-        start: Option<&[f64]>,
-    ) -> LpSolution {
-        self.solve_reporting(c, a, b, meq, start).0
-    }
-
-    /// [`LpWorkspace::solve`], and whether the dense path gave the answer (not clarabel, not a
-    /// rejected input).
+    /// The LP from `start` (see [`maximize_from`]), and whether the dense path gave the answer
+    /// (not clarabel, not a rejected input).
     fn solve_reporting(
         &mut self,
         c: &[f64],
@@ -1234,7 +1223,7 @@ mod tests {
             let m = 5 + rng.below(60);
             let (c, a, b, xc) = random_box_lp_with_point(&mut rng, n, m, meq);
             let cold = maximize(&c, &a, &b, meq);
-            let warm = ws.solve(&c, &a, &b, meq, Some(&xc));
+            let warm = ws.solve_reporting(&c, &a, &b, meq, Some(&xc)).0;
             assert_eq!(
                 ws.last_iterations().0,
                 0,
@@ -1250,7 +1239,7 @@ mod tests {
             );
             // A start outside the box: ignored, same answer.
             let outside: Vec<f64> = xc.iter().map(|v| v + 100.0).collect();
-            let ignored = ws.solve(&c, &a, &b, meq, Some(&outside));
+            let ignored = ws.solve_reporting(&c, &a, &b, meq, Some(&outside)).0;
             assert!((ignored.objective - cold.objective).abs() <= 1e-8 * scale);
         }
         assert_eq!(thread_fallback_count() - before, 0, "fallbacks");

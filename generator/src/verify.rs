@@ -810,7 +810,7 @@ fn assess(
             .regions
             .iter()
             .enumerate()
-            .filter(|(_, r)| r.violation(&s.theta) <= containment)
+            .filter(|(_, r)| r.contains(&s.theta, containment))
             .map(|(i, _)| i)
             .collect();
         if let Some((&first, rest)) = containing.split_first() {
@@ -878,7 +878,7 @@ fn region_carrying(
     options: &VerifyOptions,
 ) -> Option<usize> {
     artifact.regions.iter().position(|r| {
-        r.violation(theta) <= reach
+        r.contains(theta, reach)
             && relative_to(r.value.at(theta), answer.cost).abs() <= options.max_value_gap
             && max_abs_diff(&r.law.apply(theta), answer.u0) <= input_tolerance
     })

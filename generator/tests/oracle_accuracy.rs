@@ -8,10 +8,10 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use tessera::oracle::{solve_pwa_at, OracleResult};
 use tessera::problem::{self, ProblemKind};
-use tessera::qp::{DenseQp, QpStatus};
+use tessera::qp::QpStatus;
 
 /// Where verify found the gap; all three rates just above the guard at 0.01, no wind.
 const STATE: [f64; 8] = [
@@ -42,39 +42,15 @@ fn pwa_optimum_is_feasible_and_matches_a_dense_solve_of_its_sequence() {
     // The same sequence, condensed (z = the inputs), solved by Goldfarb–Idnani.
     let qp = tessera::condense::condense(cftoc, &sequence);
     let t = DVector::from_column_slice(&STATE);
-    let rhs = &qp.b + &qp.b_theta * &t;
-    let value = |u: &DVector<f64>| {
-        0.5 * u.dot(&(&qp.h * u))
-            + (&qp.f + &qp.f_theta * &t).dot(u)
-            + 0.5 * t.dot(&(&qp.y * &t))
-            + qp.c.dot(&t)
-            + qp.c0
-    };
-    let order: Vec<usize> = qp
-        .equalities
-        .iter()
-        .copied()
-        .chain((0..qp.a.nrows()).filter(|i| !qp.equalities.contains(i)))
-        .collect();
-    let a = DMatrix::from_fn(order.len(), qp.a.ncols(), |i, j| qp.a[(order[i], j)]);
-    let b = DVector::from_fn(order.len(), |i, _| rhs[order[i]]);
-    let dense = DenseQp::new(qp.h.clone()).unwrap().solve(
-        &(&qp.f + &qp.f_theta * &t),
-        &a,
-        &b,
-        qp.equalities.len(),
-    );
+    let dense = qp.solve_dense_at(&t).unwrap();
     assert_eq!(dense.status, QpStatus::Optimal);
+    let value = |u: &DVector<f64>| qp.objective(u, &t);
 
     // The oracle's inputs satisfy the condensed rows (x(N) = 0 among them) to rounding.
     let u = DVector::from_column_slice(&z[..qp.h.nrows()]);
-    let residual = &qp.a * &u - &rhs;
+    let residual = &qp.a * &u - (&qp.b + &qp.b_theta * &t);
     for (i, r) in residual.iter().enumerate() {
-        let violation = if qp.equalities.contains(&i) {
-            r.abs()
-        } else {
-            *r
-        };
+        let violation = if qp.is_equality(i) { r.abs() } else { *r };
         assert!(violation <= 1e-12, "row {i} violated by {violation:e}");
     }
     let relative = (cost - value(&dense.x)) / value(&dense.x);

@@ -4,12 +4,14 @@
  *
  * Evaluation (the same in the tree evaluator, the generated Rust and this file):
  * 1. any non-finite theta entry: DOUBLE_INTEGRATOR_N10_NONFINITE;
- * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
+ * 2. any theta[i] outside [box_low[i], box_high[i]] (the domain box widened by TOL):
+ *    DOUBLE_INTEGRATOR_N10_OUTSIDE; the leaf checks leave out every row this box implies;
+ * 3. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
  *    else right, until a leaf;
- * 3. try the leaf's candidates in order: a candidate matches when each of its checks holds,
+ * 4. try the leaf's candidates in order: a candidate matches when each of its checks holds,
  *    normal_h . theta <= offset_h + TOL (or, reversed, >= offset_h - TOL);
  *    the first match wins;
- * 4. no match: DOUBLE_INTEGRATOR_N10_OUTSIDE.
+ * 5. no match: DOUBLE_INTEGRATOR_N10_OUTSIDE.
  */
 #include "double_integrator_n10.h"
 
@@ -22,8 +24,18 @@
 /* Absolute tolerance of the boundary checks. */
 static const double double_integrator_n10_tol = 1e-8;
 
-/* Unit normals of the 28 hyperplanes, NTHETA entries each. */
-static const double double_integrator_n10_hp_normal[56] = {
+/* The box checked before the descent: domain min - tol, rounded once. */
+static const double double_integrator_n10_box_low[2] = {
+    -10.00000001, -10.00000001,
+};
+
+/* Domain max + tol, rounded once. */
+static const double double_integrator_n10_box_high[2] = {
+    10.00000001, 10.00000001,
+};
+
+/* Unit normals of the 26 hyperplanes, NTHETA entries each. */
+static const double double_integrator_n10_hp_normal[52] = {
     0.2746140549805442, 0.9615545334546256,
     -0.6553887838569175, 0.7552916933175889,
     -0.6553887838569175, 0.7552916933175889,
@@ -40,8 +52,6 @@ static const double double_integrator_n10_hp_normal[56] = {
     0.2746140549805442, 0.9615545334546256,
     0.19611613513818257, 0.9805806756909204,
     0.16439898730535515, 0.9863939238321441,
-    1.0, 0.0,
-    1.0, -0.0,
     0.7071067811865476, 0.7071067811865476,
     0.4472135954999576, 0.8944271909999161,
     0.3162277660168375, 0.948683298050514,
@@ -55,14 +65,14 @@ static const double double_integrator_n10_hp_normal[56] = {
 };
 
 /* Offsets: hyperplane h is normal_h . theta = hp_offset[h]. */
-static const double double_integrator_n10_hp_offset[28] = {
+static const double double_integrator_n10_hp_offset[26] = {
     0.37792372122836876, -6.3655882672843, 6.3655882672843, 6.707093925881263,
     -6.707093925881263, -1.099266901967581, -1.473732099698328, -0.04871014190684443,
     0.7612738905747166, 0.04871014190684443, 1.473732099698328, 1.099266901967581,
     -0.7612738905747166, -0.37792372122836876, -3.9223227027636645, -4.1099746826339025,
-    10.0, -10.0, -7.071067811865475, -4.919349550499533,
-    -4.1109609582188895, 4.1109609582188895, 3.8805700005813315, 3.9223227027636645,
-    7.071067811865475, 4.919349550499533, 4.1099746826339025, -3.8805700005813315,
+    -7.071067811865475, -4.919349550499533, -4.1109609582188895, 4.1109609582188895,
+    3.8805700005813315, 3.9223227027636645, 7.071067811865475, 4.919349550499533,
+    4.1099746826339025, -3.8805700005813315,
 };
 
 /* Per node (breadth-first, node 0 the root): the hyperplane of a split, the leaf index of a leaf. */
@@ -100,20 +110,20 @@ static const uint8_t double_integrator_n10_cand_law[18] = {
 
 /* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint8_t double_integrator_n10_cand_check_start[19] = {
-    0, 2, 2, 4, 5, 9, 10, 10, 13, 14, 18, 19, 21, 21, 23, 26,
-    26, 26, 26,
+    0, 2, 2, 3, 3, 6, 6, 6, 9, 9, 12, 12, 13, 13, 15, 18,
+    18, 18, 18,
 };
 
 /* First reversed (>=) check of each candidate in checks. */
 static const uint8_t double_integrator_n10_cand_reversed[18] = {
-    0, 2, 3, 5, 5, 9, 10, 13, 14, 18, 18, 20, 21, 23, 23, 26,
-    26, 26,
+    0, 2, 2, 3, 3, 6, 6, 9, 9, 12, 12, 13, 13, 15, 15, 18,
+    18, 18,
 };
 
 /* Hyperplanes of the candidates' boundary checks. */
-static const uint8_t double_integrator_n10_checks[26] = {
-    14, 15, 16, 15, 16, 17, 18, 19, 20, 17, 21, 22, 23, 16, 16, 24,
-    25, 21, 17, 26, 17, 23, 26, 20, 27, 14,
+static const uint8_t double_integrator_n10_checks[18] = {
+    14, 15, 15, 16, 17, 18, 19, 20, 21, 22, 23, 19, 24, 21, 24, 18,
+    25, 14,
 };
 
 /* Gains of the 7 laws, row-major, one NU x NTHETA block each. */
@@ -179,29 +189,29 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
     int found = 0;
     const double *gain;
 
-    {
-        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
-        double z = 0.0;
-        for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
-            z += theta[i] - theta[i];
-        }
-        if (!(z == 0.0)) {
-            return DOUBLE_INTEGRATOR_N10_NONFINITE;
+    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
+     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
+        if (!(theta[i] >= double_integrator_n10_box_low[i] && theta[i] <= double_integrator_n10_box_high[i])) {
+            /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+            double z = 0.0;
+            for (k = 0; k < DOUBLE_INTEGRATOR_N10_NTHETA; ++k) {
+                z += theta[k] - theta[k];
+            }
+            return (z == 0.0) ? DOUBLE_INTEGRATOR_N10_OUTSIDE : DOUBLE_INTEGRATOR_N10_NONFINITE;
         }
     }
-    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child); children come after
-     * their parent, so a path has fewer than DOUBLE_INTEGRATOR_N10_NNODES splits. */
+    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child). Children come after
+     * their parent (checked when these tables were generated): node grows at every split, so
+     * a path has fewer than DOUBLE_INTEGRATOR_N10_NNODES of them. */
     node = 0;
-    for (k = 0; k < DOUBLE_INTEGRATOR_N10_NNODES && double_integrator_n10_node_left[node] != 0; ++k) {
+    while (double_integrator_n10_node_left[node] != 0) {
         size_t h = double_integrator_n10_node_a[node];
         if (double_integrator_n10_side(h, theta) <= double_integrator_n10_hp_offset[h]) {
             node = double_integrator_n10_node_left[node];
         } else {
             node = double_integrator_n10_node_right[node];
         }
-    }
-    if (double_integrator_n10_node_left[node] != 0) {
-        return DOUBLE_INTEGRATOR_N10_OUTSIDE; /* unreachable with the tables above */
     }
     leaf = double_integrator_n10_node_a[node];
 

@@ -13,12 +13,12 @@
  * u (index, name):
  *     u[0] = u1
  * Regions:       83
- * Search tree:   depth 5, 35 nodes, 18 leaves, 28 hyperplanes,
+ * Search tree:   depth 5, 35 nodes, 18 leaves, 26 hyperplanes,
  *                7 distinct laws, at most 1 candidates per leaf
- * Worst case:    8 comparisons, 18 multiply-adds per evaluation,
- *                of which 4 boundary checks (what saying "outside" costs)
- * Tables:        1045 bytes of static const data in this file's precision
- *                (tree tables: 1045 bytes with double, 625 with float)
+ * Worst case:    12 comparisons, 18 multiply-adds per evaluation; saying "outside"
+ *                costs the 4 comparisons of the domain box and 3 boundary checks (hyperplane tests)
+ * Tables:        1021 bytes of static const data in this file's precision
+ *                (tree tables: 1021 bytes with double, 609 with float)
  * Boundary tolerance: 1e-8 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

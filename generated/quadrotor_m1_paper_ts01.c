@@ -4,12 +4,14 @@
  *
  * Evaluation (the same in the tree evaluator, the generated Rust and this file):
  * 1. any non-finite theta entry: QUADROTOR_M1_PAPER_TS01_NONFINITE;
- * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
+ * 2. any theta[i] outside [box_low[i], box_high[i]] (the domain box widened by TOL):
+ *    QUADROTOR_M1_PAPER_TS01_OUTSIDE; the leaf checks leave out every row this box implies;
+ * 3. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
  *    else right, until a leaf;
- * 3. try the leaf's candidates in order: a candidate matches when each of its checks holds,
+ * 4. try the leaf's candidates in order: a candidate matches when each of its checks holds,
  *    normal_h . theta <= offset_h + TOL (or, reversed, >= offset_h - TOL);
  *    the first match wins;
- * 4. no match: QUADROTOR_M1_PAPER_TS01_OUTSIDE.
+ * 5. no match: QUADROTOR_M1_PAPER_TS01_OUTSIDE.
  */
 #include "quadrotor_m1_paper_ts01.h"
 
@@ -22,8 +24,18 @@
 /* Absolute tolerance of the boundary checks. */
 static const double quadrotor_m1_paper_ts01_tol = 3.141592653589793e-9;
 
-/* Unit normals of the 24 hyperplanes, NTHETA entries each. */
-static const double quadrotor_m1_paper_ts01_hp_normal[144] = {
+/* The box checked before the descent: domain min - tol, rounded once. */
+static const double quadrotor_m1_paper_ts01_box_low[6] = {
+    -1.5707963299364893, -1.0000000031415928, -1.5707963299364893, -1.0000000031415928, -3.141592656731386, -1.0000000031415928,
+};
+
+/* Domain max + tol, rounded once. */
+static const double quadrotor_m1_paper_ts01_box_high[6] = {
+    1.5707963299364893, 1.0000000031415928, 1.5707963299364893, 1.0000000031415928, 3.141592656731386, 1.0000000031415928,
+};
+
+/* Unit normals of the 18 hyperplanes, NTHETA entries each. */
+static const double quadrotor_m1_paper_ts01_hp_normal[108] = {
     0.9987523941126089, 0.04993651223635888, 1.483315243652772e-14, -6.772943067386575e-14, 4.856953756342641e-13, 7.703922662030026e-13,
     -1.0552898440244077e-13, 3.34462373758047e-14, 0.9987523941126087, 0.04993651223636055, -4.457577976457464e-13, -6.347047313530223e-13,
     0.9987523941126089, 0.04993651223635888, 1.483315243652772e-14, -6.772943067386575e-14, 4.856953756342641e-13, 7.703922662030026e-13,
@@ -34,16 +46,10 @@ static const double quadrotor_m1_paper_ts01_hp_normal[144] = {
     7.074845656195401e-17, -3.9619743649128253e-32, -1.4229111835351958e-16, -1.685411833013509e-17, -0.0, 1.0,
     -2.5386286061229385e-13, 1.5395138739192945e-14, -2.6125627286070617e-13, -2.900319964057297e-14, 0.9987523465956507, 0.049937462587533996,
     -2.402933617081483e-13, 1.4563289041639967e-14, -2.472860717076956e-13, -2.7446788046049333e-14, 0.9452893042406966, 0.32623324675474097,
-    0.0, 1.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-    -0.0, 1.0, -0.0, -0.0, -0.0, -0.0,
-    -0.0, -0.0, -0.0, 1.0, -0.0, -0.0,
-    -0.0, -0.0, -0.0, -0.0, -0.0, 1.0,
     -1.9408695620083619e-16, 7.62177694697688e-17, 5.519582598189112e-16, 2.1955464275822604e-16, 0.9889363528683253, 0.1483404529300596,
     0.9987523388778449, 0.049937616943890976, -7.177856121381388e-17, -1.8944515276558218e-17, 1.3938506352481203e-18, -2.2614976490864272e-18,
     -3.498775594159797e-18, 5.119472277708574e-18, 0.9987523388778448, 0.04993761694389155, 9.406791753736742e-17, 4.2015264848926586e-18,
     -1.8294586316207272e-16, 7.697429192606393e-17, 5.611121396992213e-16, 2.2109244614453855e-16, 0.9987523388778448, 0.04993761694389238,
-    0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
     -3.498775594159797e-18, 5.119472277708574e-18, 0.9987523388778448, 0.04993761694389155, 9.406791753736742e-17, 4.2015264848926586e-18,
     0.9987523388778449, 0.049937616943890976, -7.177856121381388e-17, -1.8944515276558218e-17, 1.3938506352481203e-18, -2.2614976490864272e-18,
     -1.8294586316207272e-16, 7.697429192606393e-17, 5.611121396992213e-16, 2.2109244614453855e-16, 0.9987523388778448, 0.04993761694389238,
@@ -51,13 +57,12 @@ static const double quadrotor_m1_paper_ts01_hp_normal[144] = {
 };
 
 /* Offsets: hyperplane h is normal_h . theta = hp_offset[h]. */
-static const double quadrotor_m1_paper_ts01_hp_offset[24] = {
+static const double quadrotor_m1_paper_ts01_hp_offset[18] = {
     -0.29474720127142345, -0.2947472012713858, 0.29474720127142345, -0.5015171739355121,
     0.2947472012713858, -0.7977528089887641, -0.294746666675449, 0.7977528089887641,
-    0.294746666675449, 0.5015171739355121, 1.0, 1.0,
-    -1.0, -1.0, -1.0, -0.3755735812015315,
-    -0.29962570166335145, -0.29962570166335406, -0.2996257016633561, 1.0,
-    0.29962570166335406, 0.29962570166335145, 0.2996257016633561, 0.3755735812015315,
+    0.294746666675449, 0.5015171739355121, -0.3755735812015315, -0.29962570166335145,
+    -0.29962570166335406, -0.2996257016633561, 0.29962570166335406, 0.29962570166335145,
+    0.2996257016633561, 0.3755735812015315,
 };
 
 /* Per node (breadth-first, node 0 the root): the hyperplane of a split, the leaf index of a leaf. */
@@ -113,51 +118,32 @@ static const uint8_t quadrotor_m1_paper_ts01_cand_law[63] = {
 };
 
 /* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
-static const uint16_t quadrotor_m1_paper_ts01_cand_check_start[64] = {
-    0, 8, 15, 23, 30, 36, 43, 51, 58, 66, 73, 79, 86, 94, 101, 109,
-    116, 124, 131, 139, 145, 150, 156, 163, 169, 176, 183, 189, 196, 204, 211, 219,
-    225, 232, 238, 245, 252, 260, 267, 275, 281, 288, 294, 301, 308, 316, 323, 331,
-    336, 342, 347, 353, 359, 366, 372, 379, 385, 392, 398, 405, 412, 420, 427, 435,
+static const uint8_t quadrotor_m1_paper_ts01_cand_check_start[64] = {
+    0, 3, 6, 9, 11, 13, 15, 18, 21, 24, 26, 28, 30, 33, 36, 39,
+    41, 44, 46, 49, 50, 51, 52, 54, 56, 58, 60, 62, 64, 67, 70, 73,
+    74, 76, 77, 79, 81, 84, 86, 89, 90, 92, 93, 95, 97, 100, 102, 105,
+    105, 106, 106, 107, 108, 110, 111, 113, 114, 116, 117, 119, 121, 124, 126, 129,
 };
 
 /* First reversed (>=) check of each candidate in checks. */
-static const uint16_t quadrotor_m1_paper_ts01_cand_reversed[63] = {
-    2, 10, 18, 25, 32, 39, 46, 54, 62, 68, 75, 82, 89, 97, 105, 111,
-    119, 127, 135, 141, 147, 153, 159, 166, 173, 179, 186, 193, 200, 208, 216, 221,
-    228, 235, 242, 248, 256, 264, 272, 277, 284, 291, 298, 304, 312, 320, 328, 333,
-    339, 345, 351, 356, 363, 370, 377, 382, 389, 396, 403, 409, 417, 425, 433,
+static const uint8_t quadrotor_m1_paper_ts01_cand_reversed[63] = {
+    0, 3, 6, 9, 11, 13, 16, 19, 22, 24, 26, 28, 31, 34, 37, 39,
+    42, 44, 47, 49, 50, 51, 53, 55, 57, 59, 61, 63, 66, 69, 72, 73,
+    75, 76, 78, 80, 83, 85, 88, 89, 91, 92, 94, 96, 99, 101, 104, 105,
+    106, 106, 107, 108, 110, 111, 113, 114, 116, 117, 119, 121, 124, 126, 129,
 };
 
 /* Hyperplanes of the candidates' boundary checks. */
-static const uint8_t quadrotor_m1_paper_ts01_checks[435] = {
-    10, 11, 12, 13, 14, 15, 16, 17, 10, 11, 12, 13, 16, 17, 18, 10,
-    11, 19, 12, 13, 16, 17, 18, 10, 11, 12, 13, 14, 15, 16, 10, 11,
-    12, 13, 16, 18, 10, 11, 19, 12, 13, 16, 18, 10, 11, 20, 12, 13,
-    14, 15, 16, 10, 11, 20, 12, 13, 16, 18, 10, 11, 19, 20, 12, 13,
-    16, 18, 10, 11, 12, 13, 14, 15, 17, 10, 11, 12, 13, 17, 18, 10,
-    11, 19, 12, 13, 17, 18, 10, 11, 21, 12, 13, 14, 15, 17, 10, 11,
-    21, 12, 13, 17, 18, 10, 11, 19, 21, 12, 13, 17, 18, 10, 11, 12,
-    13, 14, 16, 17, 10, 11, 22, 12, 13, 14, 16, 17, 10, 11, 19, 12,
-    13, 16, 17, 10, 11, 19, 23, 12, 13, 16, 17, 10, 11, 12, 13, 14,
-    15, 10, 11, 12, 13, 18, 10, 11, 19, 12, 13, 18, 10, 11, 20, 12,
-    13, 14, 15, 10, 11, 20, 12, 13, 18, 10, 11, 19, 20, 12, 13, 18,
-    10, 11, 21, 12, 13, 14, 15, 10, 11, 21, 12, 13, 18, 10, 11, 19,
-    21, 12, 13, 18, 10, 11, 21, 20, 12, 13, 14, 15, 10, 11, 21, 20,
-    12, 13, 18, 10, 11, 19, 21, 20, 12, 13, 18, 10, 11, 12, 13, 14,
-    16, 10, 11, 22, 12, 13, 14, 16, 10, 11, 19, 12, 13, 16, 10, 11,
-    19, 23, 12, 13, 16, 10, 11, 20, 12, 13, 14, 16, 10, 11, 20, 22,
-    12, 13, 14, 16, 10, 11, 19, 20, 12, 13, 16, 10, 11, 19, 23, 20,
-    12, 13, 16, 10, 11, 12, 13, 14, 17, 10, 11, 22, 12, 13, 14, 17,
-    10, 11, 19, 12, 13, 17, 10, 11, 19, 23, 12, 13, 17, 10, 11, 21,
-    12, 13, 14, 17, 10, 11, 21, 22, 12, 13, 14, 17, 10, 11, 19, 21,
-    12, 13, 17, 10, 11, 19, 23, 21, 12, 13, 17, 10, 11, 12, 13, 14,
-    10, 11, 22, 12, 13, 14, 10, 11, 19, 12, 13, 10, 11, 19, 23, 12,
-    13, 10, 11, 20, 12, 13, 14, 10, 11, 20, 22, 12, 13, 14, 10, 11,
-    19, 20, 12, 13, 10, 11, 19, 23, 20, 12, 13, 10, 11, 21, 12, 13,
-    14, 10, 11, 21, 22, 12, 13, 14, 10, 11, 19, 21, 12, 13, 10, 11,
-    19, 23, 21, 12, 13, 10, 11, 21, 20, 12, 13, 14, 10, 11, 21, 20,
-    22, 12, 13, 14, 10, 11, 19, 21, 20, 12, 13, 10, 11, 19, 23, 21,
-    20, 12, 13,
+static const uint8_t quadrotor_m1_paper_ts01_checks[129] = {
+    10, 11, 12, 11, 12, 13, 11, 12, 13, 10, 11, 11, 13, 11, 13, 14,
+    10, 11, 14, 11, 13, 14, 11, 13, 10, 12, 12, 13, 12, 13, 15, 10,
+    12, 15, 12, 13, 15, 12, 13, 11, 12, 16, 11, 12, 11, 12, 17, 11,
+    12, 10, 13, 13, 14, 10, 14, 13, 14, 13, 15, 10, 15, 13, 15, 13,
+    15, 14, 10, 15, 14, 13, 15, 14, 13, 11, 16, 11, 11, 17, 11, 14,
+    11, 14, 16, 11, 14, 11, 17, 14, 11, 12, 16, 12, 12, 17, 12, 15,
+    12, 15, 16, 12, 15, 12, 17, 15, 12, 16, 17, 14, 14, 16, 14, 17,
+    14, 15, 15, 16, 15, 17, 15, 15, 14, 15, 14, 16, 15, 14, 17, 15,
+    14,
 };
 
 /* Gains of the 45 laws, row-major, one NU x NTHETA block each. */
@@ -479,29 +465,29 @@ int quadrotor_m1_paper_ts01_evaluate(const double theta[QUADROTOR_M1_PAPER_TS01_
     int found = 0;
     const double *gain;
 
-    {
-        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
-        double z = 0.0;
-        for (i = 0; i < QUADROTOR_M1_PAPER_TS01_NTHETA; ++i) {
-            z += theta[i] - theta[i];
-        }
-        if (!(z == 0.0)) {
-            return QUADROTOR_M1_PAPER_TS01_NONFINITE;
+    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
+     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    for (i = 0; i < QUADROTOR_M1_PAPER_TS01_NTHETA; ++i) {
+        if (!(theta[i] >= quadrotor_m1_paper_ts01_box_low[i] && theta[i] <= quadrotor_m1_paper_ts01_box_high[i])) {
+            /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+            double z = 0.0;
+            for (k = 0; k < QUADROTOR_M1_PAPER_TS01_NTHETA; ++k) {
+                z += theta[k] - theta[k];
+            }
+            return (z == 0.0) ? QUADROTOR_M1_PAPER_TS01_OUTSIDE : QUADROTOR_M1_PAPER_TS01_NONFINITE;
         }
     }
-    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child); children come after
-     * their parent, so a path has fewer than QUADROTOR_M1_PAPER_TS01_NNODES splits. */
+    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child). Children come after
+     * their parent (checked when these tables were generated): node grows at every split, so
+     * a path has fewer than QUADROTOR_M1_PAPER_TS01_NNODES of them. */
     node = 0;
-    for (k = 0; k < QUADROTOR_M1_PAPER_TS01_NNODES && quadrotor_m1_paper_ts01_node_left[node] != 0; ++k) {
+    while (quadrotor_m1_paper_ts01_node_left[node] != 0) {
         size_t h = quadrotor_m1_paper_ts01_node_a[node];
         if (quadrotor_m1_paper_ts01_side(h, theta) <= quadrotor_m1_paper_ts01_hp_offset[h]) {
             node = quadrotor_m1_paper_ts01_node_left[node];
         } else {
             node = quadrotor_m1_paper_ts01_node_right[node];
         }
-    }
-    if (quadrotor_m1_paper_ts01_node_left[node] != 0) {
-        return QUADROTOR_M1_PAPER_TS01_OUTSIDE; /* unreachable with the tables above */
     }
     leaf = quadrotor_m1_paper_ts01_node_a[node];
 

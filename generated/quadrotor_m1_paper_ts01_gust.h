@@ -21,12 +21,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       225
- * Search tree:   depth 8, 125 nodes, 63 leaves, 24 hyperplanes,
+ * Search tree:   depth 8, 125 nodes, 63 leaves, 18 hyperplanes,
  *                45 distinct laws, at most 1 candidates per leaf
- * Worst case:    16 comparisons, 126 multiply-adds per evaluation,
- *                of which 8 boundary checks (what saying "outside" costs)
- * Tables:        15135 bytes of static const data in this file's precision
- *                (tree tables: 15135 bytes with double, 8163 with float)
+ * Worst case:    23 comparisons, 96 multiply-adds per evaluation; saying "outside"
+ *                costs the 12 comparisons of the domain box and 3 boundary checks (hyperplane tests)
+ * Tables:        14462 bytes of static const data in this file's precision
+ *                (tree tables: 14462 bytes with double, 7610 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

@@ -4,12 +4,14 @@
  *
  * Evaluation (the same in the tree evaluator, the generated Rust and this file):
  * 1. any non-finite theta entry: QUADROTOR_M1_PAPER_TS05_NONFINITE;
- * 2. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
+ * 2. any theta[i] outside [box_low[i], box_high[i]] (the domain box widened by TOL):
+ *    QUADROTOR_M1_PAPER_TS05_OUTSIDE; the leaf checks leave out every row this box implies;
+ * 3. from node 0, at a split on hyperplane h go left if normal_h . theta <= offset_h,
  *    else right, until a leaf;
- * 3. try the leaf's candidates in order: a candidate matches when each of its checks holds,
+ * 4. try the leaf's candidates in order: a candidate matches when each of its checks holds,
  *    normal_h . theta <= offset_h + TOL (or, reversed, >= offset_h - TOL);
  *    the first match wins;
- * 4. no match: QUADROTOR_M1_PAPER_TS05_OUTSIDE.
+ * 5. no match: QUADROTOR_M1_PAPER_TS05_OUTSIDE.
  */
 #include "quadrotor_m1_paper_ts05.h"
 
@@ -22,8 +24,18 @@
 /* Absolute tolerance of the boundary checks. */
 static const double quadrotor_m1_paper_ts05_tol = 3.141592653589793e-9;
 
-/* Unit normals of the 26 hyperplanes, NTHETA entries each. */
-static const double quadrotor_m1_paper_ts05_hp_normal[156] = {
+/* The box checked before the descent: domain min - tol, rounded once. */
+static const double quadrotor_m1_paper_ts05_box_low[6] = {
+    -1.5707963299364893, -1.0000000031415928, -1.5707963299364893, -1.0000000031415928, -3.141592656731386, -1.0000000031415928,
+};
+
+/* Domain max + tol, rounded once. */
+static const double quadrotor_m1_paper_ts05_box_high[6] = {
+    1.5707963299364893, 1.0000000031415928, 1.5707963299364893, 1.0000000031415928, 3.141592656731386, 1.0000000031415928,
+};
+
+/* Unit normals of the 16 hyperplanes, NTHETA entries each. */
+static const double quadrotor_m1_paper_ts05_hp_normal[96] = {
     0.9701425335849827, 0.2425354912776908, 7.236410299174258e-13, 2.189987720357629e-11, -1.8457610745707852e-11, 4.901748545096372e-12,
     -1.1299273838398868e-11, -1.2548030961187456e-12, 0.9701425335921452, 0.24253549124904078, -6.197130580023088e-11, -1.028401887240967e-10,
     0.9701425335849827, 0.2425354912776908, 7.236410299174258e-13, 2.189987720357629e-11, -1.8457610745707852e-11, 4.901748545096372e-12,
@@ -34,33 +46,20 @@ static const double quadrotor_m1_paper_ts05_hp_normal[156] = {
     -1.229097558183692e-10, 2.4186322238871203e-11, 1.1720287807600786e-11, -1.2129820994276664e-11, 0.97014250480511, 0.2425356063972201,
     7.833266989481498e-12, 5.6871978778038056e-11, 1.172033445329253e-11, -1.212980267655635e-11, 0.97014250480511, 0.24253560639722013,
     -1.229097558183692e-10, 2.4186322238871203e-11, 1.1720287807600786e-11, -1.2129820994276664e-11, 0.97014250480511, 0.2425356063972201,
-    0.0, 1.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
-    1.0, -0.0, -0.0, -0.0, -0.0, -0.0,
-    -0.0, 1.0, -0.0, -0.0, -0.0, -0.0,
-    -0.0, -0.0, 1.0, -0.0, -0.0, -0.0,
-    -0.0, -0.0, -0.0, 1.0, -0.0, -0.0,
-    -0.0, -0.0, -0.0, -0.0, -0.0, 1.0,
     0.9701425001453322, 0.2425356250363317, -8.282657199622928e-17, -1.1093514920203614e-16, -1.7471490786763247e-17, -2.1212966852442932e-17,
     -7.705782358766385e-17, -8.135074868080156e-17, 0.970142500145332, 0.24253562503633272, 1.583378794449162e-16, 2.1816424620336193e-16,
     5.256163318517529e-11, 1.3140427561258423e-11, 5.0905120890818586e-11, 1.272602429042975e-11, 0.9701425001453319, 0.24253562503633336,
     5.256163318517529e-11, 1.3140427561258423e-11, 5.0905120890818586e-11, 1.272602429042975e-11, 0.9701425001453319, 0.24253562503633336,
-    0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
     -7.705782358766385e-17, -8.135074868080156e-17, 0.970142500145332, 0.24253562503633272, 1.583378794449162e-16, 2.1816424620336193e-16,
-    1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.9701425001453322, 0.2425356250363317, -8.282657199622928e-17, -1.1093514920203614e-16, -1.7471490786763247e-17, -2.1212966852442932e-17,
 };
 
 /* Offsets: hyperplane h is normal_h . theta = hp_offset[h]. */
-static const double quadrotor_m1_paper_ts05_hp_offset[26] = {
+static const double quadrotor_m1_paper_ts05_hp_offset[16] = {
     -1.0726874684884293, -1.0726874685320735, 1.0726874684884293, -1.0726872835649897,
     1.0726874685320735, 1.0726872838541148, -1.072687283709552, -1.0726872838541148,
-    1.072687283709552, 1.0726872835649897, 1.0, 1.0,
-    1.0, -1.5707963267948966, -1.0, -1.5707963267948966,
-    -1.0, -1.0, -1.4552137502185842, -1.455213750218399,
-    -1.455213750092339, 1.455213750092339, 1.5707963267948966, 1.455213750218399,
-    1.5707963267948966, 1.4552137502185842,
+    1.072687283709552, 1.0726872835649897, -1.4552137502185842, -1.455213750218399,
+    -1.455213750092339, 1.455213750092339, 1.455213750218399, 1.4552137502185842,
 };
 
 /* Per node (breadth-first, node 0 the root): the hyperplane of a split, the leaf index of a leaf. */
@@ -101,34 +100,22 @@ static const uint8_t quadrotor_m1_paper_ts05_cand_law[27] = {
 
 /* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
 static const uint8_t quadrotor_m1_paper_ts05_cand_check_start[28] = {
-    0, 11, 21, 32, 41, 52, 61, 72, 80, 89, 99, 110, 118, 127, 134, 143,
-    153, 164, 173, 184, 190, 197, 205, 214, 222, 231, 241, 252,
+    0, 3, 5, 8, 10, 13, 15, 18, 19, 21, 23, 26, 27, 29, 30, 32,
+    34, 37, 39, 42, 42, 43, 44, 46, 47, 49, 51, 54,
 };
 
 /* First reversed (>=) check of each candidate in checks. */
 static const uint8_t quadrotor_m1_paper_ts05_cand_reversed[27] = {
-    3, 14, 25, 35, 46, 55, 66, 75, 84, 94, 105, 113, 122, 130, 139, 148,
-    159, 169, 180, 187, 194, 202, 211, 219, 228, 238, 249,
+    0, 3, 6, 8, 11, 13, 16, 18, 20, 22, 25, 26, 28, 29, 31, 33,
+    36, 38, 41, 42, 43, 44, 46, 47, 49, 51, 54,
 };
 
 /* Hyperplanes of the candidates' boundary checks. */
-static const uint8_t quadrotor_m1_paper_ts05_checks[252] = {
-    10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 10, 11, 12, 13, 14,
-    15, 16, 17, 18, 19, 10, 11, 12, 21, 13, 14, 15, 16, 17, 18, 19,
-    10, 11, 12, 13, 14, 16, 17, 18, 20, 10, 22, 11, 12, 23, 13, 14,
-    16, 17, 18, 20, 10, 11, 12, 14, 15, 16, 17, 19, 20, 24, 10, 11,
-    12, 25, 14, 15, 16, 17, 19, 20, 10, 11, 12, 13, 14, 16, 17, 18,
-    10, 11, 12, 21, 13, 14, 16, 17, 18, 10, 22, 11, 12, 23, 13, 14,
-    16, 17, 18, 10, 22, 11, 12, 23, 21, 13, 14, 16, 17, 18, 10, 11,
-    12, 14, 15, 16, 17, 19, 10, 11, 12, 21, 14, 15, 16, 17, 19, 10,
-    11, 12, 14, 16, 17, 20, 10, 22, 11, 12, 23, 14, 16, 17, 20, 24,
-    10, 11, 12, 25, 14, 15, 16, 17, 19, 24, 10, 11, 12, 25, 21, 14,
-    15, 16, 17, 19, 24, 10, 11, 12, 25, 14, 16, 17, 20, 24, 10, 22,
-    11, 12, 25, 23, 14, 16, 17, 20, 10, 11, 12, 14, 16, 17, 10, 11,
-    12, 21, 14, 16, 17, 10, 22, 11, 12, 23, 14, 16, 17, 10, 22, 11,
-    12, 23, 21, 14, 16, 17, 24, 10, 11, 12, 25, 14, 16, 17, 24, 10,
-    11, 12, 25, 21, 14, 16, 17, 24, 10, 22, 11, 12, 25, 23, 14, 16,
-    17, 24, 10, 22, 11, 12, 25, 23, 21, 14, 16, 17,
+static const uint8_t quadrotor_m1_paper_ts05_checks[54] = {
+    10, 11, 12, 10, 11, 13, 10, 11, 10, 12, 14, 10, 12, 11, 12, 15,
+    11, 12, 10, 13, 10, 14, 10, 14, 13, 10, 11, 13, 11, 12, 14, 12,
+    15, 11, 15, 13, 11, 15, 12, 15, 14, 12, 13, 14, 14, 13, 15, 15,
+    13, 15, 14, 15, 14, 13,
 };
 
 /* Gains of the 27 laws, row-major, one NU x NTHETA block each. */
@@ -342,29 +329,29 @@ int quadrotor_m1_paper_ts05_evaluate(const double theta[QUADROTOR_M1_PAPER_TS05_
     int found = 0;
     const double *gain;
 
-    {
-        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
-        double z = 0.0;
-        for (i = 0; i < QUADROTOR_M1_PAPER_TS05_NTHETA; ++i) {
-            z += theta[i] - theta[i];
-        }
-        if (!(z == 0.0)) {
-            return QUADROTOR_M1_PAPER_TS05_NONFINITE;
+    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
+     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    for (i = 0; i < QUADROTOR_M1_PAPER_TS05_NTHETA; ++i) {
+        if (!(theta[i] >= quadrotor_m1_paper_ts05_box_low[i] && theta[i] <= quadrotor_m1_paper_ts05_box_high[i])) {
+            /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+            double z = 0.0;
+            for (k = 0; k < QUADROTOR_M1_PAPER_TS05_NTHETA; ++k) {
+                z += theta[k] - theta[k];
+            }
+            return (z == 0.0) ? QUADROTOR_M1_PAPER_TS05_OUTSIDE : QUADROTOR_M1_PAPER_TS05_NONFINITE;
         }
     }
-    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child); children come after
-     * their parent, so a path has fewer than QUADROTOR_M1_PAPER_TS05_NNODES splits. */
+    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child). Children come after
+     * their parent (checked when these tables were generated): node grows at every split, so
+     * a path has fewer than QUADROTOR_M1_PAPER_TS05_NNODES of them. */
     node = 0;
-    for (k = 0; k < QUADROTOR_M1_PAPER_TS05_NNODES && quadrotor_m1_paper_ts05_node_left[node] != 0; ++k) {
+    while (quadrotor_m1_paper_ts05_node_left[node] != 0) {
         size_t h = quadrotor_m1_paper_ts05_node_a[node];
         if (quadrotor_m1_paper_ts05_side(h, theta) <= quadrotor_m1_paper_ts05_hp_offset[h]) {
             node = quadrotor_m1_paper_ts05_node_left[node];
         } else {
             node = quadrotor_m1_paper_ts05_node_right[node];
         }
-    }
-    if (quadrotor_m1_paper_ts05_node_left[node] != 0) {
-        return QUADROTOR_M1_PAPER_TS05_OUTSIDE; /* unreachable with the tables above */
     }
     leaf = quadrotor_m1_paper_ts05_node_a[node];
 

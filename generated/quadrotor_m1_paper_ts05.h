@@ -21,12 +21,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       125
- * Search tree:   depth 6, 53 nodes, 27 leaves, 26 hyperplanes,
+ * Search tree:   depth 6, 53 nodes, 27 leaves, 16 hyperplanes,
  *                27 distinct laws, at most 1 candidates per leaf
- * Worst case:    17 comparisons, 132 multiply-adds per evaluation,
- *                of which 11 boundary checks (what saying "outside" costs)
- * Tables:        9537 bytes of static const data in this file's precision
- *                (tree tables: 9537 bytes with double, 5029 with float)
+ * Worst case:    21 comparisons, 84 multiply-adds per evaluation; saying "outside"
+ *                costs the 12 comparisons of the domain box and 3 boundary checks (hyperplane tests)
+ * Tables:        8875 bytes of static const data in this file's precision
+ *                (tree tables: 8875 bytes with double, 4599 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

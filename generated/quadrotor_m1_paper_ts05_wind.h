@@ -23,12 +23,12 @@
  *     u[3] = u4
  *     u[4] = u5
  * Regions:       125
- * Search tree:   depth 6, 53 nodes, 27 leaves, 30 hyperplanes,
+ * Search tree:   depth 6, 53 nodes, 27 leaves, 16 hyperplanes,
  *                27 distinct laws, at most 1 candidates per leaf
- * Worst case:    21 comparisons, 208 multiply-adds per evaluation,
- *                of which 15 boundary checks (what saying "outside" costs)
- * Tables:        12564 bytes of static const data in this file's precision
- *                (tree tables: 12564 bytes with double, 6624 with float)
+ * Worst case:    25 comparisons, 112 multiply-adds per evaluation; saying "outside"
+ *                costs the 16 comparisons of the domain box and 3 boundary checks (hyperplane tests)
+ * Tables:        11323 bytes of static const data in this file's precision
+ *                (tree tables: 11323 bytes with double, 5823 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

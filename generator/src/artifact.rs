@@ -252,16 +252,19 @@ pub struct Conditioning {
 ///
 /// Evaluation (identical in the tree evaluator, the generated Rust and the generated C):
 /// 1. reject non-finite θ (`nonfinite`);
-/// 2. start at node 0; at `Split { hyperplane: h, left, right }` go `left` if
+/// 2. θ outside the artifact's `domain` box widened by `tolerance` (some θ_i < min_i − tolerance
+///    or > max_i + tolerance, each limit rounded once): `outside`. No multiplications; the leaf
+///    checks leave out every row this box implies;
+/// 3. start at node 0; at `Split { hyperplane: h, left, right }` go `left` if
 ///    `hyperplanes[h].normal · θ ≤ hyperplanes[h].offset`, else `right`; stop at `Leaf { leaf }`;
-/// 3. scan `leaves[leaf].candidates` in order: a candidate matches when every `checks` hyperplane
+/// 4. scan `leaves[leaf].candidates` in order: a candidate matches when every `checks` hyperplane
 ///    holds (`normal · θ ≤ offset + tolerance`) and every `checks_reversed` hyperplane holds
 ///    reversed (`normal · θ ≥ offset − tolerance`); without `overlapping` the first match wins,
 ///    with it the match of lowest `values[value]` (ties: first);
-/// 4. no match: `outside` (the state is outside the feasible set or the domain).
+/// 5. no match: `outside` (the state is outside the feasible set).
 ///
 /// A forest (`roots` non-empty, overlapping artifacts only: one tree per mode sequence) does
-/// steps 2–3 from every root in order and keeps the match of lowest value over all trees.
+/// steps 3–4 from every root in order and keeps the match of lowest value over all trees.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SearchTree {
@@ -348,11 +351,13 @@ pub struct TreeStats {
     pub hyperplanes: usize,
     pub laws: usize,
     pub max_candidates_per_leaf: usize,
-    /// Worst case over all leaves of (splits on the path + boundary checks) hyperplane tests.
+    /// Worst case of the comparisons of one evaluation: the 2·nθ of the domain-box check, then
+    /// over all leaves (splits on the path + boundary checks + value comparisons).
     pub worst_case_comparisons: usize,
     /// Worst case multiply-adds (hyperplane tests, value functions and the law).
     pub worst_case_multiply_adds: usize,
-    /// Boundary checks in the worst leaf (the cost of saying "outside").
+    /// Boundary checks (hyperplane tests) in the worst leaf: with the domain-box check, the
+    /// cost of saying "outside".
     pub worst_case_boundary_checks: usize,
     /// Table bytes with f64 and with f32 storage (smallest index types).
     pub bytes_f64: usize,

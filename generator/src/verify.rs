@@ -962,7 +962,7 @@ fn tree_disagreement(
     let Some(tree) = artifact.tree.as_ref() else {
         return TreeCheck::Agrees;
     };
-    let by_tree = match crate::tree::evaluate_tree(tree, artifact.dimensions.ntheta, theta) {
+    let by_tree = match crate::tree::evaluate_tree(tree, &artifact.domain, theta) {
         Ok(e) => e,
         Err(e) => return TreeCheck::Differs(format!("the tree failed: {e}")),
     };

@@ -316,6 +316,13 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
     if theta.iter().any(|t| !t.is_finite()) {
         return Err(Evaluation::NonFinite);
     }
+    let d = &artifact.domain;
+    let in_box = theta.iter().enumerate().all(|(i, t)| {
+        *t >= d.min[i] - tree.tolerance && *t <= d.max[i] + tree.tolerance
+    });
+    if !in_box {
+        return Err(Evaluation::Outside);
+    }
     let holds = |c: &LeafCandidate| {
         c.checks.iter().all(|h| {
             let h = &tree.hyperplanes[*h as usize];
@@ -728,7 +735,11 @@ pub mod evalbench {
                     let tree = self.artifact.tree.as_ref().unwrap();
                     for t in f64s.chunks_exact(nt) {
                         ok += matches!(
-                            black_box(tessera::tree::evaluate_tree(tree, nt, black_box(t))),
+                            black_box(tessera::tree::evaluate_tree(
+                                tree,
+                                &self.artifact.domain,
+                                black_box(t)
+                            )),
                             Ok(Evaluation::Ok { .. })
                         ) as usize;
                     }

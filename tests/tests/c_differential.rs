@@ -252,7 +252,7 @@ fn generated_c_agrees_with_the_reference_evaluators() {
 
         for theta in random.iter().chain(&facets).chain(&special) {
             let want = from_evaluation(evaluate(artifact, theta).unwrap());
-            let by_tree = from_evaluation(evaluate_tree(tree, n, theta).unwrap());
+            let by_tree = from_evaluation(evaluate_tree(tree, &artifact.domain, theta).unwrap());
             let got = call_f64(c, theta);
             assert!(
                 close(&got, &by_tree, DOUBLE_VS_TREE, DOUBLE_VS_TREE),

@@ -86,8 +86,11 @@ fn summary(a: &Artifact) -> String {
             .unwrap();
             writeln!(
                 s,
-                "worst case: {} comparisons ({} boundary checks), {} multiply-adds",
-                t.worst_case_comparisons, t.worst_case_boundary_checks, t.worst_case_multiply_adds
+                "worst case: {} comparisons ({} of the domain box, {} boundary checks), {} multiply-adds",
+                t.worst_case_comparisons,
+                2 * a.dimensions.ntheta,
+                t.worst_case_boundary_checks,
+                t.worst_case_multiply_adds
             )
             .unwrap();
             writeln!(

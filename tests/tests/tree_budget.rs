@@ -40,9 +40,12 @@ fn budget_errors_name_the_option_and_the_fix() {
     );
 
     let a = synth_with(TreeOptions::default()).unwrap();
+    let p = a.dimensions.ntheta;
     let s = &a.tree.unwrap().stats;
     // What `tessera info` reports: depth, nodes, bytes per precision, worst-case cost.
     assert!(s.depth > 0 && s.nodes > 1 && s.bytes_f64 > s.bytes_f32 && s.bytes_f32 > 0);
-    assert!(s.worst_case_comparisons >= s.depth.max(s.worst_case_boundary_checks));
-    assert!(s.worst_case_multiply_adds >= 2 * s.worst_case_comparisons);
+    // The domain box's 2·p comparisons, then the hyperplane tests (p multiply-adds each).
+    let hyperplane_tests = s.worst_case_comparisons - 2 * p;
+    assert!(hyperplane_tests >= s.depth.max(s.worst_case_boundary_checks));
+    assert!(s.worst_case_multiply_adds >= p * hyperplane_tests);
 }

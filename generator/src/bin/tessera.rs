@@ -856,8 +856,8 @@ fn info(path: &Path, json: bool) -> Result<(), Failure> {
                 t.depth, t.nodes, t.leaves, t.hyperplanes, t.laws, t.max_candidates_per_leaf
             ));
             line(format!(
-                "tree cost:     worst case {} comparisons, {} multiply-adds, {} boundary checks; tables {} bytes (f64), {} bytes (f32)",
-                t.worst_case_comparisons, t.worst_case_multiply_adds, t.worst_case_boundary_checks, t.bytes_f64, t.bytes_f32
+                "tree cost:     worst case {} comparisons ({} of them the domain box), {} multiply-adds, {} boundary checks; tables {} bytes (f64), {} bytes (f32)",
+                t.worst_case_comparisons, 2 * a.dimensions.ntheta, t.worst_case_multiply_adds, t.worst_case_boundary_checks, t.bytes_f64, t.bytes_f32
             ));
         }
         None => line("search tree:   none (re-run `tessera synth` to build it)".into()),

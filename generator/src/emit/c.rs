@@ -441,7 +441,22 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         }
     }
 
+    let (box_low, box_high) = crate::tree::box_limits(&artifact.domain, tree.tolerance);
     let mut tables = vec![
+        real_table(
+            "box_low",
+            "The box checked before the descent: domain min - tol, rounded once.",
+            &box_low,
+            ntheta,
+            real,
+        ),
+        real_table(
+            "box_high",
+            "Domain max + tol, rounded once.",
+            &box_high,
+            ntheta,
+            real,
+        ),
         real_table(
             "hp_normal",
             &format!("Unit normals of the {nh} hyperplanes, NTHETA entries each."),
@@ -607,6 +622,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("real", real.c_type());
     ctx.insert("zero", &real_literal(0.0, real));
     ctx.insert("ntheta", &ntheta);
+    ctx.insert("box_comparisons", &(2 * ntheta));
     ctx.insert("unroll_max", &DOT_UNROLL_MAX);
     ctx.insert("dot_sum", &lane_dot_sum(ntheta));
     ctx.insert("nu", &nu);

@@ -326,6 +326,8 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     let tolerance = real(tree.tolerance, p);
     let theta_names = &d.theta_names;
     let output_names = &d.output_names;
+    let (box_low, box_high) = crate::tree::box_limits(&artifact.domain, tree.tolerance);
+    let (box_low, box_high) = (reals(&box_low, p), reals(&box_high, p));
     let domain_min = reals(&artifact.domain.min, p);
     let domain_max = reals(&artifact.domain.max, p);
     let problem_hash = &artifact.problem_hash;
@@ -478,6 +480,10 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             pub const DOMAIN_MAX: [Real; NTHETA] = [#(#domain_max),*];
             /// Absolute tolerance of the boundary checks.
             pub const TOLERANCE: Real = #tolerance;
+            /// The box checked before the descent: `DOMAIN_MIN − TOLERANCE` and
+            /// `DOMAIN_MAX + TOLERANCE`, rounded once. The leaf checks leave out what it implies.
+            pub const BOX_LOW: [Real; NTHETA] = [#(#box_low),*];
+            pub const BOX_HIGH: [Real; NTHETA] = [#(#box_high),*];
             /// Name of the artifact this module was generated from.
             pub const ARTIFACT_NAME: &str = #artifact_name;
             /// Hash of the problem the artifact solves.
@@ -564,8 +570,18 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             /// The index (`0..NLAWS`) of the law that applies at θ: the tree descent and the
             /// leaf's boundary checks, without the law itself.
             pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
-                if theta.iter().any(|t| !t.is_finite()) {
-                    return Err(EvalError::NonFinite);
+                // NaN fails every comparison and ±∞ is beyond the finite box, so finiteness is
+                // asked only of states that fail the box.
+                let in_box = theta
+                    .iter()
+                    .zip(BOX_LOW.iter().zip(BOX_HIGH.iter()))
+                    .all(|(t, (low, high))| *t >= *low && *t <= *high);
+                if !in_box {
+                    return Err(if theta.iter().all(|t| t.is_finite()) {
+                        EvalError::Outside
+                    } else {
+                        EvalError::NonFinite
+                    });
                 }
                 #select
             }

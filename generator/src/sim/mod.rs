@@ -102,7 +102,7 @@ impl Controller for TreeController {
                 "the artifact has no search tree (re-synthesise it)".into(),
             ));
         };
-        crate::tree::evaluate_tree(tree, self.0.dimensions.ntheta, theta)
+        crate::tree::evaluate_tree(tree, &self.0.domain, theta)
             .map_err(|e| NoControl::Error(e.to_string()))
             .and_then(from_evaluation)
     }

@@ -22,10 +22,12 @@
 //!    without reaching its leaves, while the forest needs a few hundred nodes per sequence.
 //! 3. *Leaves.* One candidate per region meeting the cell, in region order (so a shared law
 //!    merges into one `laws` entry but each region keeps its own checks: correct first). The
-//!    checks are the region's rows plus the box rows, minus those implied by the path's
-//!    half-spaces and the checks kept so far (sequential redundancy removal by LP, box rows
-//!    first): exactly the tests needed to say `outside` for a state outside the feasible set or
-//!    the domain, and no more.
+//!    checks are the region's rows minus those implied by the domain box, the path's
+//!    half-spaces and the checks kept so far (sequential redundancy removal by LP). The box
+//!    itself is checked before the descent, by 2·nθ comparisons without a multiplication
+//!    (`SearchTree`, step 2), instead of a dot product per box facet at every leaf that
+//!    touches it: together exactly the tests needed to say `outside` for a state outside the
+//!    feasible set or the domain, and no more.
 
 use std::collections::VecDeque;
 
@@ -359,30 +361,22 @@ impl Builder<'_> {
         self.bounding_box_of(rows, true)
     }
 
-    /// Checks for a leaf with path half-spaces `path`: `box_rows` and `rows`, minus those that
-    /// the path and the checks kept so far imply. Rows implied by the bounding box of the path
-    /// and `box_rows` are dropped first without an LP (valid: `box_rows` stay in the list until
-    /// an LP drops them). The box rows left out of `box_rows` must be implied by `rows` alone;
-    /// they may not take part in that bounding box, which would make the argument circular.
-    fn checks(&self, rows: &[Side], box_rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
-        let cell_box = if box_rows.len() == self.box_rows.len() {
-            self.bounding_box(path)
-        } else {
-            let mut cell: Vec<Side> = path.to_vec();
-            cell.extend_from_slice(box_rows);
-            self.bounding_box_of(&cell, false)
-        };
-        let mut kept: Vec<Side> = box_rows.to_vec();
+    /// Checks for a leaf with path half-spaces `path`: `rows` minus those that the domain box
+    /// (checked before the descent), the path and the checks kept so far imply. Rows implied by
+    /// the bounding box of the path within the box are dropped first without an LP, the rest
+    /// by sequential redundancy removal (an LP each).
+    fn checks(&self, rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
+        let cell_box = self.bounding_box(path);
+        let mut kept: Vec<Side> = Vec::new();
         for &s in rows {
             if kept.contains(&s) {
                 continue;
             }
             if let Some((lo, hi)) = &cell_box {
                 let (n, o) = self.row(s);
-                // ±∞ bounds where the cell is unbounded: 0·∞ terms are 0.
                 let top: f64 = n
                     .zip(lo.iter().zip(hi))
-                    .map(|(a, (l, h))| if a == 0.0 { 0.0 } else { (a * l).max(a * h) })
+                    .map(|(a, (l, h))| (a * l).max(a * h))
                     .sum();
                 if top <= o + IMPLIED_TOLERANCE {
                     continue;
@@ -402,7 +396,7 @@ impl Builder<'_> {
             );
             let (c, o) = self.row(target);
             let c: Vec<f64> = c.collect();
-            match self.lp_max(&c, &others, false) {
+            match self.lp_max(&c, &others, true) {
                 Some(v) if v <= o + IMPLIED_TOLERANCE => {
                     kept.remove(i);
                 }
@@ -862,7 +856,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .par_iter()
         .map(|(path, regions)| {
             if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
-                let (checks, checks_reversed) = b.checks(&outer, &b.box_rows, path);
+                let (checks, checks_reversed) = b.checks(&outer, path);
                 return Leaf {
                     candidates: vec![LeafCandidate {
                         law: b.region_law[regions[0] as usize],
@@ -876,11 +870,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                 candidates: regions
                     .iter()
                     .map(|&r| {
-                        let (checks, checks_reversed) = b.checks(
-                            &b.region_rows[r as usize],
-                            &b.region_box_rows[r as usize],
-                            path,
-                        );
+                        let (checks, checks_reversed) = b.checks(&b.region_rows[r as usize], path);
                         LeafCandidate {
                             law: b.region_law[r as usize],
                             checks,

@@ -6,7 +6,7 @@
 //! The evaluation semantics are those documented on [`SearchTree`]; [`evaluate_tree`] is their
 //! reference implementation.
 
-use crate::artifact::{SearchTree, TreeNode, TreeStats};
+use crate::artifact::{BoxDomain, SearchTree, TreeNode, TreeStats};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
 #[cfg(feature = "synthesis")]
@@ -23,16 +23,17 @@ pub enum TreeEvalError {
     Corrupt(String),
 }
 
-/// Evaluates the tree at θ, exactly as documented on [`SearchTree`].
+/// Evaluates the tree at θ, exactly as documented on [`SearchTree`]; `domain` is the
+/// artifact's partitioned box, checked before the descent.
 ///
 /// `Evaluation::Ok { region, .. }` carries the index of the winning candidate's law in
 /// `tree.laws` (the tree does not know region numbers; several regions may share one law).
-/// `names` are θ's entry names, for the dimension-mismatch message only.
 pub fn evaluate_tree(
     tree: &SearchTree,
-    ntheta: usize,
+    domain: &BoxDomain,
     theta: &[f64],
 ) -> Result<Evaluation, TreeEvalError> {
+    let ntheta = domain.min.len();
     if theta.len() != ntheta {
         return Err(DimensionMismatch {
             found: theta.len(),
@@ -43,6 +44,14 @@ pub fn evaluate_tree(
     }
     if theta.iter().any(|t| !t.is_finite()) {
         return Ok(Evaluation::NonFinite);
+    }
+    let (low, high) = box_limits(domain, tree.tolerance);
+    if theta
+        .iter()
+        .zip(low.iter().zip(&high))
+        .any(|(t, (lo, hi))| !(*t >= *lo && *t <= *hi))
+    {
+        return Ok(Evaluation::Outside);
     }
     let corrupt = |s: String| Err(TreeEvalError::Corrupt(s));
     let side = |h: u32| -> Result<f64, TreeEvalError> {
@@ -120,6 +129,17 @@ pub fn evaluate_tree(
     }
 }
 
+/// The limits of the box check that precedes the descent: `domain.min − tolerance` and
+/// `domain.max + tolerance`, rounded once (the emitters write these values as constants, and
+/// the reference evaluator's domain test computes the same sums), so that every evaluator
+/// accepts exactly the same θ.
+pub fn box_limits(domain: &BoxDomain, tolerance: f64) -> (Vec<f64>, Vec<f64>) {
+    (
+        domain.min.iter().map(|m| m - tolerance).collect(),
+        domain.max.iter().map(|m| m + tolerance).collect(),
+    )
+}
+
 /// Partial sums of [`lane_dot`].
 pub const DOT_LANES: usize = 4;
 /// Up to this many parameters the emitters write the dot products out as one expression
@@ -162,6 +182,7 @@ pub fn index_bytes(max_value: usize) -> usize {
 ///
 /// | table | elements | type |
 /// | --- | --- | --- |
+/// | `box_low`, `box_high` (the box check before the descent) | `2·nθ` | real |
 /// | `hp_normal`, `hp_offset` | `nh·(nθ+1)` | real |
 /// | `node_a` (hyperplane of a split, leaf index of a leaf) | `nodes` | index fitting max(nh, leaves) |
 /// | `node_left`, `node_right` (0 for a leaf: node 0 is never a child) | `2·nodes` | index fitting nodes |
@@ -211,7 +232,8 @@ impl TableLayout {
             indices.push((tree.roots.len(), index_bytes(nodes)));
         }
         Self {
-            reals: nh * (ntheta + 1)
+            reals: 2 * ntheta
+                + nh * (ntheta + 1)
                 + laws * nout * (ntheta + 1)
                 + values * (ntheta * ntheta + ntheta + 1),
             indices,
@@ -285,13 +307,15 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
         w[3] = w[3].max(madd);
         w[4] = w[4].max(checks);
     }
+    // The box check before the descent: two comparisons per entry of θ, no multiply-adds.
+    let box_comparisons = 2 * p;
     if let [w] = per_tree.as_slice() {
-        stats.worst_case_comparisons = w[0];
+        stats.worst_case_comparisons = box_comparisons + w[0];
         stats.worst_case_multiply_adds = w[2];
         stats.worst_case_boundary_checks = w[4];
     } else {
         let sum = |k: usize| per_tree.iter().map(|w| w[k]).sum::<usize>();
-        stats.worst_case_comparisons = sum(1).saturating_sub(1);
+        stats.worst_case_comparisons = box_comparisons + sum(1).saturating_sub(1);
         stats.worst_case_multiply_adds = sum(3) + law;
         stats.worst_case_boundary_checks = sum(4);
     }

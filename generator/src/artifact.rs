@@ -264,7 +264,9 @@ pub struct Conditioning {
 /// 5. no match: `outside` (the state is outside the feasible set).
 ///
 /// A forest (`roots` non-empty, overlapping artifacts only: one tree per mode sequence) does
-/// steps 3–4 from every root in order and keeps the match of lowest value over all trees.
+/// steps 3–4 from every root in order and keeps the match of lowest value over all trees; a
+/// tree whose `root_boxes` entry (widened by `tolerance`, as in step 2) does not contain θ is
+/// skipped, since its regions lie in that box.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SearchTree {
@@ -277,6 +279,11 @@ pub struct SearchTree {
     /// Empty: one tree, rooted at node 0.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub roots: Vec<u32>,
+    /// Per root of a forest, the bounding box of its tree's regions: θ outside it (by more than
+    /// `tolerance`) skips that tree. Empty: no tree is skipped (also in artifacts written
+    /// before 2026-12-17).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub root_boxes: Vec<BoxDomain>,
     pub leaves: Vec<Leaf>,
     /// Distinct output laws (regions with equal laws share one).
     pub laws: Vec<AffineLaw>,

@@ -66,11 +66,7 @@ fn search(
     if theta.iter().any(|t| !t.is_finite()) {
         return Ok(Evaluation::NonFinite);
     }
-    let in_domain = theta
-        .iter()
-        .zip(artifact.domain.min.iter().zip(&artifact.domain.max))
-        .all(|(t, (lo, hi))| *t >= lo - tol && *t <= hi + tol);
-    if !in_domain {
+    if !crate::tree::in_widened_box(theta, &artifact.domain, tol) {
         return Ok(Evaluation::Outside);
     }
     let mut best: Option<(usize, f64)> = None;

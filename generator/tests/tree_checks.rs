@@ -18,7 +18,10 @@ fn synth(file: &str) -> Artifact {
 
 #[test]
 fn no_leaf_check_is_implied_by_the_domain_box() {
-    for file in ["double_integrator_n5.toml", "quadrotor_m1_paper_ts05_gust.toml"] {
+    for file in [
+        "double_integrator_n5.toml",
+        "quadrotor_m1_paper_ts05_gust.toml",
+    ] {
         let a = synth(file);
         let tree = a.tree.as_ref().unwrap();
         let (lo, hi) = (&a.domain.min, &a.domain.max);
@@ -46,7 +49,10 @@ fn no_leaf_check_is_implied_by_the_domain_box() {
                 );
             }
         }
-        assert!(checks > 0, "{file}: the tree still checks the feasible set's facets");
+        assert!(
+            checks > 0,
+            "{file}: the tree still checks the feasible set's facets"
+        );
 
         // Just beyond each face of the box (by 2 tolerances), at the centre of the others:
         // outside for the tree, as for the reference evaluator; at the face itself the two agree.
@@ -72,4 +78,67 @@ fn no_leaf_check_is_implied_by_the_domain_box() {
             }
         }
     }
+}
+
+/// A forest's trees carry the bounding box of their regions, and skipping a tree whose box
+/// misses θ changes no answer: with and without the boxes the tree evaluator agrees with
+/// itself everywhere, and with the sequential search.
+#[test]
+fn skipping_trees_by_their_root_box_changes_no_answer() {
+    let a = synth("pwa_two_mode_n3.toml");
+    let tree = a.tree.as_ref().unwrap();
+    assert!(a.overlapping && tree.roots.len() > 1);
+    assert_eq!(tree.root_boxes.len(), tree.roots.len());
+    // The first mode's guard splits the state space: some tree's box is a strict part of it.
+    let skipping = tree
+        .root_boxes
+        .iter()
+        .filter(|b| b.min != a.domain.min || b.max != a.domain.max)
+        .count();
+    assert!(skipping > 0, "every root box is the whole domain");
+    let mut all_trees = tree.clone();
+    all_trees.root_boxes.clear();
+
+    let mut rng = tessera::rng::SplitMix64::new(17);
+    let (mut ok, mut skipped) = (0, 0);
+    for _ in 0..20_000 {
+        let theta: Vec<f64> = a
+            .domain
+            .min
+            .iter()
+            .zip(&a.domain.max)
+            .map(|(l, u)| {
+                let w = u - l;
+                rng.range(l - 0.1 * w, u + 0.1 * w)
+            })
+            .collect();
+        let boxed = evaluate_tree(tree, &a.domain, &theta).unwrap();
+        assert_eq!(boxed, evaluate_tree(&all_trees, &a.domain, &theta).unwrap());
+        let search = evaluate(&a, &theta).unwrap();
+        match (&boxed, &search) {
+            (Evaluation::Ok { output: u, .. }, Evaluation::Ok { output: v, .. }) => {
+                assert!(
+                    u.iter().zip(v).all(|(x, y)| (x - y).abs() <= 1e-9),
+                    "{theta:?}"
+                );
+                ok += 1;
+            }
+            (x, y) => assert_eq!(x, y, "at {theta:?}"),
+        }
+        skipped += tree
+            .root_boxes
+            .iter()
+            .filter(|b| {
+                theta
+                    .iter()
+                    .zip(b.min.iter().zip(&b.max))
+                    .any(|(t, (l, u))| *t < l - tree.tolerance || *t > u + tree.tolerance)
+            })
+            .count();
+    }
+    assert!(ok > 1000, "{ok} states with a law");
+    assert!(
+        skipped > 20_000,
+        "only {skipped} trees skipped over 20 000 states"
+    );
 }

@@ -107,6 +107,7 @@ pub fn scalar_clip() -> Artifact {
     );
     a.tree = Some(SearchTree {
         roots: Vec::new(),
+        root_boxes: Vec::new(),
         hyperplanes: vec![
             plane(&[1.0], -1.0), // h0: θ ≤ −1
             plane(&[1.0], 1.0),  // h1: θ ≤ 1
@@ -172,6 +173,7 @@ pub fn scalar_overlap() -> Artifact {
     );
     a.tree = Some(SearchTree {
         roots: Vec::new(),
+        root_boxes: Vec::new(),
         hyperplanes: vec![
             plane(&[1.0], 0.0),  // h0: θ ≤ 0
             plane(&[1.0], 1.0),  // h1
@@ -281,6 +283,7 @@ pub fn with_flat_tree(mut artifact: Artifact) -> Artifact {
     };
     artifact.tree = Some(SearchTree {
         roots: Vec::new(),
+        root_boxes: Vec::new(),
         hyperplanes,
         nodes: vec![
             TreeNode::Split {
@@ -317,9 +320,10 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
         return Err(Evaluation::NonFinite);
     }
     let d = &artifact.domain;
-    let in_box = theta.iter().enumerate().all(|(i, t)| {
-        *t >= d.min[i] - tree.tolerance && *t <= d.max[i] + tree.tolerance
-    });
+    let in_box = theta
+        .iter()
+        .enumerate()
+        .all(|(i, t)| *t >= d.min[i] - tree.tolerance && *t <= d.max[i] + tree.tolerance);
     if !in_box {
         return Err(Evaluation::Outside);
     }

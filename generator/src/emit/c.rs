@@ -529,6 +529,23 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
             &roots,
             nnodes,
         ));
+        if !tree.root_boxes.is_empty() {
+            let (low, high) = crate::tree::root_box_limits(tree);
+            tables.push(real_table(
+                "root_low",
+                "Per tree, the bounding box of its regions widened by tol, NTHETA entries each: theta outside it skips the tree.",
+                &low,
+                ntheta,
+                real,
+            ));
+            tables.push(real_table(
+                "root_high",
+                "Upper corners.",
+                &high,
+                ntheta,
+                real,
+            ));
+        }
     }
     tables.push(real_table(
         "law_gain",
@@ -628,6 +645,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
     ctx.insert("nroots", &roots.len());
+    ctx.insert("root_boxes", &!tree.root_boxes.is_empty());
     ctx.insert("regions", &artifact.regions.len());
     ctx.insert("theta", &theta);
     ctx.insert("outputs", &outputs);

@@ -127,6 +127,28 @@ pub(crate) fn check_tree(artifact: &Artifact, tree: &SearchTree) -> Result<(), S
             ));
         }
     }
+    if !tree.root_boxes.is_empty() {
+        if tree.root_boxes.len() != tree.roots.len() {
+            return Err(format!(
+                "{} root_boxes for {} roots: one box per root, or none",
+                tree.root_boxes.len(),
+                tree.roots.len()
+            ));
+        }
+        for (i, b) in tree.root_boxes.iter().enumerate() {
+            if b.min.len() != d.ntheta || b.max.len() != d.ntheta {
+                return Err(format!(
+                    "root_boxes[{i}] has {} / {} bounds, expected ntheta = {}",
+                    b.min.len(),
+                    b.max.len(),
+                    d.ntheta
+                ));
+            }
+            if !b.min.iter().chain(&b.max).all(|x| x.is_finite()) {
+                return Err(format!("root_boxes[{i}] has a non-finite bound"));
+            }
+        }
+    }
     for (i, node) in tree.nodes.iter().enumerate() {
         match *node {
             TreeNode::Split {

@@ -409,14 +409,45 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
         let nroots = roots.len();
         let root_ty = index_type(roots.iter().copied().max().unwrap_or(0));
         let root_lits = index_lits(&roots);
+        // Root boxes: a tree whose box (widened by the tolerance) misses θ is skipped.
+        let (root_box_tables, skip) = if tree.root_boxes.is_empty() {
+            (quote!(), quote!(let _ = r;))
+        } else {
+            let (low, high) = crate::tree::root_box_limits(tree);
+            let len = low.len();
+            let (low, high) = (reals(&low, p), reals(&high, p));
+            (
+                quote! {
+                    /// Per tree, the bounding box of its regions widened by `TOLERANCE`,
+                    /// `NTHETA` entries each: θ outside it skips the tree.
+                    static ROOT_LOW: [Real; #len] = [#(#low),*];
+                    static ROOT_HIGH: [Real; #len] = [#(#high),*];
+                },
+                quote! {
+                    let (low, high) = (
+                        &ROOT_LOW[r * NTHETA..(r + 1) * NTHETA],
+                        &ROOT_HIGH[r * NTHETA..(r + 1) * NTHETA],
+                    );
+                    if !theta
+                        .iter()
+                        .zip(low.iter().zip(high.iter()))
+                        .all(|(t, (low, high))| *t >= *low && *t <= *high)
+                    {
+                        continue;
+                    }
+                },
+            )
+        };
         let tables = quote! {
             #tables
             /// Roots of the trees (one per mode sequence): every tree is descended.
             static ROOTS: [#root_ty; #nroots] = [#(#root_lits),*];
+            #root_box_tables
         };
         let select = quote! {
             let mut best: Option<(usize, Real)> = None;
-            for &root in ROOTS.iter() {
+            for (r, &root) in ROOTS.iter().enumerate() {
+                #skip
                 let (first, end) = leaf_candidates(descend(root as usize, theta));
                 for c in first..end {
                     if matches(c, theta) {

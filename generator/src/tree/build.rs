@@ -34,7 +34,7 @@ use std::collections::VecDeque;
 use rayon::prelude::*;
 
 use crate::artifact::{
-    Artifact, Hyperplane, Leaf, LeafCandidate, QuadraticValue, SearchTree, TreeNode,
+    Artifact, BoxDomain, Hyperplane, Leaf, LeafCandidate, QuadraticValue, SearchTree, TreeNode,
 };
 use crate::evaluate::containment_tolerance;
 use crate::lp::{self, LpStatus};
@@ -788,6 +788,33 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     } else {
         vec![root]
     };
+    // A forest's trees carry the bounding box of their regions (in θ, from the regions' LP
+    // boxes in the scaled box), so that the evaluation skips a tree whose box misses θ: at a
+    // state, most mode sequences are infeasible (for one, the first mode's guard holds θ's own
+    // rates).
+    let root_boxes: Vec<BoxDomain> = if groups.len() > 1 {
+        groups
+            .iter()
+            .map(|group| {
+                let mut min = vec![f64::INFINITY; p];
+                let mut max = vec![f64::NEG_INFINITY; p];
+                for &r in group {
+                    let (l, h) = &b.region_box[r as usize];
+                    for i in 0..p {
+                        min[i] = min[i].min(l[i]);
+                        max[i] = max[i].max(h[i]);
+                    }
+                }
+                let to_theta = |i: usize, v: f64| (centre[i] + half[i] * v).clamp(lo[i], hi[i]);
+                BoxDomain {
+                    min: (0..p).map(|i| to_theta(i, min[i])).collect(),
+                    max: (0..p).map(|i| to_theta(i, max[i])).collect(),
+                }
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let progress = crate::solver::Progress::new(options.progress);
     let ntrees = groups.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -896,6 +923,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         hyperplanes,
         nodes,
         roots,
+        root_boxes,
         leaves,
         laws,
         values,

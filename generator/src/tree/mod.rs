@@ -45,12 +45,7 @@ pub fn evaluate_tree(
     if theta.iter().any(|t| !t.is_finite()) {
         return Ok(Evaluation::NonFinite);
     }
-    let (low, high) = box_limits(domain, tree.tolerance);
-    if theta
-        .iter()
-        .zip(low.iter().zip(&high))
-        .any(|(t, (lo, hi))| !(*t >= *lo && *t <= *hi))
-    {
+    if !in_widened_box(theta, domain, tree.tolerance) {
         return Ok(Evaluation::Outside);
     }
     let corrupt = |s: String| Err(TreeEvalError::Corrupt(s));
@@ -62,7 +57,15 @@ pub fn evaluate_tree(
     };
     let tol = tree.tolerance;
     let mut best: Option<(u32, f64)> = None;
-    'roots: for root in tree.root_nodes() {
+    'roots: for (r, root) in tree.root_nodes().into_iter().enumerate() {
+        if let Some(b) = tree.root_boxes.get(r) {
+            if b.min.len() != ntheta || b.max.len() != ntheta {
+                return corrupt(format!("root box {r} has the wrong length"));
+            }
+            if !in_widened_box(theta, b, tol) {
+                continue;
+            }
+        }
         let mut node = root;
         // A path longer than the node count means a cycle.
         let mut steps = 0usize;
@@ -140,6 +143,27 @@ pub fn box_limits(domain: &BoxDomain, tolerance: f64) -> (Vec<f64>, Vec<f64>) {
     )
 }
 
+/// θ lies in `b` widened by `tolerance`, with the limits of [`box_limits`] (the same roundings,
+/// computed on the fly); false for NaN. The reference evaluator's domain test too.
+pub fn in_widened_box(theta: &[f64], b: &BoxDomain, tolerance: f64) -> bool {
+    theta
+        .iter()
+        .zip(b.min.iter().zip(&b.max))
+        .all(|(t, (lo, hi))| *t >= lo - tolerance && *t <= hi + tolerance)
+}
+
+/// [`box_limits`] of every root box of a forest, one after the other (`NTHETA` entries per
+/// root), as the emitters write them.
+pub fn root_box_limits(tree: &SearchTree) -> (Vec<f64>, Vec<f64>) {
+    let (mut low, mut high) = (Vec::new(), Vec::new());
+    for b in &tree.root_boxes {
+        let (l, h) = box_limits(b, tree.tolerance);
+        low.extend(l);
+        high.extend(h);
+    }
+    (low, high)
+}
+
 /// Partial sums of [`lane_dot`].
 pub const DOT_LANES: usize = 4;
 /// Up to this many parameters the emitters write the dot products out as one expression
@@ -195,6 +219,7 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `law_gain`, `law_offset` | `laws·nout·(nθ+1)` | real |
 /// | `value_*` (overlapping only) | `values·(nθ²+nθ+1)` | real |
 /// | `roots` (forests only) | `roots` | index fitting nodes |
+/// | `root_low`, `root_high` (forests with root boxes) | `2·roots·nθ` | real |
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TableLayout {
     pub reals: usize,
@@ -233,6 +258,7 @@ impl TableLayout {
         }
         Self {
             reals: 2 * ntheta
+                + 2 * tree.root_boxes.len() * ntheta
                 + nh * (ntheta + 1)
                 + laws * nout * (ntheta + 1)
                 + values * (ntheta * ntheta + ntheta + 1),
@@ -315,7 +341,10 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
         stats.worst_case_boundary_checks = w[4];
     } else {
         let sum = |k: usize| per_tree.iter().map(|w| w[k]).sum::<usize>();
-        stats.worst_case_comparisons = box_comparisons + sum(1).saturating_sub(1);
+        // Each tree's root box: 2·nθ comparisons more per tree.
+        let root_comparisons = 2 * p * tree.root_boxes.len();
+        stats.worst_case_comparisons =
+            box_comparisons + root_comparisons + sum(1).saturating_sub(1);
         stats.worst_case_multiply_adds = sum(3) + law;
         stats.worst_case_boundary_checks = sum(4);
     }

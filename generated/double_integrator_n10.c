@@ -183,28 +183,24 @@ static int double_integrator_n10_matches(size_t c, const double *theta)
     return 1;
 }
 
-int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHETA], double u[DOUBLE_INTEGRATOR_N10_NU])
+/* 1 when low[i] <= theta[i] <= high[i] for every i (0 for NaN) */
+static int double_integrator_n10_in_box(const double *theta, const double *low, const double *high)
 {
-    size_t i, k, node, leaf, c, end, law = 0;
-    int found = 0;
-    const double *gain;
-
-    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
-     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    size_t i;
     for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
-        if (!(theta[i] >= double_integrator_n10_box_low[i] && theta[i] <= double_integrator_n10_box_high[i])) {
-            /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
-            double z = 0.0;
-            for (k = 0; k < DOUBLE_INTEGRATOR_N10_NTHETA; ++k) {
-                z += theta[k] - theta[k];
-            }
-            return (z == 0.0) ? DOUBLE_INTEGRATOR_N10_OUTSIDE : DOUBLE_INTEGRATOR_N10_NONFINITE;
+        if (!(theta[i] >= low[i] && theta[i] <= high[i])) {
+            return 0;
         }
     }
-    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child). Children come after
-     * their parent (checked when these tables were generated): node grows at every split, so
-     * a path has fewer than DOUBLE_INTEGRATOR_N10_NNODES of them. */
-    node = 0;
+    return 1;
+}
+
+/* The leaf reached from node: at a split on hyperplane h go left if normal_h . theta <=
+ * offset_h; a leaf has node_left == 0 (node 0 is nobody's child). Children come after their
+ * parent (checked when these tables were generated): node grows at every split, so a path
+ * has fewer than DOUBLE_INTEGRATOR_N10_NNODES of them. */
+static size_t double_integrator_n10_descend(size_t node, const double *theta)
+{
     while (double_integrator_n10_node_left[node] != 0) {
         size_t h = double_integrator_n10_node_a[node];
         if (double_integrator_n10_side(h, theta) <= double_integrator_n10_hp_offset[h]) {
@@ -213,7 +209,26 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
             node = double_integrator_n10_node_right[node];
         }
     }
-    leaf = double_integrator_n10_node_a[node];
+    return double_integrator_n10_node_a[node];
+}
+
+int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHETA], double u[DOUBLE_INTEGRATOR_N10_NU])
+{
+    size_t i, leaf, c, end, law = 0;
+    int found = 0;
+    const double *gain;
+
+    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
+     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    if (!double_integrator_n10_in_box(theta, double_integrator_n10_box_low, double_integrator_n10_box_high)) {
+        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+        double z = 0.0;
+        for (i = 0; i < DOUBLE_INTEGRATOR_N10_NTHETA; ++i) {
+            z += theta[i] - theta[i];
+        }
+        return (z == 0.0) ? DOUBLE_INTEGRATOR_N10_OUTSIDE : DOUBLE_INTEGRATOR_N10_NONFINITE;
+    }
+    leaf = double_integrator_n10_descend(0, theta);
 
     end = double_integrator_n10_leaf_start[leaf + 1];
     for (c = double_integrator_n10_leaf_start[leaf]; c < end && !found; ++c) {

@@ -459,28 +459,24 @@ static int quadrotor_m1_paper_ts01_matches(size_t c, const double *theta)
     return 1;
 }
 
-int quadrotor_m1_paper_ts01_evaluate(const double theta[QUADROTOR_M1_PAPER_TS01_NTHETA], double u[QUADROTOR_M1_PAPER_TS01_NU])
+/* 1 when low[i] <= theta[i] <= high[i] for every i (0 for NaN) */
+static int quadrotor_m1_paper_ts01_in_box(const double *theta, const double *low, const double *high)
 {
-    size_t i, k, node, leaf, c, end, law = 0;
-    int found = 0;
-    const double *gain;
-
-    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
-     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    size_t i;
     for (i = 0; i < QUADROTOR_M1_PAPER_TS01_NTHETA; ++i) {
-        if (!(theta[i] >= quadrotor_m1_paper_ts01_box_low[i] && theta[i] <= quadrotor_m1_paper_ts01_box_high[i])) {
-            /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
-            double z = 0.0;
-            for (k = 0; k < QUADROTOR_M1_PAPER_TS01_NTHETA; ++k) {
-                z += theta[k] - theta[k];
-            }
-            return (z == 0.0) ? QUADROTOR_M1_PAPER_TS01_OUTSIDE : QUADROTOR_M1_PAPER_TS01_NONFINITE;
+        if (!(theta[i] >= low[i] && theta[i] <= high[i])) {
+            return 0;
         }
     }
-    /* Descent: a leaf has node_left == 0 (node 0 is nobody's child). Children come after
-     * their parent (checked when these tables were generated): node grows at every split, so
-     * a path has fewer than QUADROTOR_M1_PAPER_TS01_NNODES of them. */
-    node = 0;
+    return 1;
+}
+
+/* The leaf reached from node: at a split on hyperplane h go left if normal_h . theta <=
+ * offset_h; a leaf has node_left == 0 (node 0 is nobody's child). Children come after their
+ * parent (checked when these tables were generated): node grows at every split, so a path
+ * has fewer than QUADROTOR_M1_PAPER_TS01_NNODES of them. */
+static size_t quadrotor_m1_paper_ts01_descend(size_t node, const double *theta)
+{
     while (quadrotor_m1_paper_ts01_node_left[node] != 0) {
         size_t h = quadrotor_m1_paper_ts01_node_a[node];
         if (quadrotor_m1_paper_ts01_side(h, theta) <= quadrotor_m1_paper_ts01_hp_offset[h]) {
@@ -489,7 +485,26 @@ int quadrotor_m1_paper_ts01_evaluate(const double theta[QUADROTOR_M1_PAPER_TS01_
             node = quadrotor_m1_paper_ts01_node_right[node];
         }
     }
-    leaf = quadrotor_m1_paper_ts01_node_a[node];
+    return quadrotor_m1_paper_ts01_node_a[node];
+}
+
+int quadrotor_m1_paper_ts01_evaluate(const double theta[QUADROTOR_M1_PAPER_TS01_NTHETA], double u[QUADROTOR_M1_PAPER_TS01_NU])
+{
+    size_t i, leaf, c, end, law = 0;
+    int found = 0;
+    const double *gain;
+
+    /* The box first, by comparisons alone. NaN fails every comparison and +-Inf lies beyond
+     * the finite box, so only a state that fails the box is asked whether it is finite. */
+    if (!quadrotor_m1_paper_ts01_in_box(theta, quadrotor_m1_paper_ts01_box_low, quadrotor_m1_paper_ts01_box_high)) {
+        /* t - t is 0 for a finite t and NaN for NaN or +-Inf; one NaN makes the sum NaN */
+        double z = 0.0;
+        for (i = 0; i < QUADROTOR_M1_PAPER_TS01_NTHETA; ++i) {
+            z += theta[i] - theta[i];
+        }
+        return (z == 0.0) ? QUADROTOR_M1_PAPER_TS01_OUTSIDE : QUADROTOR_M1_PAPER_TS01_NONFINITE;
+    }
+    leaf = quadrotor_m1_paper_ts01_descend(0, theta);
 
     end = quadrotor_m1_paper_ts01_leaf_start[leaf + 1];
     for (c = quadrotor_m1_paper_ts01_leaf_start[leaf]; c < end && !found; ++c) {

@@ -1273,6 +1273,13 @@ pub mod quadrotor_m1_paper_ts05 {
                     side(h, theta) >= OFFSETS[h] - TOLERANCE
                 })
     }
+    /// `low ≤ θ ≤ high` entry by entry (false for NaN).
+    fn in_box(theta: &[Real; NTHETA], low: &[Real], high: &[Real]) -> bool {
+        theta
+            .iter()
+            .zip(low.iter().zip(high.iter()))
+            .all(|(t, (low, high))| *t >= *low && *t <= *high)
+    }
     /// The leaf reached from `node`: children come after their parent, so this ends.
     fn descend(mut node: usize, theta: &[Real; NTHETA]) -> usize {
         loop {
@@ -1291,11 +1298,7 @@ pub mod quadrotor_m1_paper_ts05 {
     /// The index (`0..NLAWS`) of the law that applies at θ: the tree descent and the
     /// leaf's boundary checks, without the law itself.
     pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
-        let in_box = theta
-            .iter()
-            .zip(BOX_LOW.iter().zip(BOX_HIGH.iter()))
-            .all(|(t, (low, high))| *t >= *low && *t <= *high);
-        if !in_box {
+        if !in_box(theta, &BOX_LOW, &BOX_HIGH) {
             return Err(
                 if theta.iter().all(|t| t.is_finite()) {
                     EvalError::Outside

@@ -409,7 +409,7 @@ impl Artifact {
     }
 
     /// Structural validation: every vector has the length the dimensions promise, every number
-    /// is finite.
+    /// is finite, and the search tree (if any) keeps every promise of [`crate::tree::check_tree`].
     pub fn check(&self) -> Result<(), ArtifactError> {
         let bad = |field: String, problem: String| Err(ArtifactError::Invalid { field, problem });
         let d = &self.dimensions;
@@ -474,6 +474,12 @@ impl Artifact {
             if let Some(x) = numbers.into_iter().find(|x| !x.is_finite()) {
                 return bad(f("*"), format!("non-finite number {x}"));
             }
+        }
+        if let Some(tree) = &self.tree {
+            crate::tree::check_tree(self, tree).map_err(|problem| ArtifactError::Invalid {
+                field: "tree".into(),
+                problem: format!("{problem} (regenerate the artifact with `tessera synth`)"),
+            })?;
         }
         Ok(())
     }

@@ -6,7 +6,7 @@
 use tessera::artifact::Artifact;
 use tessera::evaluate::{evaluate, Evaluation};
 use tessera::synth::{synthesize, SynthOptions};
-use tessera::tree::evaluate_tree;
+use tessera::tree::{evaluate_tree, in_widened_box};
 
 fn synth(file: &str) -> Artifact {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -128,12 +128,7 @@ fn skipping_trees_by_their_root_box_changes_no_answer() {
         skipped += tree
             .root_boxes
             .iter()
-            .filter(|b| {
-                theta
-                    .iter()
-                    .zip(b.min.iter().zip(&b.max))
-                    .any(|(t, (l, u))| *t < l - tree.tolerance || *t > u + tree.tolerance)
-            })
+            .filter(|b| !in_widened_box(&theta, b, tree.tolerance))
             .count();
     }
     assert!(ok > 1000, "{ok} states with a law");
@@ -141,4 +136,30 @@ fn skipping_trees_by_their_root_box_changes_no_answer() {
         skipped > 20_000,
         "only {skipped} trees skipped over 20 000 states"
     );
+}
+
+/// A corrupt tree is refused when the artifact is loaded, with the field named, so no
+/// evaluator meets it: a root box of the wrong length, a child before its parent.
+#[test]
+fn loading_an_artifact_checks_its_tree() {
+    let a = synth("pwa_two_mode_n3.toml");
+    assert!(Artifact::from_json(&a.to_json()).is_ok());
+
+    let mut short_box = a.clone();
+    short_box.tree.as_mut().unwrap().root_boxes[1].min.pop();
+    let e = Artifact::from_json(&short_box.to_json())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("tree") && e.contains("root_boxes[1]"), "{e}");
+
+    let mut cycle = a.clone();
+    let nodes = &mut cycle.tree.as_mut().unwrap().nodes;
+    let Some(tessera::artifact::TreeNode::Split { left, .. }) = nodes.get_mut(0) else {
+        panic!("the root of the two-mode forest is a split");
+    };
+    *left = 0;
+    let e = Artifact::from_json(&cycle.to_json())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("tree") && e.contains("nodes[0]"), "{e}");
 }

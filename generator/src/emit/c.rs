@@ -326,7 +326,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     let tree = artifact.tree.as_ref().ok_or_else(|| CEmitError::NoTree {
         name: aname.clone(),
     })?;
-    super::check_tree(artifact, tree).map_err(|problem| CEmitError::InvalidTree {
+    crate::tree::check_tree(artifact, tree).map_err(|problem| CEmitError::InvalidTree {
         name: aname.clone(),
         problem,
     })?;

@@ -147,7 +147,8 @@ fn parse_visibility(visibility: &str) -> Result<TokenStream, EmitError> {
     }
 }
 
-use super::{candidate_tables, check_tree, CandidateTables};
+use super::{candidate_tables, CandidateTables};
+use crate::tree::check_tree;
 
 /// The generated `dot`: [`crate::tree::lane_dot`]'s order (four partial sums over the entries
 /// j ≡ k (mod 4), then (0 + 1) + (2 + 3)), written out as one expression over a fixed-size row
@@ -424,15 +425,11 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
                     static ROOT_HIGH: [Real; #len] = [#(#high),*];
                 },
                 quote! {
-                    let (low, high) = (
+                    if !in_box(
+                        theta,
                         &ROOT_LOW[r * NTHETA..(r + 1) * NTHETA],
                         &ROOT_HIGH[r * NTHETA..(r + 1) * NTHETA],
-                    );
-                    if !theta
-                        .iter()
-                        .zip(low.iter().zip(high.iter()))
-                        .all(|(t, (low, high))| *t >= *low && *t <= *high)
-                    {
+                    ) {
                         continue;
                     }
                 },
@@ -581,6 +578,14 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
                 })
             }
 
+            /// `low ≤ θ ≤ high` entry by entry (false for NaN).
+            fn in_box(theta: &[Real; NTHETA], low: &[Real], high: &[Real]) -> bool {
+                theta
+                    .iter()
+                    .zip(low.iter().zip(high.iter()))
+                    .all(|(t, (low, high))| *t >= *low && *t <= *high)
+            }
+
             /// The leaf reached from `node`: children come after their parent, so this ends.
             fn descend(mut node: usize, theta: &[Real; NTHETA]) -> usize {
                 loop {
@@ -603,11 +608,7 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             pub fn locate(theta: &[Real; NTHETA]) -> Result<usize, EvalError> {
                 // NaN fails every comparison and ±∞ is beyond the finite box, so finiteness is
                 // asked only of states that fail the box.
-                let in_box = theta
-                    .iter()
-                    .zip(BOX_LOW.iter().zip(BOX_HIGH.iter()))
-                    .all(|(t, (low, high))| *t >= *low && *t <= *high);
-                if !in_box {
+                if !in_box(theta, &BOX_LOW, &BOX_HIGH) {
                     return Err(if theta.iter().all(|t| t.is_finite()) {
                         EvalError::Outside
                     } else {

@@ -9,6 +9,9 @@
 use crate::artifact::{BoxDomain, SearchTree, TreeNode, TreeStats};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
+mod check;
+pub use check::check_tree;
+
 #[cfg(feature = "synthesis")]
 mod build;
 #[cfg(feature = "synthesis")]
@@ -58,13 +61,13 @@ pub fn evaluate_tree(
     let tol = tree.tolerance;
     let mut best: Option<(u32, f64)> = None;
     'roots: for (r, root) in tree.root_nodes().into_iter().enumerate() {
-        if let Some(b) = tree.root_boxes.get(r) {
-            if b.min.len() != ntheta || b.max.len() != ntheta {
-                return corrupt(format!("root box {r} has the wrong length"));
-            }
-            if !in_widened_box(theta, b, tol) {
-                continue;
-            }
+        // (the boxes' lengths were checked with the artifact, by check_tree)
+        if tree
+            .root_boxes
+            .get(r)
+            .is_some_and(|b| !in_widened_box(theta, b, tol))
+        {
+            continue;
         }
         let mut node = root;
         // A path longer than the node count means a cycle.

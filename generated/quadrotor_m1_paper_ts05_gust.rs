@@ -1308,12 +1308,10 @@ pub mod quadrotor_m1_paper_ts05_gust {
             );
         }
         let (first, end) = leaf_candidates(descend(0, theta));
-        for c in first..end {
-            if matches(c, theta) {
-                return Ok(CANDIDATE_LAW[c] as usize);
-            }
-        }
-        Err(EvalError::Outside)
+        (first..end)
+            .find(|&c| matches(c, theta))
+            .map(|c| CANDIDATE_LAW[c] as usize)
+            .ok_or(EvalError::Outside)
     }
     /// The optimal input at θ, or why there is none (`EvalError::Outside` outside the
     /// feasible set, `EvalError::NonFinite` for a NaN or infinite entry).

@@ -6,6 +6,9 @@
 //! With `default-features = false` only the artifact types, the reference evaluator and the small
 //! self-contained helpers are built; that is what the proc macro depends on.
 
+// `!(x > tol)` is deliberate throughout: it is true for NaN, so a NaN fails the test it meets.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod artifact;
 pub mod emit;
 pub mod evaluate;

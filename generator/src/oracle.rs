@@ -330,7 +330,8 @@ fn decode(mut code: usize, m: usize, len: usize) -> Vec<usize> {
 /// The oracle of a problem: one sparse QP, or the PWA enumeration.
 #[derive(Clone, Debug)]
 pub(crate) enum Online {
-    Qp(ParametricQp),
+    // Boxed: a ParametricQp is 272 bytes, the PWA variant 40.
+    Qp(Box<ParametricQp>),
     Pwa(PwaOracle),
 }
 
@@ -338,7 +339,7 @@ impl Online {
     pub fn from_problem(problem: &Problem) -> Result<Self, OracleError> {
         match &problem.kind {
             ProblemKind::Cftoc(c) if c.modes.len() > 1 => Ok(Self::Pwa(PwaOracle::new(c)?)),
-            _ => Ok(Self::Qp(ParametricQp::from_problem(problem)?)),
+            _ => Ok(Self::Qp(Box::new(ParametricQp::from_problem(problem)?))),
         }
     }
 

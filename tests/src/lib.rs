@@ -679,6 +679,9 @@ pub mod evalbench {
     }
 
     /// One controller with its benchmark states.
+    /// The generated Rust's `locate`, in f64 and in f32.
+    type Locators = (fn(&[f64]) -> usize, fn(&[f32]) -> usize);
+
     pub struct BenchSet {
         pub file: &'static str,
         pub artifact: Artifact,
@@ -686,7 +689,7 @@ pub mod evalbench {
         pub flat64: Vec<f64>,
         pub flat32: Vec<f32>,
         pub c: &'static CController,
-        rust: (fn(&[f64]) -> usize, fn(&[f32]) -> usize),
+        rust: Locators,
     }
 
     impl BenchSet {

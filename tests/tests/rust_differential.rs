@@ -194,7 +194,7 @@ fn generated_module_shape() {
     assert_eq!(clip64::THETA_NAMES, ["theta"]);
     assert_eq!(di2_64::OUTPUT_NAMES, ["u1"]);
     assert_eq!(di2_64::DOMAIN_MAX, [10.0, 10.0]);
-    assert!(!clip64::OVERLAPPING && overlap64::OVERLAPPING);
+    const { assert!(!clip64::OVERLAPPING && overlap64::OVERLAPPING) };
     assert_eq!(clip64::locate(&[0.0]), Ok(0));
     assert_eq!(clip64::evaluate(&[-1.5]), Ok([1.0]));
     assert_eq!(clip64::evaluate(&[0.25]), Ok([-0.25]));

@@ -464,12 +464,10 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     } else {
         let select = quote! {
             let (first, end) = leaf_candidates(descend(0, theta));
-            for c in first..end {
-                if matches(c, theta) {
-                    return Ok(CANDIDATE_LAW[c] as usize);
-                }
-            }
-            Err(EvalError::Outside)
+            (first..end)
+                .find(|&c| matches(c, theta))
+                .map(|c| CANDIDATE_LAW[c] as usize)
+                .ok_or(EvalError::Outside)
         };
         (quote!(), select)
     };

@@ -1061,7 +1061,8 @@ fn parameters_from(
     a_name: &str,
 ) -> Res<(Vec<Parameter>, Vec<ParameterSpec>)> {
     // Per mode: Some((continuous A, ts)) if the mode is continuous, None if discrete.
-    let mut timing: Vec<(String, Option<(DMatrix<f64>, f64)>)> = Vec::new();
+    type ContinuousA = Option<(DMatrix<f64>, f64)>;
+    let mut timing: Vec<(String, ContinuousA)> = Vec::new();
     let mut push_timing = |prefix: String, a: &Option<Matrix>, cont: Option<bool>, ts| -> Res<()> {
         let t = if cont.unwrap_or(false) {
             let a = matrix(

@@ -152,7 +152,8 @@ impl<'a> Explorer<'a> {
         while !wave.is_empty() {
             let snapshot: &HashMap<Vec<usize>, usize> = &index;
             let known: &[Arc<CriticalRegion>] = &regions;
-            let results: Vec<Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError>> = wave
+            type Covered = Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError>;
+            let results: Vec<Covered> = wave
                 .par_iter()
                 .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start))
                 .collect();

@@ -246,6 +246,9 @@ pub fn prepare(qp: &MpQp, tol: &Tolerances) -> Result<Prepared, SolverError> {
     })
 }
 
+/// (z_p, Z, N) of [`eliminate_equalities`].
+type Elimination = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// z = z_p + Z θ̃ + N y solves the equality rows for every θ̃; N spans their null space.
 fn eliminate_equalities(
     qp: &MpQp,
@@ -254,7 +257,7 @@ fn eliminate_equalities(
     b_theta: &DMatrix<f64>,
     tol: &Tolerances,
     actions: &mut Vec<String>,
-) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>), SolverError> {
+) -> Result<Elimination, SolverError> {
     let n = qp.n();
     let p = qp.p();
     let ne = eq.len();

@@ -659,7 +659,6 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             rows
         })
         .collect();
-    drop(add);
 
     // Equal value functions share one table entry: the first region's. Looked up by the bit
     // patterns (−0 as +0), which for finite entries is exactly `==`; a scan was quadratic in
@@ -1054,13 +1053,15 @@ fn choose_split(
         estimated.sort_unstable();
         cands = estimated.into_iter().map(|(_, h)| h).collect();
     }
-    let progress = |s: &((usize, usize, usize, u32), Vec<u32>, Vec<u32>)| {
+    // (score, regions on the left, regions on the right) of a split candidate.
+    type Scored = ((usize, usize, usize, u32), Vec<u32>, Vec<u32>);
+    let progress = |s: &Scored| {
         let ((laws, worst, _, _), left, right) = s;
         (*laws, *worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty()
     };
-    let mut best: Option<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = None;
+    let mut best: Option<Scored> = None;
     for batch in cands.chunks(SPLIT_CANDIDATES_EXACT) {
-        let scored: Vec<((usize, usize, usize, u32), Vec<u32>, Vec<u32>)> = batch
+        let scored: Vec<Scored> = batch
             .par_iter()
             .map(|&h| {
                 let mut left = Vec::new();

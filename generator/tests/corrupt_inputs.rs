@@ -1,0 +1,278 @@
+//! Bad input never panics: random structural mutations of valid artifacts and problem files
+//! (one to three of: a number changed to an extreme or an out-of-range index, an array entry
+//! removed or duplicated, a key dropped, a type changed) are either refused with a message or accepted,
+//! and what is accepted can be evaluated, its tree walked and its code emitted, all without a
+//! panic. Deterministic: a fixed seed of the in-house generator.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+use tessera::artifact::Artifact;
+use tessera::rng::SplitMix64;
+
+/// Mutations per input file.
+const MUTATIONS: usize = 400;
+
+fn repo(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
+}
+
+/// A replacement number: extremes, signs, integers that are out of range as indices.
+fn odd_number(rng: &mut SplitMix64, old: f64) -> f64 {
+    match rng.below(9) {
+        0 => 0.0,
+        1 => -1.0,
+        2 => 1e308,
+        3 => -1e308,
+        4 => 4_294_967_296.0,
+        5 => old + 1.0,
+        6 => -old,
+        7 => old * (1.0 + 1e-3),
+        _ => rng.below(1000) as f64,
+    }
+}
+
+fn json_number(x: f64) -> serde_json::Value {
+    if x.fract() == 0.0 && x.abs() < 9e15 {
+        serde_json::Value::from(x as i64)
+    } else {
+        serde_json::Value::from(x)
+    }
+}
+
+/// Every node of a JSON document, as a list of child indices from the root.
+fn json_paths(v: &serde_json::Value, at: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+    out.push(at.clone());
+    let children: Vec<&serde_json::Value> = match v {
+        serde_json::Value::Array(a) => a.iter().collect(),
+        serde_json::Value::Object(o) => o.values().collect(),
+        _ => return,
+    };
+    for (i, c) in children.into_iter().enumerate() {
+        at.push(i);
+        json_paths(c, at, out);
+        at.pop();
+    }
+}
+
+fn json_node<'a>(v: &'a mut serde_json::Value, path: &[usize]) -> &'a mut serde_json::Value {
+    let Some((&first, rest)) = path.split_first() else {
+        return v;
+    };
+    let child = match v {
+        serde_json::Value::Array(a) => &mut a[first],
+        serde_json::Value::Object(o) => o.values_mut().nth(first).unwrap(),
+        _ => unreachable!("paths only lead through containers"),
+    };
+    json_node(child, rest)
+}
+
+fn mutate_json(doc: &serde_json::Value, rng: &mut SplitMix64) -> serde_json::Value {
+    let mut doc = doc.clone();
+    let mut paths = Vec::new();
+    json_paths(&doc, &mut Vec::new(), &mut paths);
+    let path = &paths[rng.below(paths.len())];
+    let node = json_node(&mut doc, path);
+    match node {
+        serde_json::Value::Number(n) => {
+            *node = json_number(odd_number(rng, n.as_f64().unwrap_or(0.0)))
+        }
+        serde_json::Value::Array(a) if !a.is_empty() => match rng.below(3) {
+            0 => {
+                a.remove(rng.below(a.len()));
+            }
+            1 => a.push(a[0].clone()),
+            _ => a.clear(),
+        },
+        serde_json::Value::Object(o) if !o.is_empty() => {
+            let key = o.keys().nth(rng.below(o.len())).unwrap().clone();
+            o.remove(&key);
+        }
+        serde_json::Value::Bool(b) => *b = !*b,
+        serde_json::Value::String(s) => *s = ["", "x", "mpqp"][rng.below(3)].to_string(),
+        other => *other = serde_json::Value::from("nonsense"),
+    }
+    doc
+}
+
+/// Whatever a downstream user does with a loaded artifact: evaluate it (sequential search and
+/// tree) inside and around its domain, and emit C and Rust from it.
+fn exercise(a: &Artifact, rng: &mut SplitMix64) {
+    let n = a.dimensions.ntheta;
+    for _ in 0..20 {
+        let theta: Vec<f64> = (0..n)
+            .map(|i| {
+                let (lo, hi) = (a.domain.min[i], a.domain.max[i]);
+                let w = (hi - lo).max(1.0);
+                rng.range(lo - 0.1 * w, hi + 0.1 * w)
+            })
+            .collect();
+        let _ = tessera::evaluate::evaluate(a, &theta);
+        if let Some(tree) = &a.tree {
+            let _ = tessera::tree::evaluate_tree(tree, &a.domain, &theta);
+        }
+    }
+    let _ = tessera::emit::c::emit_c(a, &Default::default());
+    let _ = tessera::emit::rust::emit_rust(a, &Default::default());
+}
+
+#[test]
+fn mutated_artifacts_are_refused_or_safe() {
+    let mut rng = SplitMix64::new(2026);
+    let (mut refused, mut accepted) = (0, 0);
+    for fixture in [
+        "double_integrator_n2",
+        "pwa_two_mode_n3",
+        "scalar_clip",
+        "scalar_overlap",
+    ] {
+        let text =
+            std::fs::read_to_string(repo(&format!("tests/fixtures/{fixture}.json"))).unwrap();
+        let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for k in 0..MUTATIONS {
+            let mut m = mutate_json(&doc, &mut rng);
+            for _ in 0..rng.below(3) {
+                m = mutate_json(&m, &mut rng);
+            }
+            let mutated = serde_json::to_string(&m).unwrap();
+            let outcome = catch_unwind(AssertUnwindSafe(|| match Artifact::from_json(&mutated) {
+                Ok(a) => {
+                    exercise(&a, &mut rng);
+                    true
+                }
+                Err(e) => {
+                    assert!(!e.to_string().is_empty());
+                    false
+                }
+            }));
+            match outcome {
+                Ok(true) => accepted += 1,
+                Ok(false) => refused += 1,
+                Err(_) => panic!("{fixture}: mutation {k} panicked:\n{mutated}"),
+            }
+        }
+    }
+    // Both outcomes occur, so the mutations reach past the parser and into the checks.
+    assert!(
+        refused > 100 && accepted > 100,
+        "{refused} refused, {accepted} accepted"
+    );
+}
+
+/// Every node of a TOML document, as a list of child indices from the root.
+fn toml_paths(v: &toml::Value, at: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+    out.push(at.clone());
+    let children: Vec<&toml::Value> = match v {
+        toml::Value::Array(a) => a.iter().collect(),
+        toml::Value::Table(t) => t.values().collect(),
+        _ => return,
+    };
+    for (i, c) in children.into_iter().enumerate() {
+        at.push(i);
+        toml_paths(c, at, out);
+        at.pop();
+    }
+}
+
+fn toml_node<'a>(v: &'a mut toml::Value, path: &[usize]) -> &'a mut toml::Value {
+    let Some((&first, rest)) = path.split_first() else {
+        return v;
+    };
+    let child = match v {
+        toml::Value::Array(a) => &mut a[first],
+        toml::Value::Table(t) => t.iter_mut().nth(first).unwrap().1,
+        _ => unreachable!("paths only lead through containers"),
+    };
+    toml_node(child, rest)
+}
+
+fn mutate_toml(doc: &toml::Value, rng: &mut SplitMix64) -> toml::Value {
+    let mut doc = doc.clone();
+    let mut paths = Vec::new();
+    toml_paths(&doc, &mut Vec::new(), &mut paths);
+    let path = &paths[rng.below(paths.len())];
+    let node = toml_node(&mut doc, path);
+    match node {
+        toml::Value::Float(x) => *x = odd_number(rng, *x),
+        toml::Value::Integer(i) => *i = odd_number(rng, *i as f64) as i64,
+        toml::Value::Array(a) if !a.is_empty() => match rng.below(3) {
+            0 => {
+                a.remove(rng.below(a.len()));
+            }
+            1 => a.push(a[0].clone()),
+            _ => a.clear(),
+        },
+        toml::Value::Table(t) if !t.is_empty() => {
+            let key = t.keys().nth(rng.below(t.len())).unwrap().clone();
+            t.remove(&key);
+        }
+        toml::Value::Boolean(b) => *b = !*b,
+        toml::Value::String(s) => {
+            *s = ["", "x", "mpqp", "dare", "origin"][rng.below(5)].to_string()
+        }
+        other => *other = toml::Value::String("nonsense".into()),
+    }
+    doc
+}
+
+#[test]
+fn mutated_problem_files_are_refused_or_valid() {
+    let mut rng = SplitMix64::new(17);
+    let (mut refused, mut accepted) = (0, 0);
+    for file in [
+        "double_integrator_n5",
+        "pwa_two_mode_n3",
+        "quadrotor_m3_paper_ts05_wind",
+        "small_mpqp",
+    ] {
+        let text = std::fs::read_to_string(repo(&format!("problems/{file}.toml"))).unwrap();
+        let doc: toml::Value = toml::from_str(&text).unwrap();
+        for k in 0..MUTATIONS {
+            let mut m = mutate_toml(&doc, &mut rng);
+            for _ in 0..rng.below(3) {
+                m = mutate_toml(&m, &mut rng);
+            }
+            let Ok(mutated) = toml::to_string(&m) else {
+                continue; // not representable as TOML (e.g. an emptied table array)
+            };
+            let outcome = catch_unwind(|| match tessera::problem::parse_toml(&mutated) {
+                Ok(_) => true,
+                Err(e) => {
+                    assert!(!e.to_string().is_empty());
+                    false
+                }
+            });
+            match outcome {
+                Ok(true) => accepted += 1,
+                Ok(false) => refused += 1,
+                Err(_) => panic!("{file}: mutation {k} panicked:\n{mutated}"),
+            }
+        }
+    }
+    assert!(
+        refused > 100 && accepted > 100,
+        "{refused} refused, {accepted} accepted"
+    );
+}
+
+#[test]
+fn mutated_raw_mpqp_json_is_refused_or_valid() {
+    let mut rng = SplitMix64::new(5);
+    let text = std::fs::read_to_string(repo("problems/small_mpqp.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let (mut refused, mut accepted) = (0, 0);
+    for k in 0..MUTATIONS {
+        let mutated = serde_json::to_string(&mutate_json(&doc, &mut rng)).unwrap();
+        match catch_unwind(|| tessera::problem::parse_json(&mutated).is_ok()) {
+            Ok(true) => accepted += 1,
+            Ok(false) => refused += 1,
+            Err(_) => panic!("mutation {k} panicked:\n{mutated}"),
+        }
+    }
+    assert!(
+        refused > 50 && accepted > 20,
+        "{refused} refused, {accepted} accepted"
+    );
+}

@@ -332,6 +332,16 @@ pub struct Leaf {
     pub candidates: Vec<LeafCandidate>,
 }
 
+impl Leaf {
+    /// Boundary checks of all candidates, both directions.
+    pub fn check_count(&self) -> usize {
+        self.candidates
+            .iter()
+            .map(|c| c.checks.len() + c.checks_reversed.len())
+            .sum()
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LeafCandidate {

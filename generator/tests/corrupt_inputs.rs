@@ -118,10 +118,59 @@ fn exercise(a: &Artifact, rng: &mut SplitMix64) {
     let _ = tessera::emit::rust::emit_rust(a, &Default::default());
 }
 
+/// Counts of refused and accepted mutated inputs.
+#[derive(Default)]
+struct Tally {
+    refused: usize,
+    accepted: usize,
+}
+
+impl Tally {
+    /// `MUTATIONS` times: one to three mutations of `doc`, written out by `write` (skipped when
+    /// it gives `None`), then `load` (`Ok` = accepted; a refusal must carry a message) inside
+    /// `catch_unwind`: a panic fails the test with the input that caused it.
+    fn run(
+        &mut self,
+        name: &str,
+        doc: &serde_json::Value,
+        rng: &mut SplitMix64,
+        write: impl Fn(serde_json::Value) -> Option<String>,
+        mut load: impl FnMut(&str) -> Result<(), String>,
+    ) {
+        for k in 0..MUTATIONS {
+            let mut m = mutate_json(doc, rng);
+            for _ in 0..rng.below(3) {
+                m = mutate_json(&m, rng);
+            }
+            let Some(text) = write(m) else {
+                continue;
+            };
+            match catch_unwind(AssertUnwindSafe(|| load(&text))) {
+                Ok(Ok(())) => self.accepted += 1,
+                Ok(Err(message)) => {
+                    assert!(!message.is_empty(), "{name}: empty error for\n{text}");
+                    self.refused += 1;
+                }
+                Err(_) => panic!("{name}: mutation {k} panicked:\n{text}"),
+            }
+        }
+    }
+
+    /// Both outcomes occur, so the mutations reach past the parser and into the checks.
+    fn assert_both(&self) {
+        let Tally { refused, accepted } = *self;
+        assert!(
+            refused > 100 && accepted > 100,
+            "{refused} refused, {accepted} accepted"
+        );
+    }
+}
+
 #[test]
 fn mutated_artifacts_are_refused_or_safe() {
     let mut rng = SplitMix64::new(2026);
-    let (mut refused, mut accepted) = (0, 0);
+    let mut states = SplitMix64::new(7);
+    let mut tally = Tally::default();
     for fixture in [
         "double_integrator_n2",
         "pwa_two_mode_n3",
@@ -131,148 +180,55 @@ fn mutated_artifacts_are_refused_or_safe() {
         let text =
             std::fs::read_to_string(repo(&format!("tests/fixtures/{fixture}.json"))).unwrap();
         let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-        for k in 0..MUTATIONS {
-            let mut m = mutate_json(&doc, &mut rng);
-            for _ in 0..rng.below(3) {
-                m = mutate_json(&m, &mut rng);
-            }
-            let mutated = serde_json::to_string(&m).unwrap();
-            let outcome = catch_unwind(AssertUnwindSafe(|| match Artifact::from_json(&mutated) {
-                Ok(a) => {
-                    exercise(&a, &mut rng);
-                    true
-                }
-                Err(e) => {
-                    assert!(!e.to_string().is_empty());
-                    false
-                }
-            }));
-            match outcome {
-                Ok(true) => accepted += 1,
-                Ok(false) => refused += 1,
-                Err(_) => panic!("{fixture}: mutation {k} panicked:\n{mutated}"),
-            }
-        }
+        let write = |m: serde_json::Value| serde_json::to_string(&m).ok();
+        tally.run(fixture, &doc, &mut rng, write, |text| {
+            let a = Artifact::from_json(text).map_err(|e| e.to_string())?;
+            exercise(&a, &mut states);
+            Ok(())
+        });
     }
-    // Both outcomes occur, so the mutations reach past the parser and into the checks.
-    assert!(
-        refused > 100 && accepted > 100,
-        "{refused} refused, {accepted} accepted"
-    );
+    tally.assert_both();
 }
 
-/// Every node of a TOML document, as a list of child indices from the root.
-fn toml_paths(v: &toml::Value, at: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
-    out.push(at.clone());
-    let children: Vec<&toml::Value> = match v {
-        toml::Value::Array(a) => a.iter().collect(),
-        toml::Value::Table(t) => t.values().collect(),
-        _ => return,
-    };
-    for (i, c) in children.into_iter().enumerate() {
-        at.push(i);
-        toml_paths(c, at, out);
-        at.pop();
+/// The mutated document as the problem file it came from: TOML (`None` if the mutation made it
+/// unrepresentable there), or JSON.
+fn problem_text(doc: serde_json::Value, toml_file: bool) -> Option<String> {
+    if toml_file {
+        let t = serde_json::from_value::<toml::Value>(doc).ok()?;
+        toml::to_string(&t).ok()
+    } else {
+        serde_json::to_string(&doc).ok()
     }
-}
-
-fn toml_node<'a>(v: &'a mut toml::Value, path: &[usize]) -> &'a mut toml::Value {
-    let Some((&first, rest)) = path.split_first() else {
-        return v;
-    };
-    let child = match v {
-        toml::Value::Array(a) => &mut a[first],
-        toml::Value::Table(t) => t.iter_mut().nth(first).unwrap().1,
-        _ => unreachable!("paths only lead through containers"),
-    };
-    toml_node(child, rest)
-}
-
-fn mutate_toml(doc: &toml::Value, rng: &mut SplitMix64) -> toml::Value {
-    let mut doc = doc.clone();
-    let mut paths = Vec::new();
-    toml_paths(&doc, &mut Vec::new(), &mut paths);
-    let path = &paths[rng.below(paths.len())];
-    let node = toml_node(&mut doc, path);
-    match node {
-        toml::Value::Float(x) => *x = odd_number(rng, *x),
-        toml::Value::Integer(i) => *i = odd_number(rng, *i as f64) as i64,
-        toml::Value::Array(a) if !a.is_empty() => match rng.below(3) {
-            0 => {
-                a.remove(rng.below(a.len()));
-            }
-            1 => a.push(a[0].clone()),
-            _ => a.clear(),
-        },
-        toml::Value::Table(t) if !t.is_empty() => {
-            let key = t.keys().nth(rng.below(t.len())).unwrap().clone();
-            t.remove(&key);
-        }
-        toml::Value::Boolean(b) => *b = !*b,
-        toml::Value::String(s) => {
-            *s = ["", "x", "mpqp", "dare", "origin"][rng.below(5)].to_string()
-        }
-        other => *other = toml::Value::String("nonsense".into()),
-    }
-    doc
 }
 
 #[test]
 fn mutated_problem_files_are_refused_or_valid() {
     let mut rng = SplitMix64::new(17);
-    let (mut refused, mut accepted) = (0, 0);
+    let mut tally = Tally::default();
     for file in [
-        "double_integrator_n5",
-        "pwa_two_mode_n3",
-        "quadrotor_m3_paper_ts05_wind",
-        "small_mpqp",
+        "double_integrator_n5.toml",
+        "pwa_two_mode_n3.toml",
+        "quadrotor_m3_paper_ts05_wind.toml",
+        "small_mpqp.toml",
+        "small_mpqp.json",
     ] {
-        let text = std::fs::read_to_string(repo(&format!("problems/{file}.toml"))).unwrap();
-        let doc: toml::Value = toml::from_str(&text).unwrap();
-        for k in 0..MUTATIONS {
-            let mut m = mutate_toml(&doc, &mut rng);
-            for _ in 0..rng.below(3) {
-                m = mutate_toml(&m, &mut rng);
-            }
-            let Ok(mutated) = toml::to_string(&m) else {
-                continue; // not representable as TOML (e.g. an emptied table array)
+        let text = std::fs::read_to_string(repo(&format!("problems/{file}"))).unwrap();
+        let toml_file = file.ends_with(".toml");
+        // TOML is mutated as JSON (the same mutations) and written back as TOML.
+        let doc = if toml_file {
+            serde_json::to_value(toml::from_str::<toml::Value>(&text).unwrap()).unwrap()
+        } else {
+            serde_json::from_str(&text).unwrap()
+        };
+        let write = |m| problem_text(m, toml_file);
+        tally.run(file, &doc, &mut rng, write, |text| {
+            let parsed = if toml_file {
+                tessera::problem::parse_toml(text)
+            } else {
+                tessera::problem::parse_json(text)
             };
-            let outcome = catch_unwind(|| match tessera::problem::parse_toml(&mutated) {
-                Ok(_) => true,
-                Err(e) => {
-                    assert!(!e.to_string().is_empty());
-                    false
-                }
-            });
-            match outcome {
-                Ok(true) => accepted += 1,
-                Ok(false) => refused += 1,
-                Err(_) => panic!("{file}: mutation {k} panicked:\n{mutated}"),
-            }
-        }
+            parsed.map(|_| ()).map_err(|e| e.to_string())
+        });
     }
-    assert!(
-        refused > 100 && accepted > 100,
-        "{refused} refused, {accepted} accepted"
-    );
-}
-
-#[test]
-fn mutated_raw_mpqp_json_is_refused_or_valid() {
-    let mut rng = SplitMix64::new(5);
-    let text = std::fs::read_to_string(repo("problems/small_mpqp.json")).unwrap();
-    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let (mut refused, mut accepted) = (0, 0);
-    for k in 0..MUTATIONS {
-        let mutated = serde_json::to_string(&mutate_json(&doc, &mut rng)).unwrap();
-        match catch_unwind(|| tessera::problem::parse_json(&mutated).is_ok()) {
-            Ok(true) => accepted += 1,
-            Ok(false) => refused += 1,
-            Err(_) => panic!("mutation {k} panicked:\n{mutated}"),
-        }
-    }
-    assert!(
-        refused > 50 && accepted > 20,
-        "{refused} refused, {accepted} accepted"
-    );
+    tally.assert_both();
 }

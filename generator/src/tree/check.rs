@@ -2,7 +2,7 @@
 //! artifact is loaded ([`Artifact::check`](crate::artifact::Artifact::check)) and again by the emitters before they write tables
 //! (they may be handed a tree built in memory).
 
-use crate::artifact::{Artifact, SearchTree, TreeNode};
+use crate::artifact::{Artifact, Leaf, SearchTree, TreeNode};
 
 /// The tree, checked against every promise the generated code relies on: indices in range,
 /// children after their parent (so the descent terminates), dimensions, finite numbers.
@@ -180,12 +180,7 @@ pub fn check_tree(artifact: &Artifact, tree: &SearchTree) -> Result<(), String> 
             }
         }
     }
-    let checks: usize = tree
-        .leaves
-        .iter()
-        .flat_map(|l| &l.candidates)
-        .map(|c| c.checks.len() + c.checks_reversed.len())
-        .sum();
+    let checks: usize = tree.leaves.iter().map(Leaf::check_count).sum();
     if checks > u32::MAX as usize {
         return Err(format!(
             "{checks} boundary checks: more than u32 indices hold"

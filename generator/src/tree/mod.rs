@@ -6,7 +6,7 @@
 //! The evaluation semantics are those documented on [`SearchTree`]; [`evaluate_tree`] is their
 //! reference implementation.
 
-use crate::artifact::{BoxDomain, SearchTree, TreeNode, TreeStats};
+use crate::artifact::{BoxDomain, Leaf, SearchTree, TreeNode, TreeStats};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
 mod check;
@@ -236,12 +236,7 @@ impl TableLayout {
         let nodes = tree.nodes.len();
         let leaves = tree.leaves.len();
         let candidates: usize = tree.leaves.iter().map(|l| l.candidates.len()).sum();
-        let checks: usize = tree
-            .leaves
-            .iter()
-            .flat_map(|l| &l.candidates)
-            .map(|c| c.checks.len() + c.checks_reversed.len())
-            .sum();
+        let checks: usize = tree.leaves.iter().map(Leaf::check_count).sum();
         let laws = tree.laws.len();
         let values = tree.values.len();
         let mut indices = vec![
@@ -320,11 +315,7 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
     let law = nout * p;
     let mut per_tree = vec![[0usize; 5]; roots.len()];
     for (leaf, &(d, t)) in tree.leaves.iter().zip(&leaf_at) {
-        let checks: usize = leaf
-            .candidates
-            .iter()
-            .map(|c| c.checks.len() + c.checks_reversed.len())
-            .sum();
+        let checks = leaf.check_count();
         let values = leaf.candidates.iter().filter(|c| c.value.is_some()).count();
         stats.max_candidates_per_leaf = stats.max_candidates_per_leaf.max(leaf.candidates.len());
         let leaf_law = if leaf.candidates.is_empty() { 0 } else { law };

@@ -635,6 +635,8 @@ pub mod evalbench {
     rust_controllers! {
         di10_64, di10_32: "../generated/double_integrator_n10.json";
         quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_gust.json";
+        quad_m1_ts01_64, quad_m1_ts01_32: "../generated/quadrotor_m1_paper_ts01.json";
+        quad_m1_wind_64, quad_m1_wind_32: "../generated/quadrotor_m1_paper_ts05_wind.json";
     }
 
     /// What is timed.
@@ -678,10 +680,10 @@ pub mod evalbench {
         }
     }
 
-    /// One controller with its benchmark states.
     /// The generated Rust's `locate`, in f64 and in f32.
     type Locators = (fn(&[f64]) -> usize, fn(&[f32]) -> usize);
 
+    /// One controller with its benchmark states.
     pub struct BenchSet {
         pub file: &'static str,
         pub artifact: Artifact,

@@ -10,7 +10,7 @@
 //! At `M3_STATE` of the measured-wind M = 3 quadrotor verify reported the explicit value 7.0e-6
 //! (relative) *below* the oracle's. The oracle is right there: its point is feasible to rounding,
 //! while the condensed solve (and the explicit law, which reproduces it) violates the last step's
-//! rate guard by 3.7e-9, within the synthesis tolerances, and that row's multiplier of ≈ 2.6e7
+//! guard (row 7) by 3.7e-9, within the synthesis tolerances, and a sensitivity of ≈ 0.097 / 3.7e-9 ≈ 2.6e7
 //! turns the violation into the 0.097 of cost. "Below online" measures this, not an error of
 //! the oracle (docs/pwa.md).
 

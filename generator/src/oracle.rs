@@ -156,7 +156,12 @@ pub const PWA_BOUND_MARGIN: f64 = 1e-6;
 /// The children of a prefix are visited in the order of their bounds, so that a good
 /// incumbent comes early. Every complete surviving sequence is a sparse QP solved with
 /// clarabel; the lowest cost wins (ties: the first sequence in lexicographic order, as without
-/// pruning). Built from the validated problem only (no `condense`, no `pwa`).
+/// pruning). A complete sequence whose QP clarabel cannot solve (degenerate, ill-conditioned:
+/// `AlmostSolved`) does not stop the search: it is set aside with the weak-duality bound of
+/// clarabel's dual iterate ([`ParametricQp::dual_bound`]), and at the end it is harmless if
+/// that bound exceeds the optimum by more than [`PWA_BOUND_MARGIN`]; otherwise the state is
+/// reported as [`OracleError::Numerical`]. Built from the validated problem only (no
+/// `condense`, no `pwa`).
 #[derive(Clone, Debug)]
 pub struct PwaOracle {
     modes: usize,
@@ -227,7 +232,16 @@ impl PwaOracle {
             return Ok((OracleResult::OutsideDomain, None));
         }
         let mut best = None;
-        self.extend(theta, shift, 0, 0, &mut best)?;
+        let mut unsolved = Vec::new();
+        self.extend(theta, shift, 0, 0, &mut best, &mut unsolved)?;
+        // A sequence clarabel could not solve is harmless when its lower bound is dearer than
+        // the optimum found by more than the pruning margin; otherwise θ stays unchecked.
+        for (lower_bound, error) in unsolved {
+            match (&best, lower_bound) {
+                (Some(b), Some(lb)) if lb > b.cost + PWA_BOUND_MARGIN * b.cost.abs().max(1.0) => {}
+                _ => return Err(error),
+            }
+        }
         Ok(match best {
             Some(b) => (b.result, Some(decode(b.code, self.modes, self.horizon))),
             None => (OracleResult::Infeasible, None),
@@ -244,26 +258,29 @@ impl PwaOracle {
         len: usize,
         code: usize,
         best: &mut Option<Incumbent>,
+        unsolved: &mut Vec<(Option<f64>, OracleError)>,
     ) -> Result<(), OracleError> {
         let child_len = len + 1;
         let children = (0..self.modes).map(|m| code * self.modes + m);
         let level = &self.prefixes[child_len - 1];
         if child_len == self.horizon {
             for child in children {
-                if let r @ OracleResult::Optimal { cost, .. } =
-                    level[child].solve_at_shifted(theta, shift)?
-                {
-                    // Ties: the lexicographically first sequence, whatever the visiting order.
-                    if best
-                        .as_ref()
-                        .is_none_or(|b| cost < b.cost || (cost == b.cost && child < b.code))
-                    {
-                        *best = Some(Incumbent {
-                            result: r,
-                            cost,
-                            code: child,
-                        });
+                match level[child].attempt_at(theta, shift)? {
+                    Attempt::Answer(r @ OracleResult::Optimal { cost, .. }) => {
+                        // Ties: the lexicographically first sequence, whatever the visiting order.
+                        if best
+                            .as_ref()
+                            .is_none_or(|b| cost < b.cost || (cost == b.cost && child < b.code))
+                        {
+                            *best = Some(Incumbent {
+                                result: r,
+                                cost,
+                                code: child,
+                            });
+                        }
                     }
+                    Attempt::Answer(_) => {}
+                    Attempt::Unsolved { error, lower_bound } => unsolved.push((lower_bound, error)),
                 }
             }
             return Ok(());
@@ -283,7 +300,7 @@ impl PwaOracle {
                 // Sorted by bound: every later child is pruned as well.
                 break;
             }
-            self.extend(theta, shift, child_len, child, best)?;
+            self.extend(theta, shift, child_len, child, best, unsolved)?;
         }
         Ok(())
     }
@@ -433,7 +450,23 @@ enum Outcome {
         z: Vec<f64>,
     },
     Infeasible,
-    Trouble(SolverStatus),
+    /// No clean answer at either tolerance: the last status, and the dual iterate z of each
+    /// attempt (for [`ParametricQp::dual_bound`]).
+    Trouble {
+        status: SolverStatus,
+        duals: Vec<Vec<f64>>,
+    },
+}
+
+/// One QP solve as the PWA search sees it: an answer, or none but a lower bound on the optimum.
+enum Attempt {
+    Answer(OracleResult),
+    Unsolved {
+        error: OracleError,
+        /// The best weak-duality bound from clarabel's dual iterates ([`ParametricQp::dual_bound`]),
+        /// `None` where the Hessian is singular.
+        lower_bound: Option<f64>,
+    },
 }
 
 impl ParametricQp {
@@ -743,39 +776,27 @@ impl ParametricQp {
     /// Solves at θ with every inequality row's right-hand side moved by
     /// `shift · max(1, |rhs_i(θ)|)`: shift < 0 tightens, shift > 0 relaxes. Equalities are kept.
     pub fn solve_at_shifted(&self, theta: &[f64], shift: f64) -> Result<OracleResult, OracleError> {
+        match self.attempt_at(theta, shift)? {
+            Attempt::Answer(r) => Ok(r),
+            Attempt::Unsolved { error, .. } => Err(error),
+        }
+    }
+
+    /// [`Self::solve_at_shifted`], but where clarabel gives no certified answer, the error comes
+    /// with a lower bound on the optimum, so that the PWA search can still rule the sequence out.
+    fn attempt_at(&self, theta: &[f64], shift: f64) -> Result<Attempt, OracleError> {
         self.check_theta(theta)?;
         if !self.in_domain(theta) {
-            return Ok(OracleResult::OutsideDomain);
+            return Ok(Attempt::Answer(OracleResult::OutsideDomain));
         }
         let theta_v = DVector::from_column_slice(theta);
         let q: Vec<f64> = (DVector::from_column_slice(&self.q) + &self.q_theta * &theta_v)
             .iter()
             .copied()
             .collect();
-        // Rows with no variables are conditions on θ alone: decide them here.
-        let mut eq = Vec::new();
-        let mut ineq = Vec::new();
-        for row in &self.rows {
-            let mut rhs = self.rhs_at(row, theta);
-            if !row.equality {
-                rhs += shift * rhs.abs().max(1.0);
-            }
-            if rhs.is_nan() || (rhs == f64::NEG_INFINITY) {
-                return Ok(OracleResult::Infeasible);
-            }
-            if row.a.iter().all(|(_, v)| *v == 0.0) {
-                let ok = if row.equality { rhs == 0.0 } else { rhs >= 0.0 };
-                if !ok {
-                    return Ok(OracleResult::Infeasible);
-                }
-                continue;
-            }
-            if row.equality {
-                eq.push((row, rhs));
-            } else {
-                ineq.push((row, rhs));
-            }
-        }
+        let Some((eq, ineq)) = self.rows_at(theta, shift) else {
+            return Ok(Attempt::Answer(OracleResult::Infeasible));
+        };
         let (ti, tj, tv) = split_triplets(&self.hessian);
         let p_mat = CscMatrix::new_from_triplets(self.n, self.n, ti, tj, tv);
         let (a_mat, b, cones) = assemble(self.n, &eq, &ineq, None);
@@ -787,7 +808,9 @@ impl ParametricQp {
                     None => self.dense_answer(&q, &rows, eq.len()),
                 };
                 match polished {
-                    Some(v) if v.is_empty() => return Ok(OracleResult::Infeasible),
+                    Some(v) if v.is_empty() => {
+                        return Ok(Attempt::Answer(OracleResult::Infeasible))
+                    }
                     Some(v) => v,
                     // Without a certified answer, clarabel's point is trusted only if it is
                     // feasible to the polishing tolerance; otherwise (typically right outside
@@ -795,46 +818,87 @@ impl ParametricQp {
                     // method "solves" within its own looser residuals) the phase-1 LP decides.
                     None if relative_violation(&rows, &x) <= POLISH_FEASIBILITY => x,
                     None => match self.phase1(&eq, &ineq)? {
-                        Some(t) if t > PHASE1_INFEASIBILITY => return Ok(OracleResult::Infeasible),
+                        Some(t) if t > PHASE1_INFEASIBILITY => {
+                            return Ok(Attempt::Answer(OracleResult::Infeasible))
+                        }
                         _ => x,
                     },
                 }
             }
-            Outcome::Infeasible => return Ok(OracleResult::Infeasible),
-            Outcome::Trouble(status) => {
+            Outcome::Infeasible => return Ok(Attempt::Answer(OracleResult::Infeasible)),
+            Outcome::Trouble { status, duals } => {
                 let rows: Vec<(&Row, f64)> = eq.iter().chain(&ineq).copied().collect();
                 match self.dense_answer(&q, &rows, eq.len()) {
-                    Some(v) if v.is_empty() => return Ok(OracleResult::Infeasible),
+                    Some(v) if v.is_empty() => {
+                        return Ok(Attempt::Answer(OracleResult::Infeasible))
+                    }
                     Some(v) => {
                         let cost = self.cost(&v, &q, theta);
-                        return Ok(OracleResult::Optimal {
+                        return Ok(Attempt::Answer(OracleResult::Optimal {
                             u0: v[..self.nout].to_vec(),
                             z: v,
                             cost,
-                        });
+                        }));
                     }
                     None => {}
                 }
                 // Interior-point methods struggle right next to infeasibility: decide
                 // feasibility with the phase-1 LP before giving up.
-                return match self.phase1(&eq, &ineq)? {
-                    Some(t) if t > PHASE1_INFEASIBILITY => Ok(OracleResult::Infeasible),
-                    found => Err(OracleError::Numerical {
-                        theta: theta.to_vec(),
-                        status: format!(
-                            "{status:?}; the phase-1 LP gives the smallest constraint violation {}",
-                            found.map_or("(unsolved)".to_string(), |t| format!("{t:e}"))
-                        ),
-                    }),
-                };
+                return Ok(match self.phase1(&eq, &ineq)? {
+                    Some(t) if t > PHASE1_INFEASIBILITY => Attempt::Answer(OracleResult::Infeasible),
+                    found => Attempt::Unsolved {
+                        error: OracleError::Numerical {
+                            theta: theta.to_vec(),
+                            status: format!(
+                                "{status:?}; the phase-1 LP gives the smallest constraint violation {}",
+                                found.map_or("(unsolved)".to_string(), |t| format!("{t:e}"))
+                            ),
+                        },
+                        lower_bound: duals
+                            .iter()
+                            .filter_map(|y| self.dual_bound(&q, theta, &rows, eq.len(), y))
+                            .reduce(f64::max),
+                    },
+                });
             }
         };
         let cost = self.cost(&v, &q, theta);
-        Ok(OracleResult::Optimal {
+        Ok(Attempt::Answer(OracleResult::Optimal {
             u0: v[..self.nout].to_vec(),
             z: v,
             cost,
-        })
+        }))
+    }
+
+    /// The rows at θ, inequalities shifted as in [`Self::solve_at_shifted`], split into
+    /// equalities and inequalities (each with its right-hand side). Rows with no variables are
+    /// conditions on θ alone and are decided here: `None` when one fails (or a right-hand side
+    /// is NaN or −∞), i.e. the QP is infeasible at θ.
+    fn rows_at(&self, theta: &[f64], shift: f64) -> Option<(Vec<(&Row, f64)>, Vec<(&Row, f64)>)> {
+        let mut eq = Vec::new();
+        let mut ineq = Vec::new();
+        for row in &self.rows {
+            let mut rhs = self.rhs_at(row, theta);
+            if !row.equality {
+                rhs += shift * rhs.abs().max(1.0);
+            }
+            if rhs.is_nan() || rhs == f64::NEG_INFINITY {
+                return None;
+            }
+            if row.a.iter().all(|(_, v)| *v == 0.0) {
+                let ok = if row.equality { rhs == 0.0 } else { rhs >= 0.0 };
+                if !ok {
+                    return None;
+                }
+                continue;
+            }
+            if row.equality {
+                eq.push((row, rhs));
+            } else {
+                ineq.push((row, rhs));
+            }
+        }
+        Some((eq, ineq))
     }
 
     /// Is the QP feasible at θ (rows shifted as in [`Self::solve_at_shifted`])? Rows without
@@ -847,29 +911,9 @@ impl ParametricQp {
         shift: f64,
         use_lp: bool,
     ) -> Result<bool, OracleError> {
-        let mut eq = Vec::new();
-        let mut ineq = Vec::new();
-        for row in &self.rows {
-            let mut rhs = self.rhs_at(row, theta);
-            if !row.equality {
-                rhs += shift * rhs.abs().max(1.0);
-            }
-            if rhs.is_nan() || rhs == f64::NEG_INFINITY {
-                return Ok(false);
-            }
-            if row.a.iter().all(|(_, v)| *v == 0.0) {
-                let ok = if row.equality { rhs == 0.0 } else { rhs >= 0.0 };
-                if !ok {
-                    return Ok(false);
-                }
-                continue;
-            }
-            if row.equality {
-                eq.push((row, rhs));
-            } else {
-                ineq.push((row, rhs));
-            }
-        }
+        let Some((eq, ineq)) = self.rows_at(theta, shift) else {
+            return Ok(false);
+        };
         if !use_lp {
             return Ok(true);
         }
@@ -880,9 +924,10 @@ impl ParametricQp {
     }
 
     /// A prefix of a PWA mode sequence at θ ([`PwaOracle`]): `None` when it is infeasible,
-    /// else a lower bound on its completions' costs — its own optimum, or −∞ when the QP gives
-    /// no certified optimum but the feasibility test of [`Self::feasible_at_shifted`] does not
-    /// rule it out (nothing is pruned on doubt).
+    /// else a lower bound on its completions' costs — its own optimum; without one, the
+    /// weak-duality bound of clarabel's dual iterate ([`Self::dual_bound`]); without that, −∞
+    /// when the feasibility test of [`Self::feasible_at_shifted`] does not rule it out (nothing
+    /// is pruned on doubt).
     fn prefix_bound(
         &self,
         theta: &[f64],
@@ -890,8 +935,13 @@ impl ParametricQp {
         use_lp: bool,
     ) -> Result<Option<f64>, OracleError> {
         if use_lp {
-            if let Ok(OracleResult::Optimal { cost, .. }) = self.solve_at_shifted(theta, shift) {
-                return Ok(Some(cost));
+            match self.attempt_at(theta, shift) {
+                Ok(Attempt::Answer(OracleResult::Optimal { cost, .. })) => return Ok(Some(cost)),
+                Ok(Attempt::Unsolved {
+                    lower_bound: Some(bound),
+                    ..
+                }) => return Ok(Some(bound)),
+                _ => {}
             }
         }
         Ok(self
@@ -1053,6 +1103,54 @@ impl ParametricQp {
         }
     }
 
+    /// Weak duality. For any multipliers y (free on the equalities, clamped to ≥ 0 on the
+    /// inequalities), min_v ½vᵀHv + qᵀv + yᵀ(Av − b) = −½wᵀH⁻¹w − bᵀy with w = q + Aᵀy is a lower
+    /// bound on the QP's optimum, whether y is optimal or not: so clarabel's dual iterate bounds
+    /// the cost of a QP it could not solve. `None` when H is not positive definite (then the
+    /// minimum over v is −∞ for some y) or y is not finite. The θ-only cost terms are added, as in
+    /// [`Self::cost`].
+    fn dual_bound(
+        &self,
+        q: &[f64],
+        theta: &[f64],
+        rows: &[(&Row, f64)],
+        meq: usize,
+        y: &[f64],
+    ) -> Option<f64> {
+        if y.len() != rows.len() || y.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let n = self.n;
+        let mut h = DMatrix::<f64>::zeros(n, n);
+        for &(i, j, v) in &self.hessian {
+            h[(i, j)] += v;
+            if i != j {
+                h[(j, i)] += v;
+            }
+        }
+        let chol = h.clone().cholesky()?;
+        let mut w = DVector::from_column_slice(q);
+        let mut by = 0.0;
+        for (r, ((row, rhs), &yr)) in rows.iter().zip(y).enumerate() {
+            let yr = if r < meq { yr } else { yr.max(0.0) };
+            for &(j, a) in &row.a {
+                w[j] += a * yr;
+            }
+            by += rhs * yr;
+        }
+        // v = −H⁻¹w with one step of refinement, and the Lagrangian evaluated at v: it exceeds
+        // its minimum over v by ½(v − v*)ᵀH(v − v*), second order in the solve's error.
+        let mut v = -chol.solve(&w);
+        let residual = &h * &v + &w;
+        v -= chol.solve(&residual);
+        let lagrangian = 0.5 * v.dot(&(&h * &v)) + w.dot(&v) - by;
+        let t = DVector::from_column_slice(theta);
+        let tq = t.dot(&(&self.theta_quad * &t));
+        let tl: f64 = self.theta_lin.iter().zip(theta).map(|(a, b)| a * b).sum();
+        let bound = lagrangian + tq + tl + self.theta_const;
+        bound.is_finite().then_some(bound)
+    }
+
     /// Phase-1 LP: min t s.t. the equalities, a_i·v ≤ rhs_i + t·max(1, |rhs_i|), t ≥ −1. Returns
     /// t*, the smallest relative violation of the inequalities (> 0 ⇔ infeasible), or `None` when
     /// clarabel cannot solve it; `Some(∞)` when the equalities alone are inconsistent.
@@ -1089,7 +1187,7 @@ impl ParametricQp {
         Ok(match solve_clarabel(&p0, &c, &a, &b, &cones)? {
             Outcome::Solved { x, .. } => Some(x[n]),
             Outcome::Infeasible => Some(f64::INFINITY),
-            Outcome::Trouble(_) => None,
+            Outcome::Trouble { .. } => None,
         })
     }
 
@@ -1151,7 +1249,7 @@ impl ParametricQp {
                         out[i] = x[n + i].clamp(self.theta_min[i], self.theta_max[i]);
                     }
                     Outcome::Infeasible => return Err(OracleError::EmptyFeasibleSet),
-                    Outcome::Trouble(status) => {
+                    Outcome::Trouble { status, .. } => {
                         return Err(OracleError::Numerical {
                             theta: Vec::new(),
                             status: format!("{status:?} in the feasible-box LP for θ[{i}]"),
@@ -1183,9 +1281,6 @@ fn split_triplets(t: &[(usize, usize, f64)]) -> (Vec<usize>, Vec<usize>, Vec<f64
     (i, j, v)
 }
 
-/// Clarabel's A, b and cones: equalities first (zero cone), then inequalities (non-negative
-/// cone). With `theta_columns = Some(n)`, θ is a variable too, at columns n.., and each row
-/// `a·v ≤ rhs + bθ·θ` becomes `a·v − bθ·θ ≤ rhs` (the feasible-box LP).
 /// Largest violation of the rows at v, each relative to max(1, |rhs|) (equalities both ways).
 fn relative_violation(rows: &[(&Row, f64)], v: &[f64]) -> f64 {
     rows.iter()
@@ -1201,6 +1296,9 @@ fn relative_violation(rows: &[(&Row, f64)], v: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Clarabel's A, b and cones: equalities first (zero cone), then inequalities (non-negative
+/// cone). With `theta_columns = Some(n)`, θ is a variable too, at columns n.., and each row
+/// `a·v ≤ rhs + bθ·θ` becomes `a·v − bθ·θ ≤ rhs` (the feasible-box LP).
 fn assemble(
     ncols: usize,
     eq: &[(&Row, f64)],
@@ -1259,6 +1357,7 @@ fn solve_clarabel(
     cones: &[SupportedConeT<f64>],
 ) -> Result<Outcome, OracleError> {
     let mut last = SolverStatus::Unsolved;
+    let mut duals = Vec::new();
     for tol in [ORACLE_TOL_GAP, ORACLE_FALLBACK_TOL] {
         let mut solver = DefaultSolver::new(p, q, a, b, cones, settings(tol))
             .map_err(|e| OracleError::Setup(format!("{e:?}")))?;
@@ -1273,13 +1372,19 @@ fn solve_clarabel(
                 });
             }
             SolverStatus::PrimalInfeasible => return Ok(Outcome::Infeasible),
-            s => last = s,
+            s => {
+                last = s;
+                duals.push(solver.solution.z.clone());
+            }
         }
     }
     if last == SolverStatus::AlmostPrimalInfeasible {
         return Ok(Outcome::Infeasible);
     }
-    Ok(Outcome::Trouble(last))
+    Ok(Outcome::Trouble {
+        status: last,
+        duals,
+    })
 }
 
 #[cfg(test)]
@@ -1382,6 +1487,55 @@ pub(crate) mod tests {
         ));
         let (lo, hi) = feasible_box(&p).unwrap();
         assert!((lo[0] + 2.0).abs() < 1e-7 && (hi[0] - 2.0).abs() < 1e-7);
+    }
+
+    /// Weak duality holds for any multipliers, also wrong-signed ones (clamped) and free ones
+    /// on the equalities, and the bound is tight at the optimal multipliers.
+    #[test]
+    fn dual_bound_is_below_the_optimum_and_tight_at_the_optimal_duals() {
+        let mut rng = crate::rng::SplitMix64::new(7);
+        for (problem, theta) in [
+            (tiny_mpqp_problem(), vec![1.5]),
+            (scalar_cftoc(TerminalConstraint::None), vec![1.2]),
+            (scalar_cftoc(TerminalConstraint::Origin), vec![0.7]),
+        ] {
+            let qp = ParametricQp::from_problem(&problem).unwrap();
+            let (_, _, cost) = match qp.solve_at_shifted(&theta, 0.0).unwrap() {
+                OracleResult::Optimal { u0, z, cost } => (u0, z, cost),
+                other => panic!("{other:?}"),
+            };
+            let q: Vec<f64> = (DVector::from_column_slice(&qp.q)
+                + &qp.q_theta * DVector::from_column_slice(&theta))
+            .iter()
+            .copied()
+            .collect();
+            let (eq, ineq) = qp.rows_at(&theta, 0.0).unwrap();
+            let rows: Vec<(&Row, f64)> = eq.iter().chain(&ineq).copied().collect();
+            let mut best = f64::NEG_INFINITY;
+            for _ in 0..2000 {
+                let y: Vec<f64> = (0..rows.len()).map(|_| rng.range(-3.0, 3.0)).collect();
+                let bound = qp.dual_bound(&q, &theta, &rows, eq.len(), &y).unwrap();
+                assert!(
+                    bound <= cost + 1e-12 * cost.abs().max(1.0),
+                    "{bound} > {cost} at {y:?}"
+                );
+                best = best.max(bound);
+            }
+            // Clarabel's duals at the optimum give the optimum itself.
+            let (ti, tj, tv) = split_triplets(&qp.hessian);
+            let p_mat = CscMatrix::new_from_triplets(qp.n, qp.n, ti, tj, tv);
+            let (a_mat, b, cones) = assemble(qp.n, &eq, &ineq, None);
+            let Outcome::Solved { z, .. } = solve_clarabel(&p_mat, &q, &a_mat, &b, &cones).unwrap()
+            else {
+                panic!("clarabel solves the small QPs")
+            };
+            let tight = qp.dual_bound(&q, &theta, &rows, eq.len(), &z).unwrap();
+            assert!(
+                (tight - cost).abs() <= 1e-7 * cost.abs().max(1.0),
+                "{tight} vs {cost}"
+            );
+            assert!(best <= tight + 1e-7 * cost.abs().max(1.0));
+        }
     }
 
     #[test]

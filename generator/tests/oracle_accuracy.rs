@@ -13,6 +13,13 @@
 //! guard (row 7) by 3.7e-9, within the synthesis tolerances, and a sensitivity of ≈ 0.097 / 3.7e-9 ≈ 2.6e7
 //! turns the violation into the 0.097 of cost. "Below online" measures this, not an error of
 //! the oracle (docs/pwa.md).
+//!
+//! At `M3_TORQUES_WIND_STATE` of the torque-input measured-wind M = 3 quadrotor, the 1e5
+//! near-region verification had one oracle failure: clarabel ends `AlmostSolved` on the
+//! sequence (1, 0, 1, 0) at both tolerances (33–35 of its 36 inequalities active at once,
+//! polishing meets singular KKT systems). The oracle now sets such a sequence aside with the
+//! weak-duality bound of clarabel's dual iterate, and it is ruled out when that bound is dearer
+//! than the optimum found: here by 1.6e2 (2e-5 relative), far beyond the pruning margin.
 
 use std::path::PathBuf;
 
@@ -45,6 +52,30 @@ const M3_STATE: [f64; 8] = [
     9.396856276429413e-06,
     -9.406940771316978e-06,
 ];
+
+/// Where clarabel cannot solve one of the sequences (see the module docs).
+const M3_TORQUES_WIND_STATE: [f64; 8] = [
+    1.4998839287747403,
+    0.00037232253775317187,
+    -0.06637313542866688,
+    0.0004945384936415394,
+    -0.021986683380102193,
+    0.010389949433366167,
+    0.00019718143039999981,
+    0.0005525220818001898,
+];
+
+#[test]
+fn a_sequence_clarabel_cannot_solve_is_ruled_out_by_its_dual_bound() {
+    let c = compare(
+        "quadrotor_m3_torques_ts05_wind",
+        &M3_TORQUES_WIND_STATE,
+        &[1, 1, 1, 0],
+    );
+    assert!(c.oracle_violation <= 1e-12, "{c:?}");
+    let relative = (c.oracle_cost - c.dense_cost) / c.dense_cost;
+    assert!(relative.abs() <= 1e-10, "{c:?}: {relative:e} relative");
+}
 
 #[test]
 fn m5_optimum_is_feasible_and_matches_a_dense_solve_of_its_sequence() {

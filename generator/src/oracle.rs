@@ -1076,13 +1076,7 @@ impl ParametricQp {
     /// no verdict.
     fn dense_answer(&self, q: &[f64], rows: &[(&Row, f64)], meq: usize) -> Option<Vec<f64>> {
         let n = self.n;
-        let mut h = DMatrix::<f64>::zeros(n, n);
-        for &(i, j, v) in &self.hessian {
-            h[(i, j)] += v;
-            if i != j {
-                h[(j, i)] += v;
-            }
-        }
+        let h = self.dense_hessian();
         let solver = crate::qp::DenseQp::new(h)?;
         let mut a = DMatrix::<f64>::zeros(rows.len(), n);
         let mut b = DVector::<f64>::zeros(rows.len());
@@ -1120,14 +1114,7 @@ impl ParametricQp {
         if y.len() != rows.len() || y.iter().any(|v| !v.is_finite()) {
             return None;
         }
-        let n = self.n;
-        let mut h = DMatrix::<f64>::zeros(n, n);
-        for &(i, j, v) in &self.hessian {
-            h[(i, j)] += v;
-            if i != j {
-                h[(j, i)] += v;
-            }
-        }
+        let h = self.dense_hessian();
         let chol = h.clone().cholesky()?;
         let mut w = DVector::from_column_slice(q);
         let mut by = 0.0;
@@ -1144,10 +1131,7 @@ impl ParametricQp {
         let residual = &h * &v + &w;
         v -= chol.solve(&residual);
         let lagrangian = 0.5 * v.dot(&(&h * &v)) + w.dot(&v) - by;
-        let t = DVector::from_column_slice(theta);
-        let tq = t.dot(&(&self.theta_quad * &t));
-        let tl: f64 = self.theta_lin.iter().zip(theta).map(|(a, b)| a * b).sum();
-        let bound = lagrangian + tq + tl + self.theta_const;
+        let bound = lagrangian + self.theta_cost(theta);
         bound.is_finite().then_some(bound)
     }
 
@@ -1191,6 +1175,26 @@ impl ParametricQp {
         })
     }
 
+    /// H as a dense symmetric matrix.
+    fn dense_hessian(&self) -> DMatrix<f64> {
+        let mut h = DMatrix::<f64>::zeros(self.n, self.n);
+        for &(i, j, v) in &self.hessian {
+            h[(i, j)] += v;
+            if i != j {
+                h[(j, i)] += v;
+            }
+        }
+        h
+    }
+
+    /// The θ-only cost terms θᵀWθ + wᵀθ + w0.
+    fn theta_cost(&self, theta: &[f64]) -> f64 {
+        let t = DVector::from_column_slice(theta);
+        let tq = t.dot(&(&self.theta_quad * &t));
+        let tl: f64 = self.theta_lin.iter().zip(theta).map(|(a, b)| a * b).sum();
+        tq + tl + self.theta_const
+    }
+
     /// True cost at (v, θ): ½vᵀHv + qᵀv (q already contains Qθ·θ) + θ-only terms.
     fn cost(&self, v: &[f64], q: &[f64], theta: &[f64]) -> f64 {
         let mut quad = 0.0;
@@ -1199,10 +1203,7 @@ impl ParametricQp {
             quad += if i == j { 0.5 * term } else { term };
         }
         let lin: f64 = q.iter().zip(v).map(|(a, b)| a * b).sum();
-        let t = DVector::from_column_slice(theta);
-        let tq = t.dot(&(&self.theta_quad * &t));
-        let tl: f64 = self.theta_lin.iter().zip(theta).map(|(a, b)| a * b).sum();
-        quad + lin + tq + tl + self.theta_const
+        quad + lin + self.theta_cost(theta)
     }
 
     pub fn feasible_box(&self) -> Result<(Vec<f64>, Vec<f64>), OracleError> {

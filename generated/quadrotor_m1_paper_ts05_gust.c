@@ -17,6 +17,9 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 /* Nodes of the tree: the bound of the descent loop. */
 #define QUADROTOR_M1_PAPER_TS05_GUST_NNODES 53u
@@ -292,7 +295,15 @@ static double quadrotor_m1_paper_ts05_gust_dot(const double *row, const double *
 {
     /* written out: NTHETA is small and fixed; four partial sums over the entries j = k mod 4,
      * then (0 + 1) + (2 + 3): short dependency chains, and the order of the tree evaluator */
+#if defined(__SSE2__)
+    /* the same sums, lanes side by side in SIMD registers: the same result, bit for bit */
+    __m128d lo = _mm_mul_pd(_mm_loadu_pd(row), _mm_loadu_pd(theta));
+    __m128d hi = _mm_mul_pd(_mm_loadu_pd(row + 2), _mm_loadu_pd(theta + 2));
+    lo = _mm_add_pd(lo, _mm_mul_pd(_mm_loadu_pd(row + 4), _mm_loadu_pd(theta + 4)));
+    return (_mm_cvtsd_f64(lo) + _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo))) + (_mm_cvtsd_f64(hi) + _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi)));
+#else
     return ((row[0] * theta[0] + row[4] * theta[4]) + (row[1] * theta[1] + row[5] * theta[5])) + ((row[2] * theta[2]) + (row[3] * theta[3]));
+#endif
 }
 
 /* normal_h . theta */

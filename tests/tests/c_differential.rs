@@ -19,8 +19,9 @@
 //! (`tessera::tree::evaluate_tree`) everywhere, and an input within the tolerances below (and
 //! leave `u` untouched unless the status is OK). Other tests emit every controller afresh and
 //! compile it with `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c` (and clang where present,
-//! with a printed note where not), check determinism and table sizes, the errors on bad input,
-//! and that the call site in `docs/codegen.md` compiles.
+//! with a printed note where not; also with `-U__SSE__ -U__SSE2__`, the scalar dot product),
+//! check determinism and table sizes, the errors on bad input, and that the call site in
+//! `docs/codegen.md` compiles.
 #![cfg(unix)]
 
 use std::collections::BTreeSet;
@@ -325,6 +326,12 @@ fn generated_c_compiles_without_warnings() {
                         .arg(c.with_extension(format!("{cc}{opt}.o")))
                         .arg(&c));
                 }
+                // The scalar dot as well, which x86 compilers skip for the SIMD one.
+                run(Command::new(cc)
+                    .args(WARNINGS)
+                    .args(["-O2", "-U__SSE__", "-U__SSE2__", "-o"])
+                    .arg(c.with_extension(format!("{cc}-scalar.o")))
+                    .arg(&c));
             }
             // The header is C++-clean too (extern "C" guards).
             if present("g++") {

@@ -52,6 +52,120 @@ fn lane_dot_sum(ntheta: usize) -> String {
     }
 }
 
+/// The shortest θ whose generated C dot product has a SIMD form ([`simd_dot`]). Below it the
+/// registers are not full: on the double integrator (θ ∈ R²) the SIMD dot was 3 % slower than the
+/// scalar one (`bench/peers/eval/alternate.sh`, docs/benchmarks.md), at θ ∈ R⁶ 8–13 % faster.
+pub const SIMD_DOT_MIN: usize = 4;
+
+/// The same sum as [`lane_dot_sum`] with x86 SIMD, for a compiler that targets it (`#if
+/// defined(__SSE2__)` for double, `__SSE__` for float; x86-64 always has both): double keeps lanes
+/// 0, 1 in one register and lanes 2, 3 in another, float all four lanes in one. Each lane adds
+/// its entries left to right and the lanes combine as (0 + 1) + (2 + 3), so the result is the
+/// scalar sum's bit for bit (up to the sign of a zero: a lane that a partial load pads adds
+/// +0). `None` for θ shorter than [`SIMD_DOT_MIN`] and for the loop of θ longer than
+/// [`DOT_UNROLL_MAX`]. Returns (header, macro, body).
+fn simd_dot(ntheta: usize, real: CReal) -> Option<(&'static str, &'static str, String)> {
+    if !(SIMD_DOT_MIN..=DOT_UNROLL_MAX).contains(&ntheta) {
+        return None;
+    }
+    let at = |base: &str, j: usize| {
+        if j == 0 {
+            base.to_string()
+        } else {
+            format!("{base} + {j}")
+        }
+    };
+    let mut lines = Vec::new();
+    match real {
+        CReal::Double => {
+            // Lanes (k, k + 1) of group m: entries 4m + k, 4m + k + 1; a missing second entry
+            // is loaded as 0 by _mm_load_sd.
+            let product = |j: usize| {
+                let load = if j + 1 < ntheta {
+                    "_mm_loadu_pd"
+                } else {
+                    "_mm_load_sd"
+                };
+                format!(
+                    "_mm_mul_pd({load}({}), {load}({}))",
+                    at("row", j),
+                    at("theta", j)
+                )
+            };
+            // Declarations first (group 0, complete as θ has ≥ 4 entries), then the later
+            // groups in order.
+            for (reg, k) in [("lo", 0), ("hi", 2)] {
+                lines.push(format!("    __m128d {reg} = {};", product(k)));
+            }
+            for j in (4..ntheta).step_by(4) {
+                for (reg, k) in [("lo", 0), ("hi", 2)] {
+                    if j + k < ntheta {
+                        lines.push(format!(
+                            "    {reg} = _mm_add_pd({reg}, {});",
+                            product(j + k)
+                        ));
+                    }
+                }
+            }
+            let lane = |reg: &str, high: bool| {
+                if high {
+                    format!("_mm_cvtsd_f64(_mm_unpackhi_pd({reg}, {reg}))")
+                } else {
+                    format!("_mm_cvtsd_f64({reg})")
+                }
+            };
+            // θ has ≥ 4 entries (SIMD_DOT_MIN): all four lanes are used.
+            let sum = format!(
+                "({} + {}) + ({} + {})",
+                lane("lo", false),
+                lane("lo", true),
+                lane("hi", false),
+                lane("hi", true)
+            );
+            lines.push(format!("    return {sum};"));
+            Some(("emmintrin.h", "__SSE2__", lines.join("\n")))
+        }
+        CReal::Float => {
+            let load = |base: &str, j: usize| {
+                if j + 3 < ntheta {
+                    format!("_mm_loadu_ps({})", at(base, j))
+                } else {
+                    // _mm_set_ps takes the lanes high to low; missing entries are 0.
+                    let e: Vec<String> = (0..4)
+                        .rev()
+                        .map(|k| {
+                            if j + k < ntheta {
+                                format!("{base}[{}]", j + k)
+                            } else {
+                                "0.0f".to_string()
+                            }
+                        })
+                        .collect();
+                    format!("_mm_set_ps({})", e.join(", "))
+                }
+            };
+            for (i, j) in (0..ntheta).step_by(4).enumerate() {
+                let product = format!("_mm_mul_ps({}, {})", load("row", j), load("theta", j));
+                lines.push(if i == 0 {
+                    format!("    __m128 v = {product};")
+                } else {
+                    format!("    v = _mm_add_ps(v, {product});")
+                });
+            }
+            let lane = |k: usize| {
+                if k == 0 {
+                    "_mm_cvtss_f32(v)".to_string()
+                } else {
+                    format!("_mm_cvtss_f32(_mm_shuffle_ps(v, v, _MM_SHUFFLE({k}, {k}, {k}, {k})))")
+                }
+            };
+            let sum = format!("({} + {}) + ({} + {})", lane(0), lane(1), lane(2), lane(3));
+            lines.push(format!("    return {sum};"));
+            Some(("xmmintrin.h", "__SSE__", lines.join("\n")))
+        }
+    }
+}
+
 /// Scalar type of the generated tables, of θ and of u.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum CReal {
@@ -642,6 +756,13 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("box_comparisons", &(2 * ntheta));
     ctx.insert("unroll_max", &DOT_UNROLL_MAX);
     ctx.insert("dot_sum", &lane_dot_sum(ntheta));
+    let simd = simd_dot(ntheta, real);
+    ctx.insert("simd_header", &simd.as_ref().map_or("", |s| s.0));
+    ctx.insert("simd_macro", &simd.as_ref().map_or("", |s| s.1));
+    ctx.insert(
+        "simd_dot",
+        &simd.as_ref().map_or(String::new(), |s| s.2.clone()),
+    );
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
     ctx.insert("nroots", &roots.len());
@@ -723,5 +844,71 @@ mod tests {
         assert_eq!(real_literal(1e-9, CReal::Double), "1e-9");
         assert_eq!(real_literal(0.1, CReal::Float), "0.1f");
         assert_eq!(real_literal(1e300, CReal::Double), "1e300");
+    }
+
+    /// The SIMD dot of every length that has one, both precisions, is the scalar sum bit for
+    /// bit on random rows: a C program holds both (gcc, `-std=c99 -Wall -Wextra -Werror
+    /// -pedantic -O2`) and counts the differing bit patterns. x86 only (elsewhere the SIMD path
+    /// is not compiled in).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn simd_dot_is_the_scalar_sum_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("tessera-simd-dot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for real in [CReal::Double, CReal::Float] {
+            let t = real.c_type();
+            assert!(simd_dot(SIMD_DOT_MIN - 1, real).is_none());
+            for ntheta in SIMD_DOT_MIN..=DOT_UNROLL_MAX {
+                let (header, _, body) = simd_dot(ntheta, real).unwrap();
+                let sum = lane_dot_sum(ntheta);
+                let src = format!(
+                    "#include <stdio.h>\n#include <string.h>\n#include <{header}>\n\
+                     static {t} simd(const {t} *row, const {t} *theta)\n{{\n{body}\n}}\n\
+                     static {t} scalar(const {t} *row, const {t} *theta)\n{{\n    return {sum};\n}}\n\
+                     int main(void)\n{{\n    unsigned long s = 12345u;\n    int k, j, bad = 0;\n\
+                     {t} row[{ntheta}], theta[{ntheta}], a, b;\n\
+                     for (k = 0; k < 20000; ++k) {{\n\
+                     for (j = 0; j < {ntheta}; ++j) {{\n\
+                     s = s * 6364136223846793005ul + 1442695040888963407ul;\n\
+                     row[j] = ({t})((double)(s >> 11) / 9007199254740992.0 * 2.0 - 1.0);\n\
+                     s = s * 6364136223846793005ul + 1442695040888963407ul;\n\
+                     theta[j] = ({t})(((double)(s >> 11) / 9007199254740992.0 * 2.0 - 1.0) * (double)(1 << (j % 7)));\n\
+                     }}\n\
+                     a = simd(row, theta);\n    b = scalar(row, theta);\n\
+                     if (memcmp(&a, &b, sizeof a) != 0) {{\n            ++bad;\n        }}\n\
+                     }}\n    printf(\"%d\\n\", bad);\n    return 0;\n}}\n"
+                );
+                let c = dir.join(format!("dot_{t}_{ntheta}.c"));
+                std::fs::write(&c, src).unwrap();
+                let exe = c.with_extension("");
+                let out = std::process::Command::new("gcc")
+                    .args([
+                        "-std=c99",
+                        "-Wall",
+                        "-Wextra",
+                        "-Werror",
+                        "-pedantic",
+                        "-O2",
+                        "-o",
+                    ])
+                    .arg(&exe)
+                    .arg(&c)
+                    .output()
+                    .expect("gcc runs");
+                assert!(
+                    out.status.success(),
+                    "{}: {}",
+                    c.display(),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                let run = std::process::Command::new(&exe).output().unwrap();
+                let bad = String::from_utf8_lossy(&run.stdout).trim().to_string();
+                assert_eq!(
+                    bad, "0",
+                    "{t}, NTHETA = {ntheta}: {bad} of 20000 sums differ"
+                );
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

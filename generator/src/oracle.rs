@@ -458,6 +458,9 @@ enum Outcome {
     },
 }
 
+/// Rows at one θ with their right-hand sides ([`ParametricQp::rows_at`]).
+type RowsAt<'a> = Vec<(&'a Row, f64)>;
+
 /// One QP solve as the PWA search sees it: an answer, or none but a lower bound on the optimum.
 enum Attempt {
     Answer(OracleResult),
@@ -874,7 +877,7 @@ impl ParametricQp {
     /// equalities and inequalities (each with its right-hand side). Rows with no variables are
     /// conditions on θ alone and are decided here: `None` when one fails (or a right-hand side
     /// is NaN or −∞), i.e. the QP is infeasible at θ.
-    fn rows_at(&self, theta: &[f64], shift: f64) -> Option<(Vec<(&Row, f64)>, Vec<(&Row, f64)>)> {
+    fn rows_at(&self, theta: &[f64], shift: f64) -> Option<(RowsAt<'_>, RowsAt<'_>)> {
         let mut eq = Vec::new();
         let mut ineq = Vec::new();
         for row in &self.rows {

@@ -41,9 +41,13 @@ import warnings
 
 import numpy as np
 
-# Serial algorithms of ppopt.mp_solvers.solve_mpqp.mpqp_algorithm (the parallel ones, names
-# starting with "p ", use a process pool; ask for them with --algorithms if wanted).
-DEFAULT_ALGORITHMS = ["combinatorial", "combinatorial_graph", "graph", "graph_exp", "geometric"]
+# The serial algorithms of ppopt.mp_solvers.solve_mpqp.mpqp_algorithm and the two parallel graph
+# algorithms (a process pool over the machine's cores), which were PPOPT's fastest on the
+# mid-sized problems on 2 cores (docs/benchmarks.md, 2026-12-18). The other parallel ones
+# (combinatorial_parallel*, geometric_parallel*) were slower than a serial algorithm on every
+# problem tried; ask for them with --algorithms.
+DEFAULT_ALGORITHMS = ["combinatorial", "combinatorial_graph", "graph", "graph_exp", "geometric",
+                      "graph_parallel", "graph_parallel_exp"]
 
 
 def load_mpqp(path):

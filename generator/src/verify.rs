@@ -119,6 +119,12 @@ pub struct VerifyOptions {
     /// the random draws are feasible) these test the law where it is defined, the cracks
     /// between regions and the parts of the feasible set next to them.
     pub near_region_samples: usize,
+    /// `Some((k, n))`: part k of n (0 ≤ k < n) of the run, so that a long verification can run
+    /// in pieces: the random samples belong to part 0 (they are drawn until enough are
+    /// feasible), the facet and near-region samples to the part of their index mod n. The
+    /// states are the whole run's, so the parts together test exactly what one run tests, and
+    /// the run passes when every part passes.
+    pub part: Option<(usize, usize)>,
 }
 
 impl Default for VerifyOptions {
@@ -133,6 +139,7 @@ impl Default for VerifyOptions {
             max_tries_factor: DEFAULT_MAX_TRIES_FACTOR,
             facet_samples: true,
             near_region_samples: 0,
+            part: None,
         }
     }
 }
@@ -451,14 +458,28 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
     };
     report.sample_box_min = lo.clone();
     report.sample_box_max = hi.clone();
+    if let Some((k, n)) = options.part {
+        if n == 0 || k >= n {
+            report.failures.push(format!(
+                "part {k} of {n}: the part must be K/N with 0 ≤ K < N (e.g. --part 0/4)"
+            ));
+            return report;
+        }
+    }
+    let (part, parts) = options.part.unwrap_or((0, 1));
     let mut rng = SplitMix64::new(options.seed);
-    let cap = options
-        .samples
-        .saturating_mul(options.max_tries_factor.max(1));
+    let cap = if part == 0 {
+        options
+            .samples
+            .saturating_mul(options.max_tries_factor.max(1))
+    } else {
+        0
+    };
     let mut samples: Vec<Sample> = Vec::new();
     let mut feasible = 0usize;
     let mut tries = 0usize;
     while feasible < options.samples && tries < cap {
+        // (Parts other than 0 have cap 0: the random samples are part 0's.)
         let batch = (2 * (options.samples - feasible))
             .clamp(64, 4096)
             .min(cap - tries);
@@ -539,6 +560,32 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
             });
             report.near_region_samples += 1;
         }
+    }
+    if parts > 1 {
+        // Facet and near-region samples by their index after the random ones.
+        let random = report.random_tries;
+        let mut index = 0usize;
+        samples.retain(|s| {
+            let keep = match s.source {
+                SampleSource::Random { .. } => true,
+                _ => (index - random) % parts == part,
+            };
+            index += 1;
+            keep
+        });
+        report.facet_samples = samples
+            .iter()
+            .filter(|s| {
+                matches!(
+                    s.source,
+                    SampleSource::FacetInside { .. } | SampleSource::FacetOutside { .. }
+                )
+            })
+            .count();
+        report.near_region_samples = samples
+            .iter()
+            .filter(|s| matches!(s.source, SampleSource::NearRegion { .. }))
+            .count();
     }
     report.samples_tested = samples.len();
 
@@ -691,7 +738,11 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
             report.max_value_gap, options.max_value_gap
         ));
     }
-    if report.random_feasible == 0 && !artifact.regions.is_empty() && options.samples > 0 {
+    if report.random_feasible == 0
+        && !artifact.regions.is_empty()
+        && options.samples > 0
+        && options.part.is_none_or(|(k, _)| k == 0)
+    {
         f.push(format!(
             "no feasible random sample in {} tries: nothing was compared (raise --samples)",
             report.random_tries
@@ -1290,6 +1341,52 @@ pub(crate) mod tests {
         assert!(r.passed, "{:?}", r.failures);
         assert!(r.max_value_gap < 1e-9, "{}", r.max_value_gap);
         assert!((r.max_value_below_online - 1e-3).abs() < 1e-9);
+    }
+
+    /// The parts of a run test exactly the run's states: counts add up, maxima agree.
+    #[test]
+    fn parts_add_up_to_the_whole_run() {
+        let options = VerifyOptions {
+            samples: 50,
+            near_region_samples: 40,
+            ..VerifyOptions::default()
+        };
+        let (a, p) = (tiny_artifact(), tiny_mpqp_problem());
+        let whole = verify(&a, &p, &options);
+        let parts: Vec<VerifyReport> = (0..3)
+            .map(|k| {
+                let options = VerifyOptions {
+                    part: Some((k, 3)),
+                    ..options.clone()
+                };
+                verify(&a, &p, &options)
+            })
+            .collect();
+        assert!(whole.passed && parts.iter().all(|r| r.passed));
+        let sum = |f: fn(&VerifyReport) -> usize| parts.iter().map(f).sum::<usize>();
+        assert_eq!(sum(|r| r.samples_tested), whole.samples_tested);
+        assert_eq!(sum(|r| r.compared), whole.compared);
+        assert_eq!(sum(|r| r.facet_samples), whole.facet_samples);
+        assert_eq!(sum(|r| r.near_region_samples), whole.near_region_samples);
+        assert_eq!(sum(|r| r.random_tries), whole.random_tries);
+        assert_eq!(parts[1].random_tries, 0);
+        let max = parts.iter().map(|r| r.max_input_error).fold(0.0, f64::max);
+        assert_eq!(max, whole.max_input_error);
+        for bad in [(3, 3), (0, 0)] {
+            let r = verify(
+                &a,
+                &p,
+                &VerifyOptions {
+                    part: Some(bad),
+                    ..options.clone()
+                },
+            );
+            assert!(
+                !r.passed && r.failures[0].contains("--part"),
+                "{:?}",
+                r.failures
+            );
+        }
     }
 
     #[test]

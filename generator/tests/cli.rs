@@ -313,6 +313,32 @@ fn synth_info_eval_verify_on_a_problem_file() {
     assert_eq!(report["passed"], true);
     assert_eq!(report["holes"], 0);
     assert!(report["max_input_error"].as_f64().unwrap() <= 1e-6);
+
+    // A run in two parts tests the same states: the tested counts add up.
+    let tested = |part: &str| {
+        let o = run(&[
+            "verify",
+            &artifact,
+            "--samples",
+            "500",
+            "--part",
+            part,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+        let r: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        assert_eq!(r["passed"], true, "{r}");
+        r["samples_tested"].as_u64().unwrap()
+    };
+    assert_eq!(
+        tested("0/2") + tested("1/2"),
+        report["samples_tested"].as_u64().unwrap()
+    );
+    for bad in ["2/2", "1", "a/3"] {
+        let o = run(&["verify", &artifact, "--part", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(stderr(&o).contains("K/N"), "{bad}: {}", stderr(&o));
+    }
 }
 
 #[test]

@@ -95,6 +95,11 @@ enum Command {
         /// the centre): for feasible sets that are a sliver of the domain box.
         #[arg(long, default_value_t = 0)]
         near_regions: usize,
+        /// Only part K of N of the run (`--part 0/4` … `--part 3/4`): the same states as the
+        /// whole run, split so that a long verification can run in pieces; the run passes when
+        /// every part passes. The random samples are part 0's.
+        #[arg(long, value_parser = parse_part)]
+        part: Option<(usize, usize)>,
         #[arg(long)]
         json: bool,
     },
@@ -154,6 +159,21 @@ enum Command {
     },
 }
 
+/// `--part K/N` with 0 ≤ K < N.
+fn parse_part(text: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{text}`: expected K/N with 0 ≤ K < N, e.g. 0/4");
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k < n {
+        Ok((k, n))
+    } else {
+        Err(bad())
+    }
+}
+
 /// An error with its exit code.
 struct Failure {
     code: u8,
@@ -207,11 +227,12 @@ fn main() -> ExitCode {
             tolerance,
             no_facets,
             near_regions,
+            part,
             json,
         } => run_verify(
             &artifact,
             problem.as_deref(),
-            (samples, seed),
+            (samples, seed, part),
             tolerance,
             (!no_facets, near_regions),
             json,
@@ -1017,7 +1038,7 @@ fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<
 fn run_verify(
     path: &Path,
     problem: Option<&Path>,
-    (samples, seed): (usize, u64),
+    (samples, seed, part): (usize, u64, Option<(usize, usize)>),
     tolerance: f64,
     (facet_samples, near_region_samples): (bool, usize),
     json: bool,
@@ -1038,6 +1059,7 @@ fn run_verify(
         max_input_error: tolerance,
         facet_samples,
         near_region_samples,
+        part,
         ..VerifyOptions::default()
     };
     let r = verify::verify(&a, &problem, &options);
@@ -1045,6 +1067,9 @@ fn run_verify(
         print_json(&r)?;
     } else {
         println!("artifact:      {} ({} regions)", a.name, a.regions.len());
+        if let Some((k, n)) = options.part {
+            println!("part:          {k} of {n} (the run's other parts test the other states)");
+        }
         println!(
             "problem hash:  {}",
             if r.hash.ok { "ok" } else { &r.hash.message }

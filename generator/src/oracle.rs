@@ -857,10 +857,7 @@ impl ParametricQp {
                                 found.map_or("(unsolved)".to_string(), |t| format!("{t:e}"))
                             ),
                         },
-                        lower_bound: duals
-                            .iter()
-                            .filter_map(|y| self.dual_bound(&q, theta, &rows, eq.len(), y))
-                            .reduce(f64::max),
+                        lower_bound: self.dual_bound(&q, theta, &rows, eq.len(), &duals),
                     },
                 });
             }
@@ -1104,38 +1101,43 @@ impl ParametricQp {
     /// inequalities), min_v ½vᵀHv + qᵀv + yᵀ(Av − b) = −½wᵀH⁻¹w − bᵀy with w = q + Aᵀy is a lower
     /// bound on the QP's optimum, whether y is optimal or not: so clarabel's dual iterate bounds
     /// the cost of a QP it could not solve. `None` when H is not positive definite (then the
-    /// minimum over v is −∞ for some y) or y is not finite. The θ-only cost terms are added, as in
-    /// [`Self::cost`].
+    /// minimum over v is −∞ for some y) or no y is finite and of the right length. The θ-only
+    /// cost terms are added, as in [`Self::cost`]. Several iterates (one per clarabel attempt)
+    /// share one factorisation; the best bound is returned.
     fn dual_bound(
         &self,
         q: &[f64],
         theta: &[f64],
         rows: &[(&Row, f64)],
         meq: usize,
-        y: &[f64],
+        duals: &[Vec<f64>],
     ) -> Option<f64> {
-        if y.len() != rows.len() || y.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
         let h = self.dense_hessian();
         let chol = h.clone().cholesky()?;
-        let mut w = DVector::from_column_slice(q);
-        let mut by = 0.0;
-        for (r, ((row, rhs), &yr)) in rows.iter().zip(y).enumerate() {
-            let yr = if r < meq { yr } else { yr.max(0.0) };
-            for &(j, a) in &row.a {
-                w[j] += a * yr;
+        let theta_cost = self.theta_cost(theta);
+        let bound_at = |y: &[f64]| {
+            let mut w = DVector::from_column_slice(q);
+            let mut by = 0.0;
+            for (r, ((row, rhs), &yr)) in rows.iter().zip(y).enumerate() {
+                let yr = if r < meq { yr } else { yr.max(0.0) };
+                for &(j, a) in &row.a {
+                    w[j] += a * yr;
+                }
+                by += rhs * yr;
             }
-            by += rhs * yr;
-        }
-        // v = −H⁻¹w with one step of refinement, and the Lagrangian evaluated at v: it exceeds
-        // its minimum over v by ½(v − v*)ᵀH(v − v*), second order in the solve's error.
-        let mut v = -chol.solve(&w);
-        let residual = &h * &v + &w;
-        v -= chol.solve(&residual);
-        let lagrangian = 0.5 * v.dot(&(&h * &v)) + w.dot(&v) - by;
-        let bound = lagrangian + self.theta_cost(theta);
-        bound.is_finite().then_some(bound)
+            // v = −H⁻¹w with one step of refinement, and the Lagrangian evaluated at v: it
+            // exceeds its minimum over v by ½(v − v*)ᵀH(v − v*), second order in the solve's error.
+            let mut v = -chol.solve(&w);
+            let residual = &h * &v + &w;
+            v -= chol.solve(&residual);
+            let bound = 0.5 * v.dot(&(&h * &v)) + w.dot(&v) - by + theta_cost;
+            bound.is_finite().then_some(bound)
+        };
+        duals
+            .iter()
+            .filter(|y| y.len() == rows.len() && y.iter().all(|v| v.is_finite()))
+            .filter_map(|y| bound_at(y))
+            .reduce(f64::max)
     }
 
     /// Phase-1 LP: min t s.t. the equalities, a_i·v ≤ rhs_i + t·max(1, |rhs_i|), t ≥ −1. Returns
@@ -1518,7 +1520,9 @@ pub(crate) mod tests {
             let mut best = f64::NEG_INFINITY;
             for _ in 0..2000 {
                 let y: Vec<f64> = (0..rows.len()).map(|_| rng.range(-3.0, 3.0)).collect();
-                let bound = qp.dual_bound(&q, &theta, &rows, eq.len(), &y).unwrap();
+                let bound = qp
+                    .dual_bound(&q, &theta, &rows, eq.len(), &[y.clone()])
+                    .unwrap();
                 assert!(
                     bound <= cost + 1e-12 * cost.abs().max(1.0),
                     "{bound} > {cost} at {y:?}"
@@ -1533,7 +1537,7 @@ pub(crate) mod tests {
             else {
                 panic!("clarabel solves the small QPs")
             };
-            let tight = qp.dual_bound(&q, &theta, &rows, eq.len(), &z).unwrap();
+            let tight = qp.dual_bound(&q, &theta, &rows, eq.len(), &[z]).unwrap();
             assert!(
                 (tight - cost).abs() <= 1e-7 * cost.abs().max(1.0),
                 "{tight} vs {cost}"

@@ -505,6 +505,14 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
     report.random_tries = tries;
     report.random_feasible = feasible;
 
+    // Facet and near-region samples belong to the part of their index mod `parts`; every
+    // state is still generated (the near-region RNG runs through all of them), so each part's
+    // states are the whole run's.
+    let mut index = 0usize;
+    let mut in_part = || {
+        index += 1;
+        (index - 1) % parts == part
+    };
     // (b) Both sides of every facet.
     if options.facet_samples {
         let delta = options.facet_step * scale;
@@ -525,6 +533,9 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
                     (-1.0, SampleSource::FacetInside { region: r, row: j }),
                     (1.0, SampleSource::FacetOutside { region: r, row: j }),
                 ] {
+                    if !in_part() {
+                        continue;
+                    }
                     let theta = point
                         .iter()
                         .zip(&region.a[j])
@@ -553,6 +564,9 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
                 .zip(artifact.domain.min.iter().zip(&artifact.domain.max))
                 .map(|(c, (l, h))| (c + reach * rng.range(-1.0, 1.0)).clamp(*l, *h))
                 .collect();
+            if !in_part() {
+                continue;
+            }
             samples.push(Sample {
                 theta,
                 source: SampleSource::NearRegion { region: r },
@@ -560,32 +574,6 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
             });
             report.near_region_samples += 1;
         }
-    }
-    if parts > 1 {
-        // Facet and near-region samples by their index after the random ones.
-        let random = report.random_tries;
-        let mut index = 0usize;
-        samples.retain(|s| {
-            let keep = match s.source {
-                SampleSource::Random { .. } => true,
-                _ => (index - random) % parts == part,
-            };
-            index += 1;
-            keep
-        });
-        report.facet_samples = samples
-            .iter()
-            .filter(|s| {
-                matches!(
-                    s.source,
-                    SampleSource::FacetInside { .. } | SampleSource::FacetOutside { .. }
-                )
-            })
-            .count();
-        report.near_region_samples = samples
-            .iter()
-            .filter(|s| matches!(s.source, SampleSource::NearRegion { .. }))
-            .count();
     }
     report.samples_tested = samples.len();
 

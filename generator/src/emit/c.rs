@@ -57,113 +57,122 @@ fn lane_dot_sum(ntheta: usize) -> String {
 /// scalar one (`bench/peers/eval/alternate.sh`, docs/benchmarks.md), at θ ∈ R⁶ 8–13 % faster.
 pub const SIMD_DOT_MIN: usize = 4;
 
+/// The SIMD body of the generated C dot product ([`simd_dot`]), for the template.
+#[derive(Serialize)]
+struct SimdDot {
+    /// The intrinsics header and the macro that guards it and the body.
+    header: &'static str,
+    guard: &'static str,
+    body: String,
+}
+
 /// The same sum as [`lane_dot_sum`] with x86 SIMD, for a compiler that targets it (`#if
-/// defined(__SSE2__)` for double, `__SSE__` for float; x86-64 always has both): double keeps lanes
-/// 0, 1 in one register and lanes 2, 3 in another, float all four lanes in one. Each lane adds
-/// its entries left to right and the lanes combine as (0 + 1) + (2 + 3), so the result is the
-/// scalar sum's bit for bit (up to the sign of a zero: a lane that a partial load pads adds
-/// +0). `None` for θ shorter than [`SIMD_DOT_MIN`] and for the loop of θ longer than
-/// [`DOT_UNROLL_MAX`]. Returns (header, macro, body).
-fn simd_dot(ntheta: usize, real: CReal) -> Option<(&'static str, &'static str, String)> {
+/// defined(__SSE2__)` for double, `__SSE__` for float; x86-64 always has both): the lanes of
+/// [`crate::tree::dot_lanes`] side by side, double keeping lanes 0, 1 in one register and lanes
+/// 2, 3 in another, float all four in one. Each lane adds its entries left to right and the
+/// lanes combine as (0 + 1) + (2 + 3), so the result is the scalar sum's bit for bit (up to the
+/// sign of a zero: where a lane has no entry left, the load pads it with +0). `None` for θ
+/// shorter than [`SIMD_DOT_MIN`] and for the loop of θ longer than [`DOT_UNROLL_MAX`].
+fn simd_dot(ntheta: usize, real: CReal) -> Option<SimdDot> {
     if !(SIMD_DOT_MIN..=DOT_UNROLL_MAX).contains(&ntheta) {
         return None;
     }
-    let at = |base: &str, j: usize| {
-        if j == 0 {
+    // θ has ≥ 4 entries: all four lanes are used, lane 0 the longest.
+    let lanes = crate::tree::dot_lanes(ntheta);
+    // Entry i of lanes `first..first + width` (those lanes that still have one): the load of
+    // row and theta at lane `first`'s entry, padded with 0 where a lane has run out.
+    let load = |base: &str, first: usize, width: usize, i: usize| -> String {
+        let j = lanes[first][i];
+        let present = (first..first + width)
+            .filter(|&k| lanes[k].len() > i)
+            .count();
+        let at = if j == 0 {
             base.to_string()
         } else {
             format!("{base} + {j}")
+        };
+        match (real, present == width) {
+            (CReal::Double, true) => format!("_mm_loadu_pd({at})"),
+            (CReal::Double, false) => format!("_mm_load_sd({at})"),
+            (CReal::Float, true) => format!("_mm_loadu_ps({at})"),
+            (CReal::Float, false) => {
+                // _mm_set_ps takes the lanes high to low.
+                let e: Vec<String> = (0..width)
+                    .rev()
+                    .map(|k| {
+                        if k < present {
+                            format!("{base}[{}]", j + k)
+                        } else {
+                            "0.0f".to_string()
+                        }
+                    })
+                    .collect();
+                format!("_mm_set_ps({})", e.join(", "))
+            }
         }
     };
+    let (registers, width, vtype, mul, add): (&[(&str, usize)], usize, _, _, _) = match real {
+        CReal::Double => (
+            &[("lo", 0), ("hi", 2)],
+            2,
+            "__m128d",
+            "_mm_mul_pd",
+            "_mm_add_pd",
+        ),
+        CReal::Float => (&[("v", 0)], 4, "__m128", "_mm_mul_ps", "_mm_add_ps"),
+    };
+    let product = |first: usize, i: usize| {
+        format!(
+            "{mul}({}, {})",
+            load("row", first, width, i),
+            load("theta", first, width, i)
+        )
+    };
     let mut lines = Vec::new();
-    match real {
-        CReal::Double => {
-            // Lanes (k, k + 1) of group m: entries 4m + k, 4m + k + 1; a missing second entry
-            // is loaded as 0 by _mm_load_sd.
-            let product = |j: usize| {
-                let load = if j + 1 < ntheta {
-                    "_mm_loadu_pd"
-                } else {
-                    "_mm_load_sd"
-                };
-                format!(
-                    "_mm_mul_pd({load}({}), {load}({}))",
-                    at("row", j),
-                    at("theta", j)
-                )
-            };
-            // Declarations first (group 0, complete as θ has ≥ 4 entries), then the later
-            // groups in order.
-            for (reg, k) in [("lo", 0), ("hi", 2)] {
-                lines.push(format!("    __m128d {reg} = {};", product(k)));
+    // Declarations first, then the later entries of each register in order.
+    for &(reg, first) in registers {
+        lines.push(format!("    {vtype} {reg} = {};", product(first, 0)));
+    }
+    for i in 1..lanes[0].len() {
+        for &(reg, first) in registers {
+            if lanes[first].len() > i {
+                lines.push(format!("    {reg} = {add}({reg}, {});", product(first, i)));
             }
-            for j in (4..ntheta).step_by(4) {
-                for (reg, k) in [("lo", 0), ("hi", 2)] {
-                    if j + k < ntheta {
-                        lines.push(format!(
-                            "    {reg} = _mm_add_pd({reg}, {});",
-                            product(j + k)
-                        ));
-                    }
-                }
-            }
-            let lane = |reg: &str, high: bool| {
-                if high {
-                    format!("_mm_cvtsd_f64(_mm_unpackhi_pd({reg}, {reg}))")
-                } else {
-                    format!("_mm_cvtsd_f64({reg})")
-                }
-            };
-            // θ has ≥ 4 entries (SIMD_DOT_MIN): all four lanes are used.
-            let sum = format!(
-                "({} + {}) + ({} + {})",
-                lane("lo", false),
-                lane("lo", true),
-                lane("hi", false),
-                lane("hi", true)
-            );
-            lines.push(format!("    return {sum};"));
-            Some(("emmintrin.h", "__SSE2__", lines.join("\n")))
         }
-        CReal::Float => {
-            let load = |base: &str, j: usize| {
-                if j + 3 < ntheta {
-                    format!("_mm_loadu_ps({})", at(base, j))
-                } else {
-                    // _mm_set_ps takes the lanes high to low; missing entries are 0.
-                    let e: Vec<String> = (0..4)
-                        .rev()
-                        .map(|k| {
-                            if j + k < ntheta {
-                                format!("{base}[{}]", j + k)
-                            } else {
-                                "0.0f".to_string()
-                            }
-                        })
-                        .collect();
-                    format!("_mm_set_ps({})", e.join(", "))
-                }
-            };
-            for (i, j) in (0..ntheta).step_by(4).enumerate() {
-                let product = format!("_mm_mul_ps({}, {})", load("row", j), load("theta", j));
-                lines.push(if i == 0 {
-                    format!("    __m128 v = {product};")
-                } else {
-                    format!("    v = _mm_add_ps(v, {product});")
-                });
-            }
-            let lane = |k: usize| {
+    }
+    let lane: Vec<String> = match real {
+        CReal::Double => ["lo", "hi"]
+            .iter()
+            .flat_map(|r| {
+                [
+                    format!("_mm_cvtsd_f64({r})"),
+                    format!("_mm_cvtsd_f64(_mm_unpackhi_pd({r}, {r}))"),
+                ]
+            })
+            .collect(),
+        CReal::Float => (0..4)
+            .map(|k| {
                 if k == 0 {
                     "_mm_cvtss_f32(v)".to_string()
                 } else {
                     format!("_mm_cvtss_f32(_mm_shuffle_ps(v, v, _MM_SHUFFLE({k}, {k}, {k}, {k})))")
                 }
-            };
-            let sum = format!("({} + {}) + ({} + {})", lane(0), lane(1), lane(2), lane(3));
-            lines.push(format!("    return {sum};"));
-            Some(("xmmintrin.h", "__SSE__", lines.join("\n")))
-        }
-    }
+            })
+            .collect(),
+    };
+    lines.push(format!(
+        "    return ({} + {}) + ({} + {});",
+        lane[0], lane[1], lane[2], lane[3]
+    ));
+    let (header, guard) = match real {
+        CReal::Double => ("emmintrin.h", "__SSE2__"),
+        CReal::Float => ("xmmintrin.h", "__SSE__"),
+    };
+    Some(SimdDot {
+        header,
+        guard,
+        body: lines.join("\n"),
+    })
 }
 
 /// Scalar type of the generated tables, of θ and of u.
@@ -756,13 +765,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     ctx.insert("box_comparisons", &(2 * ntheta));
     ctx.insert("unroll_max", &DOT_UNROLL_MAX);
     ctx.insert("dot_sum", &lane_dot_sum(ntheta));
-    let simd = simd_dot(ntheta, real);
-    ctx.insert("simd_header", &simd.as_ref().map_or("", |s| s.0));
-    ctx.insert("simd_macro", &simd.as_ref().map_or("", |s| s.1));
-    ctx.insert(
-        "simd_dot",
-        &simd.as_ref().map_or(String::new(), |s| s.2.clone()),
-    );
+    ctx.insert("simd", &simd_dot(ntheta, real));
     ctx.insert("nu", &nu);
     ctx.insert("nnodes", &nnodes);
     ctx.insert("nroots", &roots.len());
@@ -859,7 +862,7 @@ mod tests {
             let t = real.c_type();
             assert!(simd_dot(SIMD_DOT_MIN - 1, real).is_none());
             for ntheta in SIMD_DOT_MIN..=DOT_UNROLL_MAX {
-                let (header, _, body) = simd_dot(ntheta, real).unwrap();
+                let SimdDot { header, body, .. } = simd_dot(ntheta, real).unwrap();
                 let sum = lane_dot_sum(ntheta);
                 let src = format!(
                     "#include <stdio.h>\n#include <string.h>\n#include <{header}>\n\

@@ -1521,7 +1521,7 @@ pub(crate) mod tests {
             for _ in 0..2000 {
                 let y: Vec<f64> = (0..rows.len()).map(|_| rng.range(-3.0, 3.0)).collect();
                 let bound = qp
-                    .dual_bound(&q, &theta, &rows, eq.len(), &[y.clone()])
+                    .dual_bound(&q, &theta, &rows, eq.len(), std::slice::from_ref(&y))
                     .unwrap();
                 assert!(
                     bound <= cost + 1e-12 * cost.abs().max(1.0),

@@ -244,6 +244,36 @@ impl Polytope {
         }
     }
 
+    /// A point of row `row`'s hyperplane (unit rows) and the radius of the in-plane ball about
+    /// it that satisfies every other row, without an LP: the projection of `anchor` and its
+    /// smallest in-plane weighted slack. So a lower bound on the in-plane Chebyshev radius of
+    /// [`Polytope::chebyshev`] on that hyperplane whenever it is positive (negative: the point
+    /// violates a row; −∞: a row parallel to the hyperplane).
+    pub fn facet_witness(&self, row: usize, anchor: &[f64]) -> (Vec<f64>, f64) {
+        let normal = self.row(row);
+        let shift = self.b[row] - dot(normal, anchor);
+        let point: Vec<f64> = anchor
+            .iter()
+            .zip(normal)
+            .map(|(t, n)| t + shift * n)
+            .collect();
+        let mut radius = f64::INFINITY;
+        for k in (0..self.rows()).filter(|&k| k != row) {
+            let g = self.row(k);
+            let s = dot(g, normal);
+            let weight = (dot(g, g) - s * s).max(0.0).sqrt();
+            let slack = self.b[k] - dot(g, &point);
+            radius = radius.min(if weight > 0.0 {
+                slack / weight
+            } else if slack >= 0.0 {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            });
+        }
+        (point, radius)
+    }
+
     /// max (g·θ) over the polytope for each g of `objectives`, in order, each LP started
     /// from the previous one's vertex ([`lp::maximize_each`]); `None` where it is empty.
     pub fn supports(&self, objectives: &[&[f64]], start: Option<&[f64]>) -> Vec<Option<f64>> {
@@ -316,4 +346,75 @@ fn with_lp_scratch<R>(f: impl FnOnce(&mut LpScratch) -> R) -> R {
 
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// The box [−1, 1]³ cut by `cuts` random unit rows at random offsets in (0.1, 1).
+    fn random_polytope(rng: &mut SplitMix64, cuts: usize) -> Polytope {
+        let mut poly = Polytope::from_box(&[-1.0; 3], &[1.0; 3]);
+        for _ in 0..cuts {
+            let g: Vec<f64> = (0..3).map(|_| rng.range(-1.0, 1.0)).collect();
+            let norm = dot(&g, &g).sqrt();
+            let g: Vec<f64> = g.iter().map(|v| v / norm).collect();
+            poly.push(&g, rng.range(0.1, 1.0));
+        }
+        poly
+    }
+
+    #[test]
+    fn facet_witness_is_a_point_of_the_facet_within_its_chebyshev_radius() {
+        let mut rng = SplitMix64::new(0xfacE7);
+        let (mut proved, mut tried) = (0, 0);
+        for _ in 0..200 {
+            let poly = random_polytope(&mut rng, 6);
+            let (center, _) = poly.chebyshev(None, None).expect("contains a ball about 0");
+            for row in 0..poly.rows() {
+                tried += 1;
+                let (point, radius) = poly.facet_witness(row, &center);
+                let normal = poly.row(row);
+                assert!((dot(normal, &point) - poly.b[row]).abs() <= 1e-12);
+                if !(radius > 0.0) {
+                    continue;
+                }
+                proved += 1;
+                // Never more than the LP's in-plane radius on the same hyperplane.
+                let (_, lp_radius) = poly
+                    .chebyshev(Some((normal, poly.b[row])), Some(row))
+                    .expect("the witness is a point of the facet");
+                assert!(radius <= lp_radius + 1e-9, "{radius} > {lp_radius}");
+                // Every point of the in-plane ball satisfies the other rows.
+                for _ in 0..20 {
+                    let v: Vec<f64> = (0..3).map(|_| rng.range(-1.0, 1.0)).collect();
+                    let s = dot(&v, normal);
+                    let v: Vec<f64> = v.iter().zip(normal).map(|(x, n)| x - s * n).collect();
+                    let len = dot(&v, &v).sqrt();
+                    let q: Vec<f64> = point
+                        .iter()
+                        .zip(&v)
+                        .map(|(p, x)| p + radius * x / len)
+                        .collect();
+                    for k in (0..poly.rows()).filter(|&k| k != row) {
+                        assert!(dot(poly.row(k), &q) <= poly.b[k] + 1e-12);
+                    }
+                }
+            }
+        }
+        // The shortcut matters only if it proves facets often enough.
+        assert!(proved * 4 > tried, "{proved} of {tried}");
+    }
+
+    #[test]
+    fn facet_witness_is_minus_infinity_behind_a_parallel_row() {
+        // θ₁ = 1 lies beyond θ₁ ≤ 0.5, a row parallel to it: that facet is empty.
+        let mut poly = Polytope::from_box(&[-1.0; 2], &[1.0; 2]);
+        poly.push(&[1.0, 0.0], 0.5);
+        assert_eq!(poly.facet_witness(0, &[0.0, 0.0]).1, f64::NEG_INFINITY);
+        // The opposite side, θ₁ = −1, is a facet of in-plane radius 1 about (−1, 0).
+        let (point, radius) = poly.facet_witness(1, &[0.0, 0.0]);
+        assert_eq!((point, radius), (vec![-1.0, 0.0], 1.0));
+    }
 }

@@ -64,7 +64,9 @@ pub struct CriticalRegion {
     /// Irredundant unit rows in θ̃.
     pub poly: Polytope,
     pub kinds: Vec<RowKind>,
-    /// In-plane Chebyshev centre and radius of each row's facet.
+    /// In-plane Chebyshev centre and radius of each row's facet (for a row of Θ, which is
+    /// never stepped across, possibly only a point of the facet and a smaller radius that
+    /// proves it one: [`Polytope::facet_witness`]).
     pub facets: Vec<(Vec<f64>, f64)>,
     pub center: Vec<f64>,
     pub radius: f64,
@@ -258,9 +260,20 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     let mut i = 0;
     while i < poly.rows() {
         // Rows far from the centre compared to the region are often redundant; the LP decides.
-        work.lps += 1;
-        let plane = (poly.row(i), poly.b[i]);
-        let facet = poly.chebyshev_with(Some(plane), Some(i), &[], Some(&center));
+        // A row of Θ is never stepped across (`Explorer::cover_facets`), so its facet needs a
+        // witness, not a centre: the region's centre projected onto it often has in-plane
+        // room to spare, which proves the row a facet without the LP.
+        let facet = match kinds[i] {
+            RowKind::Theta => {
+                Some(poly.facet_witness(i, &center)).filter(|(_, r)| *r > tol.facet_radius)
+            }
+            _ => None,
+        };
+        let facet = facet.or_else(|| {
+            work.lps += 1;
+            let plane = (poly.row(i), poly.b[i]);
+            poly.chebyshev_with(Some(plane), Some(i), &[], Some(&center))
+        });
         match facet {
             Some((fc, fr)) if fr > tol.facet_radius && support_ok(&poly, i, &fc, tol) => {
                 facets.push((fc, fr));

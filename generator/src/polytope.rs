@@ -367,7 +367,7 @@ mod tests {
 
     #[test]
     fn facet_witness_is_a_point_of_the_facet_within_its_chebyshev_radius() {
-        let mut rng = SplitMix64::new(0xfacE7);
+        let mut rng = SplitMix64::new(0xface7);
         let (mut proved, mut tried) = (0, 0);
         for _ in 0..200 {
             let poly = random_polytope(&mut rng, 6);

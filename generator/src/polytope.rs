@@ -185,24 +185,13 @@ impl Polytope {
             _ => start.resize(d, 0.0),
         }
         if let Some((normal, offset)) = hyperplane {
-            let shift = offset - dot(normal, start);
-            for (t, n) in start.iter_mut().zip(normal) {
-                *t += shift * n;
-            }
+            project_onto(start, normal, offset);
         }
         let theta0: &[f64] = start;
         let mut r0 = f64::INFINITY;
         let mut add = |g: &[f64], h: f64| {
             // Ball radius measured inside the hyperplane: use the in-plane part of the normal.
-            let weight = match hyperplane {
-                Some((normal, _)) => {
-                    let s = dot(g, normal);
-                    (g.iter().map(|v| v * v).sum::<f64>() - s * s)
-                        .max(0.0)
-                        .sqrt()
-                }
-                None => 1.0,
-            };
+            let weight = hyperplane.map_or(1.0, |(normal, _)| in_plane_norm(g, normal));
             if weight > WARM_START_MIN_WEIGHT {
                 r0 = r0.min((h - dot(g, theta0)) / weight);
             }
@@ -251,17 +240,12 @@ impl Polytope {
     /// violates a row; −∞: a row parallel to the hyperplane).
     pub fn facet_witness(&self, row: usize, anchor: &[f64]) -> (Vec<f64>, f64) {
         let normal = self.row(row);
-        let shift = self.b[row] - dot(normal, anchor);
-        let point: Vec<f64> = anchor
-            .iter()
-            .zip(normal)
-            .map(|(t, n)| t + shift * n)
-            .collect();
+        let mut point = anchor.to_vec();
+        project_onto(&mut point, normal, self.b[row]);
         let mut radius = f64::INFINITY;
         for k in (0..self.rows()).filter(|&k| k != row) {
             let g = self.row(k);
-            let s = dot(g, normal);
-            let weight = (dot(g, g) - s * s).max(0.0).sqrt();
+            let weight = in_plane_norm(g, normal);
             let slack = self.b[k] - dot(g, &point);
             radius = radius.min(if weight > 0.0 {
                 slack / weight
@@ -346,6 +330,21 @@ fn with_lp_scratch<R>(f: impl FnOnce(&mut LpScratch) -> R) -> R {
 
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Moves θ along the unit `normal` onto the hyperplane `normal · θ = offset`.
+fn project_onto(theta: &mut [f64], normal: &[f64], offset: f64) {
+    let shift = offset - dot(normal, theta);
+    for (t, n) in theta.iter_mut().zip(normal) {
+        *t += shift * n;
+    }
+}
+
+/// The norm of g's part within the hyperplane of unit `normal`: the change of g·θ per unit of
+/// in-plane distance, the weight of a row in an in-plane ball.
+fn in_plane_norm(g: &[f64], normal: &[f64]) -> f64 {
+    let s = dot(g, normal);
+    (dot(g, g) - s * s).max(0.0).sqrt()
 }
 
 #[cfg(test)]

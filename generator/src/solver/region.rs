@@ -263,23 +263,22 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         // A row of Θ is never stepped across (`Explorer::cover_facets`), so its facet needs a
         // witness, not a centre: the region's centre projected onto it often has in-plane
         // room to spare, which proves the row a facet without the LP.
-        let facet = match kinds[i] {
-            RowKind::Theta => {
-                Some(poly.facet_witness(i, &center)).filter(|(_, r)| *r > tol.facet_radius)
-            }
-            _ => None,
-        };
-        let facet = facet.or_else(|| {
+        // (The witness has checked every other row at its point; the LP's answer is checked.)
+        let witness = matches!(kinds[i], RowKind::Theta)
+            .then(|| poly.facet_witness(i, &center))
+            .filter(|(_, r)| *r > tol.facet_radius);
+        let facet = witness.or_else(|| {
             work.lps += 1;
             let plane = (poly.row(i), poly.b[i]);
             poly.chebyshev_with(Some(plane), Some(i), &[], Some(&center))
+                .filter(|(fc, fr)| *fr > tol.facet_radius && support_ok(&poly, i, fc, tol))
         });
         match facet {
-            Some((fc, fr)) if fr > tol.facet_radius && support_ok(&poly, i, &fc, tol) => {
-                facets.push((fc, fr));
+            Some(facet) => {
+                facets.push(facet);
                 i += 1;
             }
-            _ => {
+            None => {
                 poly.a.drain(i * p..(i + 1) * p);
                 poly.b.remove(i);
                 kinds.remove(i);

@@ -24,7 +24,9 @@ use crate::polytope::{dot, Polytope};
 use crate::qp::{DenseQp, QpStatus};
 
 use super::prepare::Prepared;
-use super::region::{candidate, finish, CriticalRegion, Kkt, RowKind, Work};
+use super::region::{
+    candidate, facet_centre, finish, CriticalRegion, FacetPoint, Kkt, RowKind, Work,
+};
 use super::{Progress, SolverError, SolverOptions, Tolerances};
 
 /// A facet is covered by a handful of pieces in practice; this bound turns a numerical loop
@@ -414,7 +416,26 @@ impl<'a> Explorer<'a> {
                 RowKind::Dual(i) => region.active.iter().copied().filter(|&a| a != i).collect(),
                 RowKind::Theta => unreachable!("skipped above"),
             };
-            let (fc, fr) = region.facets[j].clone();
+            let facet = &region.facets[j];
+            if !facet.centred {
+                match self.probe_witness(region, j, facet, &hint, &mut counters, &mut cache) {
+                    Some(Beyond::Neighbour(neighbour, _)) => {
+                        note_found(&mut found, index, neighbour);
+                        continue;
+                    }
+                    Some(_) => continue,
+                    None => {}
+                }
+            }
+            // The facet's centre, from which the pieces are covered (for a witness that was not
+            // enough, computed now: the LP `finish` skipped).
+            let (fc, fr) = if facet.centred {
+                (facet.point.clone(), facet.radius)
+            } else {
+                counters.lps += 1;
+                facet_centre(&region.poly, j, &region.center, tol)
+                    .unwrap_or_else(|| (facet.point.clone(), facet.radius))
+            };
             let mut pieces = vec![Piece {
                 extra: Vec::new(),
                 center: fc,
@@ -459,14 +480,48 @@ impl<'a> Explorer<'a> {
                 if !met.iter().any(|r| r.active == neighbour.active) {
                     met.push(neighbour.clone());
                 }
-                if !index.contains_key(&neighbour.active)
-                    && !found.iter().any(|r| r.active == neighbour.active)
-                {
-                    found.push(neighbour);
-                }
+                note_found(&mut found, index, neighbour);
             }
         }
         Ok((found, counters))
+    }
+
+    /// Steps across facet `j` of `region` from its witness, a point of the facet with room
+    /// for the first step, as [`Explorer::step_across`] does from the centre: the
+    /// one-constraint neighbour containing the point beyond covers the whole facet (it is
+    /// returned), and a point beyond that is infeasible at `touch` too puts the facet on the
+    /// boundary of the feasible set (`Nothing`). `None` when neither holds: the caller
+    /// computes the centre and covers the facet piece by piece.
+    fn probe_witness(
+        &self,
+        region: &CriticalRegion,
+        j: usize,
+        facet: &FacetPoint,
+        hint: &Vec<usize>,
+        counters: &mut Counters,
+        cache: &mut Cache,
+    ) -> Option<Beyond> {
+        let tol = self.tol;
+        let normal = region.poly.row(j);
+        let mut step = tol.step.min(0.5 * facet.radius);
+        loop {
+            let point: Vec<f64> = facet
+                .point
+                .iter()
+                .zip(normal)
+                .map(|(c, n)| c + step * n)
+                .collect();
+            match self.locate(&point, Some(std::slice::from_ref(hint)), counters, cache) {
+                Located::Region(r)
+                    if r.active == *hint && r.poly.violation(&facet.point) <= tol.touch =>
+                {
+                    return Some(Beyond::Neighbour(r, Vec::new()));
+                }
+                Located::Infeasible if step > tol.touch => step = tol.touch,
+                Located::Infeasible => return Some(Beyond::Nothing),
+                _ => return None,
+            }
+        }
     }
 
     /// What lies beyond a facet piece (see [`Beyond`]). Steps out from the piece's centre first, then from other interior points of the piece
@@ -669,6 +724,18 @@ fn kkt_holds(prep: &Prepared, subset: &[usize], grad: &DVector<f64>, tol: &Toler
     };
     let resid = (&a_s * &lam - &rhs).norm();
     resid <= tol.stationarity * (1.0 + rhs.norm()) && lam.iter().all(|&l| l >= -tol.multiplier)
+}
+
+/// Adds a region met beyond a facet to `found` unless it is known already.
+fn note_found(
+    found: &mut Vec<Arc<CriticalRegion>>,
+    index: &HashMap<Vec<usize>, usize>,
+    neighbour: Arc<CriticalRegion>,
+) {
+    if !index.contains_key(&neighbour.active) && !found.iter().any(|r| r.active == neighbour.active)
+    {
+        found.push(neighbour);
+    }
 }
 
 /// Calls `f` with every subset of `items` of the given size, in lexicographic order.

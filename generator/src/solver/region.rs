@@ -64,10 +64,8 @@ pub struct CriticalRegion {
     /// Irredundant unit rows in θ̃.
     pub poly: Polytope,
     pub kinds: Vec<RowKind>,
-    /// In-plane Chebyshev centre and radius of each row's facet (for a row of Θ, which is
-    /// never stepped across, possibly only a point of the facet and a smaller radius that
-    /// proves it one: [`Polytope::facet_witness`]).
-    pub facets: Vec<(Vec<f64>, f64)>,
+    /// A point of each row's facet and the in-plane radius of a ball about it inside the facet.
+    pub facets: Vec<FacetPoint>,
     pub center: Vec<f64>,
     pub radius: f64,
     pub w_gain: DMatrix<f64>,
@@ -186,6 +184,24 @@ pub fn candidate(
     })
 }
 
+/// A point of a facet (on the row's hyperplane) and the radius of an in-plane ball about it
+/// that satisfies every other row.
+#[derive(Clone, Debug)]
+pub struct FacetPoint {
+    pub point: Vec<f64>,
+    pub radius: f64,
+    /// The facet's in-plane Chebyshev centre (an LP). Otherwise a witness
+    /// ([`Polytope::facet_witness`]): enough to prove the row a facet and to step across it,
+    /// with [`WITNESS_STEPS`] first steps of room; the explorer computes the centre when the
+    /// one-constraint neighbour does not cover the facet from there.
+    pub centred: bool,
+}
+
+/// In-plane room, in first outward steps ([`Tolerances::step`]), a witness of a facet that is
+/// stepped across must have: the first step from a point is min(step, ½·radius), so with two
+/// steps of room the witness is stepped from as far as the centre would be.
+pub const WITNESS_STEPS: f64 = 2.0;
+
 /// Counters of the LP work, for the artifact's statistics.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Work {
@@ -259,20 +275,31 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     let mut facets = Vec::new();
     let mut i = 0;
     while i < poly.rows() {
-        // Rows far from the centre compared to the region are often redundant; the LP decides.
-        // A row of Θ is never stepped across (`Explorer::cover_facets`), so its facet needs a
-        // witness, not a centre: the region's centre projected onto it often has in-plane
-        // room to spare, which proves the row a facet without the LP.
-        // (The witness has checked every other row at its point; the LP's answer is checked.)
-        let witness = matches!(kinds[i], RowKind::Theta)
-            .then(|| poly.facet_witness(i, &center))
-            .filter(|(_, r)| *r > tol.facet_radius);
-        let facet = witness.or_else(|| {
+        // The region's centre projected onto the row's hyperplane often has in-plane room to
+        // spare, which proves the row a facet without an LP. A row of Θ is never stepped
+        // across (`Explorer::cover_facets`), so any room proves it; a row that is stepped
+        // across needs room for the first step. Otherwise the LP decides (rows far from the
+        // centre compared to the region are often redundant). The witness has checked every
+        // other row at its point; the LP's answer is checked.
+        let room = match kinds[i] {
+            RowKind::Theta => tol.facet_radius,
+            _ => (WITNESS_STEPS * tol.step).max(tol.facet_radius),
+        };
+        let (point, radius) = poly.facet_witness(i, &center);
+        let facet = if radius > room {
+            Some(FacetPoint {
+                point,
+                radius,
+                centred: false,
+            })
+        } else {
             work.lps += 1;
-            let plane = (poly.row(i), poly.b[i]);
-            poly.chebyshev_with(Some(plane), Some(i), &[], Some(&center))
-                .filter(|(fc, fr)| *fr > tol.facet_radius && support_ok(&poly, i, fc, tol))
-        });
+            facet_centre(&poly, i, &center, tol).map(|(point, radius)| FacetPoint {
+                point,
+                radius,
+                centred: true,
+            })
+        };
         match facet {
             Some(facet) => {
                 facets.push(facet);
@@ -295,6 +322,19 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         w_gain: c.w_gain,
         w_offset: c.w_offset,
     })
+}
+
+/// The in-plane Chebyshev centre and radius of row `row`'s facet (the LP started from `anchor`),
+/// or `None` if the row is redundant (radius at most `facet_radius`) or the LP failed.
+pub fn facet_centre(
+    poly: &Polytope,
+    row: usize,
+    anchor: &[f64],
+    tol: &Tolerances,
+) -> Option<(Vec<f64>, f64)> {
+    let plane = (poly.row(row), poly.b[row]);
+    poly.chebyshev_with(Some(plane), Some(row), &[], Some(anchor))
+        .filter(|(fc, fr)| *fr > tol.facet_radius && support_ok(poly, row, fc, tol))
 }
 
 /// The in-plane centre must satisfy every other row (it does by construction; this guards

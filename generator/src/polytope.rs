@@ -98,6 +98,11 @@ impl Polytope {
         self.b.push(h);
     }
 
+    pub fn remove_row(&mut self, i: usize) {
+        self.a.drain(i * self.dim..(i + 1) * self.dim);
+        self.b.remove(i);
+    }
+
     /// The box lo ≤ θ ≤ hi as 2·dim unit rows (upper bounds first, then lower bounds).
     pub fn from_box(lo: &[f64], hi: &[f64]) -> Self {
         let dim = lo.len();
@@ -261,9 +266,22 @@ impl Polytope {
     /// max (g·θ) over the polytope for each g of `objectives`, in order, each LP started
     /// from the previous one's vertex ([`lp::maximize_each`]); `None` where it is empty.
     pub fn supports(&self, objectives: &[&[f64]], start: Option<&[f64]>) -> Vec<Option<f64>> {
+        self.supports_at(objectives, start)
+            .into_iter()
+            .map(|s| s.map(|(v, _)| v))
+            .collect()
+    }
+
+    /// As [`Polytope::supports`], with the point where each maximum is attained (a vertex,
+    /// when the LP ended at one).
+    pub fn supports_at(
+        &self,
+        objectives: &[&[f64]],
+        start: Option<&[f64]>,
+    ) -> Vec<Option<(f64, Vec<f64>)>> {
         lp::maximize_each(objectives, &self.a, &self.b, start)
-            .iter()
-            .map(support_value)
+            .into_iter()
+            .map(|sol| support_value(&sol).map(|v| (v, sol.x)))
             .collect()
     }
 

@@ -25,7 +25,8 @@ use crate::qp::{DenseQp, QpStatus};
 
 use super::prepare::Prepared;
 use super::region::{
-    candidate, facet_centre, finish, CriticalRegion, FacetPoint, Kkt, RowKind, Work,
+    candidate, facet_centre, finish, one_constraint_neighbour, CriticalRegion, FacetPoint, Kkt,
+    RowKind, Work,
 };
 use super::{Progress, SolverError, SolverOptions, Tolerances};
 
@@ -88,6 +89,17 @@ struct Cache<'k> {
 impl<'k> Cache<'k> {
     fn empty(index: &'k HashMap<Vec<usize>, usize>) -> Self {
         Self { index, known: &[] }
+    }
+
+    /// The point of the facet across a row of `kind` of the region of `active` that its
+    /// one-constraint neighbour holds, if the neighbour is known: on the facet's hyperplane the
+    /// two regions have the same rows (docs/algorithms.md, "Facet covering"), so it is a point
+    /// of this region's facet too.
+    fn shared_facet_point(&self, active: &[usize], kind: RowKind) -> Option<Vec<f64>> {
+        let (neighbour, reverse) = one_constraint_neighbour(active, kind)?;
+        let region = self.known.get(*self.index.get(&neighbour)?)?;
+        let row = region.kinds.iter().position(|k| *k == reverse)?;
+        Some(region.facets[row].point.clone())
     }
 }
 
@@ -375,7 +387,10 @@ impl<'a> Explorer<'a> {
             return None;
         }
         let mut work = Work::default();
-        let region = finish(cand, self.tol, &mut work).map(Arc::new);
+        // Only regions of the wave's snapshot are consulted, so the result depends on the active
+        // set and the wave alone, not on thread timing.
+        let shared = |kind: RowKind| cache.shared_facet_point(&sorted, kind);
+        let region = finish(cand, self.tol, &mut work, &shared).map(Arc::new);
         let entry = Finished {
             region: region.clone(),
             lps: work.lps,
@@ -406,15 +421,8 @@ impl<'a> Explorer<'a> {
             }
             self.check_time(options, start)?;
             counters.facets += 1;
-            let hint: Vec<usize> = match *kind {
-                RowKind::Primal(i) => {
-                    let mut s = region.active.clone();
-                    s.push(i);
-                    s.sort_unstable();
-                    s
-                }
-                RowKind::Dual(i) => region.active.iter().copied().filter(|&a| a != i).collect(),
-                RowKind::Theta => unreachable!("skipped above"),
+            let Some((hint, _)) = one_constraint_neighbour(&region.active, *kind) else {
+                unreachable!("rows of Θ are skipped above")
             };
             let facet = &region.facets[j];
             if !facet.centred {

@@ -12,6 +12,7 @@ pub mod region;
 use std::collections::BTreeMap;
 
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 use crate::artifact::Conditioning;
 use crate::mpqp::MpQp;
@@ -211,9 +212,13 @@ pub fn solve(qp: &MpQp, options: &SolverOptions) -> Result<Solution, SolverError
     let result = explorer.run(options, &progress);
     progress.finish();
     let (regions, mut counters) = result?;
-    let mut out = Vec::with_capacity(regions.len());
-    for r in &regions {
-        let (solved, lps) = to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol)?;
+    // One LP per region (its Chebyshev ball in θ): in parallel, collected in order.
+    let mapped: Vec<(SolvedRegion, usize)> = regions
+        .par_iter()
+        .map(|r| to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol))
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::with_capacity(mapped.len());
+    for (solved, lps) in mapped {
         counters.lps += lps;
         out.push(solved);
     }
@@ -262,9 +267,23 @@ fn to_original(
             }
         }
     }
-    let (center, radius) = poly.chebyshev(None, None).ok_or_else(|| {
-        SolverError::Numerical("a region's Chebyshev LP failed in original coordinates".into())
-    })?;
+    // The same scale on every axis maps the region's Chebyshev ball in θ̃ onto one in θ (a ball
+    // of the same rows, scaled): no LP. Otherwise the ball is recomputed in θ.
+    let scale = prep.theta_scale[0];
+    let (center, radius, lps) = if prep.theta_scale.iter().all(|&s| s == scale) {
+        let center: Vec<f64> = r
+            .center
+            .iter()
+            .zip(c.iter())
+            .map(|(v, ci)| ci + scale * v)
+            .collect();
+        (center, scale * r.radius, 0)
+    } else {
+        let (center, radius) = poly.chebyshev(None, None).ok_or_else(|| {
+            SolverError::Numerical("a region's Chebyshev LP failed in original coordinates".into())
+        })?;
+        (center, radius, 1)
+    };
     // J(θ) with z = Zθ + z0.
     let (h, f, ft) = (&qp.h, &qp.f, &qp.f_theta);
     let ftz = ft.transpose() * &z_gain;
@@ -287,7 +306,7 @@ fn to_original(
             value_constant: constant,
             active_set: active_set.to_vec(),
         },
-        1,
+        lps,
     ))
 }
 

@@ -30,6 +30,8 @@ pub struct Kkt {
     /// H⁻¹ f and H⁻¹ F.
     pub u0: DVector<f64>,
     pub uu: DMatrix<f64>,
+    /// The constraint rows A, row-major (contiguous rows for the candidate rows' products).
+    pub a_rows: Vec<f64>,
 }
 
 impl Kkt {
@@ -43,7 +45,15 @@ impl Kkt {
         };
         let u0 = &hinv * &prep.f;
         let uu = &hinv * &prep.f_theta;
-        Self { hinv, u0, uu }
+        let a_rows = (0..prep.m())
+            .flat_map(|i| prep.a.row(i).iter().copied().collect::<Vec<_>>())
+            .collect();
+        Self {
+            hinv,
+            u0,
+            uu,
+            a_rows,
+        }
     }
 }
 
@@ -166,11 +176,12 @@ pub fn candidate(
             next += 1;
             continue;
         }
-        // A_j (Kθ̃ + k) ≤ b_j + B_j θ̃.
-        let aj = prep.a.row(j);
+        // A_j (Kθ̃ + k) ≤ b_j + B_j θ̃, each product summed in column order as nalgebra's
+        // row-times-column product does, without its allocation per product.
+        let aj = &kkt.a_rows[j * prep.nw..(j + 1) * prep.nw];
         g.clear();
-        g.extend((0..p).map(|c| (aj * w_gain.column(c))[0] - prep.b_theta[(j, c)]));
-        let h = prep.b[j] - (aj * &w_offset)[0];
+        g.extend((0..p).map(|c| row_times(aj, w_gain.column(c).as_slice()) - prep.b_theta[(j, c)]));
+        let h = prep.b[j] - row_times(aj, w_offset.as_slice());
         if !push(&g, h, RowKind::Primal(j), &mut poly) {
             return None;
         }
@@ -202,6 +213,72 @@ pub struct FacetPoint {
 /// steps of room the witness is stepped from as far as the centre would be.
 pub const WITNESS_STEPS: f64 = 2.0;
 
+/// The in-plane room a witness must have to prove a row a facet: a row of Θ is never stepped
+/// across (`Explorer::cover_facets`), so any room proves it; a row that is stepped across needs
+/// room for the first step.
+fn witness_room(kind: RowKind, tol: &Tolerances) -> f64 {
+    match kind {
+        RowKind::Theta => tol.facet_radius,
+        _ => (WITNESS_STEPS * tol.step).max(tol.facet_radius),
+    }
+}
+
+/// Row `i`'s facet witness from `anchor` ([`Polytope::facet_witness`]) if it has the room the
+/// row needs.
+fn witness(
+    poly: &Polytope,
+    i: usize,
+    kind: RowKind,
+    anchor: &[f64],
+    tol: &Tolerances,
+) -> Option<FacetPoint> {
+    let (point, radius) = poly.facet_witness(i, anchor);
+    (radius > witness_room(kind, tol)).then_some(FacetPoint {
+        point,
+        radius,
+        centred: false,
+    })
+}
+
+/// How far beyond the other rows a facet LP's point may lie and still be accepted
+/// ([`support_ok`]; the clarabel fallback's points are that loose).
+pub const FACET_POINT_SLACK: f64 = 1e-7;
+
+/// A row whose hyperplane lies farther than this beyond the polytope of all the region's rows
+/// (its support LP; unit rows, unit-scaled θ) is redundant without a facet LP: ten times
+/// [`FACET_POINT_SLACK`], so the facet LP on that hyperplane could not have accepted a point
+/// there either (on the thin regions of the paper's quadrotor a gap of 1e-8 did cut rows that
+/// the facet LP keeps).
+pub const SUPPORT_GAP: f64 = 10.0 * FACET_POINT_SLACK;
+
+/// The support LPs run when at least this many rows lack a witness (a sequence pays for
+/// itself only when its LPs start near each other's optima).
+pub const SUPPORT_SEQUENCE_MIN_ROWS: usize = 2;
+
+/// Σₖ row[k]·v[k], summed in order of k.
+fn row_times(row: &[f64], v: &[f64]) -> f64 {
+    row.iter().zip(v).fold(0.0, |s, (a, b)| s + a * b)
+}
+
+/// The active set of the region across a row of `kind` of the region of `active` under the
+/// one-constraint rule (`None` for a row of Θ): `active` ∪ {j} across a primal row of j,
+/// `active` \ {i} across a dual row of i, sorted; and the kind of the same facet's row there.
+pub fn one_constraint_neighbour(active: &[usize], kind: RowKind) -> Option<(Vec<usize>, RowKind)> {
+    match kind {
+        RowKind::Primal(j) => {
+            let mut s = active.to_vec();
+            s.push(j);
+            s.sort_unstable();
+            Some((s, RowKind::Dual(j)))
+        }
+        RowKind::Dual(i) => Some((
+            active.iter().copied().filter(|&a| a != i).collect(),
+            RowKind::Primal(i),
+        )),
+        RowKind::Theta => None,
+    }
+}
+
 /// Counters of the LP work, for the artifact's statistics.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Work {
@@ -209,7 +286,14 @@ pub struct Work {
 }
 
 /// Redundancy removal and Chebyshev balls. `None` if the region is not full-dimensional.
-pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<CriticalRegion> {
+/// `shared(kind)`: a point of the facet across a row of `kind` known from a region found
+/// before (the one-constraint neighbour's point of the same facet), if there is one.
+pub fn finish(
+    c: Candidate,
+    tol: &Tolerances,
+    work: &mut Work,
+    shared: &dyn Fn(RowKind) -> Option<Vec<f64>>,
+) -> Option<CriticalRegion> {
     let p = c.poly.dim;
     // Cheap filter first: rows implied by the unit box (Θ's first 2p rows) are redundant.
     let mut keep: Vec<usize> = Vec::new();
@@ -232,6 +316,9 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
     if radius < tol.min_radius {
         return None;
     }
+    // Points of the region where the box LPs ended (vertices, mostly): a row through one of
+    // them touches the region.
+    let mut vertices: Vec<Vec<f64>> = Vec::new();
     // Second filter, when it pays: rows implied by the region's bounding box (2p LPs).
     if poly.rows() > 4 * p {
         // +e₁ … +e_p, then −e₁ … −e_p: each LP starts at the vertex of the one before, which
@@ -243,11 +330,14 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         }
         let objectives: Vec<&[f64]> = directions.chunks_exact(p).collect();
         work.lps += 2 * p;
-        let support = poly.supports(&objectives, Some(&center));
-        let hi: Vec<f64> = (0..p).map(|d| support[d].unwrap_or(1.0).min(1.0)).collect();
-        let lo: Vec<f64> = (0..p)
-            .map(|d| -support[p + d].unwrap_or(1.0).max(-1.0))
+        let support = poly.supports_at(&objectives, Some(&center));
+        let hi: Vec<f64> = (0..p)
+            .map(|d| support[d].as_ref().map_or(1.0, |s| s.0).min(1.0))
             .collect();
+        let lo: Vec<f64> = (0..p)
+            .map(|d| -support[p + d].as_ref().map_or(1.0, |s| s.0).max(-1.0))
+            .collect();
+        vertices.extend(support.into_iter().flatten().map(|(_, x)| x));
         let mut i = 0;
         while i < poly.rows() {
             let g = poly.row(i);
@@ -261,8 +351,7 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
                 })
                 .sum();
             if reach < poly.b[i] - tol.facet_radius {
-                poly.a.drain(i * p..(i + 1) * p);
-                poly.b.remove(i);
+                poly.remove_row(i);
                 kinds.remove(i);
             } else {
                 i += 1;
@@ -270,35 +359,57 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
         }
     }
     // A row is a facet iff its hyperplane meets the polytope in a set of positive in-plane
-    // radius; the others are redundant. Remove redundant rows one at a time so that two rows
-    // through the same facet cannot both be dropped.
+    // radius; the others are redundant. Three proofs, cheapest first:
+    // - a witness: the region's centre projected onto the row's hyperplane often has in-plane
+    //   room to spare (it checks every other row at its point; removing rows only adds room),
+    //   and so does the point of the same facet that a known neighbour holds;
+    // - for the rows without one that pass through none of the box LPs' vertices, a sequence of
+    //   support LPs along their own normals (each started where the one before ended): a
+    //   hyperplane the polytope does not reach is redundant;
+    // - the facet LP for the rest, whose answer is checked.
+    // Rows are decided in order and a redundant one is removed before the next is decided, so
+    // that two rows through the same facet cannot both be dropped; the facet LP of a row sees
+    // the rows it would see without the first two proofs, which therefore change no decision.
+    let mut witnesses: Vec<Option<FacetPoint>> = (0..poly.rows())
+        .map(|i| {
+            witness(&poly, i, kinds[i], &center, tol).or_else(|| {
+                shared(kinds[i]).and_then(|point| witness(&poly, i, kinds[i], &point, tol))
+            })
+        })
+        .collect();
+    let unproven: Vec<usize> = (0..poly.rows())
+        .filter(|&i| witnesses[i].is_none())
+        .filter(|&i| {
+            let (g, h) = (poly.row(i), poly.b[i]);
+            !vertices.iter().any(|v| dot(g, v) >= h - SUPPORT_GAP)
+        })
+        .collect();
+    let mut apart = vec![false; poly.rows()];
+    if unproven.len() >= SUPPORT_SEQUENCE_MIN_ROWS {
+        let objectives: Vec<&[f64]> = unproven.iter().map(|&i| poly.row(i)).collect();
+        work.lps += unproven.len();
+        let support = poly.supports(&objectives, Some(&center));
+        for (&i, s) in unproven.iter().zip(&support) {
+            apart[i] = s.is_some_and(|s| s < poly.b[i] - SUPPORT_GAP);
+        }
+    }
     let mut facets = Vec::new();
     let mut i = 0;
     while i < poly.rows() {
-        // The region's centre projected onto the row's hyperplane often has in-plane room to
-        // spare, which proves the row a facet without an LP. A row of Θ is never stepped
-        // across (`Explorer::cover_facets`), so any room proves it; a row that is stepped
-        // across needs room for the first step. Otherwise the LP decides (rows far from the
-        // centre compared to the region are often redundant). The witness has checked every
-        // other row at its point; the LP's answer is checked.
-        let room = match kinds[i] {
-            RowKind::Theta => tol.facet_radius,
-            _ => (WITNESS_STEPS * tol.step).max(tol.facet_radius),
-        };
-        let (point, radius) = poly.facet_witness(i, &center);
-        let facet = if radius > room {
-            Some(FacetPoint {
-                point,
-                radius,
-                centred: false,
-            })
+        let facet = if apart[i] {
+            None
         } else {
-            work.lps += 1;
-            facet_centre(&poly, i, &center, tol).map(|(point, radius)| FacetPoint {
-                point,
-                radius,
-                centred: true,
-            })
+            witnesses[i]
+                .take()
+                .or_else(|| witness(&poly, i, kinds[i], &center, tol))
+                .or_else(|| {
+                    work.lps += 1;
+                    facet_centre(&poly, i, &center, tol).map(|(point, radius)| FacetPoint {
+                        point,
+                        radius,
+                        centred: true,
+                    })
+                })
         };
         match facet {
             Some(facet) => {
@@ -306,9 +417,10 @@ pub fn finish(c: Candidate, tol: &Tolerances, work: &mut Work) -> Option<Critica
                 i += 1;
             }
             None => {
-                poly.a.drain(i * p..(i + 1) * p);
-                poly.b.remove(i);
+                poly.remove_row(i);
                 kinds.remove(i);
+                witnesses.remove(i);
+                apart.remove(i);
             }
         }
     }
@@ -342,5 +454,5 @@ pub fn facet_centre(
 fn support_ok(poly: &Polytope, skip: usize, point: &[f64], tol: &Tolerances) -> bool {
     (0..poly.rows())
         .filter(|&r| r != skip)
-        .all(|r| dot(poly.row(r), point) - poly.b[r] <= tol.contain.max(1e-7))
+        .all(|r| dot(poly.row(r), point) - poly.b[r] <= tol.contain.max(FACET_POINT_SLACK))
 }

@@ -456,3 +456,116 @@ fn support_ok(poly: &Polytope, skip: usize, point: &[f64], tol: &Tolerances) -> 
         .filter(|&r| r != skip)
         .all(|r| dot(poly.row(r), point) - poly.b[r] <= tol.contain.max(FACET_POINT_SLACK))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// The box [−1, 1]⁴ (rows of Θ) cut by `cuts` random unit rows (primal rows), a part of
+    /// them redundant, as a candidate region.
+    fn random_candidate(rng: &mut SplitMix64, cuts: usize) -> Candidate {
+        let p = 4;
+        let mut poly = Polytope::from_box(&[-1.0; 4], &[1.0; 4]);
+        let mut kinds = vec![RowKind::Theta; 2 * p];
+        for j in 0..cuts {
+            let g: Vec<f64> = (0..p).map(|_| rng.range(-1.0, 1.0)).collect();
+            let norm = dot(&g, &g).sqrt();
+            let g: Vec<f64> = g.iter().map(|v| v / norm).collect();
+            poly.push(&g, rng.range(0.05, 1.2));
+            kinds.push(RowKind::Primal(j));
+        }
+        Candidate {
+            active: Vec::new(),
+            poly,
+            kinds,
+            w_gain: DMatrix::zeros(0, p),
+            w_offset: DVector::zeros(0),
+        }
+    }
+
+    /// The rows whose facet LP on the whole candidate finds a facet: the irredundant rows.
+    fn facet_rows(c: &Candidate, tol: &Tolerances) -> Vec<(Vec<f64>, f64)> {
+        let (center, _) = c
+            .poly
+            .chebyshev(None, None)
+            .expect("the centre region is not empty");
+        (0..c.poly.rows())
+            .filter(|&i| facet_centre(&c.poly, i, &center, tol).is_some())
+            .map(|i| (c.poly.row(i).to_vec(), c.poly.b[i]))
+            .collect()
+    }
+
+    fn rows(region: &CriticalRegion) -> Vec<(Vec<f64>, f64)> {
+        (0..region.poly.rows())
+            .map(|i| (region.poly.row(i).to_vec(), region.poly.b[i]))
+            .collect()
+    }
+
+    /// The witnesses (of the centre and of a neighbour's point) and the support LPs only skip
+    /// facet LPs: `finish` keeps exactly the rows whose facet LP finds a facet, with fewer LPs
+    /// than rows.
+    #[test]
+    fn finish_keeps_exactly_the_rows_the_facet_lps_keep() {
+        let tol = Tolerances::default();
+        let mut rng = SplitMix64::new(0xf1a15);
+        let (mut lps, mut candidate_rows, mut witnessed, mut facets) = (0, 0, 0, 0);
+        for _ in 0..100 {
+            let c = random_candidate(&mut rng, 30);
+            let expected = facet_rows(&c, &tol);
+            candidate_rows += c.poly.rows();
+            let mut work = Work::default();
+            let region = finish(c.clone(), &tol, &mut work, &|_| None).expect("full-dimensional");
+            assert_eq!(rows(&region), expected);
+            lps += work.lps;
+            // A neighbour's point of a facet (here the facet's own centre) proves it as well.
+            let center = region.center.clone();
+            let shared = |kind: RowKind| {
+                let i = c.kinds.iter().position(|k| *k == kind)?;
+                facet_centre(&c.poly, i, &center, &tol).map(|(point, _)| point)
+            };
+            let mut work = Work::default();
+            let region = finish(c.clone(), &tol, &mut work, &shared).expect("full-dimensional");
+            assert_eq!(rows(&region), expected);
+            for (facet, kind) in region.facets.iter().zip(&region.kinds) {
+                assert!(facet.radius > witness_room(*kind, &tol).min(tol.facet_radius));
+                witnessed += usize::from(!facet.centred);
+            }
+            facets += region.facets.len();
+        }
+        // The shortcuts are taken: most facets need no facet LP, and the LPs (region, box,
+        // support and facet LPs) are fewer than the rows.
+        assert!(
+            2 * witnessed > facets,
+            "{witnessed} of {facets} facets witnessed"
+        );
+        assert!(lps < candidate_rows, "{lps} LPs for {candidate_rows} rows");
+    }
+
+    /// A hyperplane the polytope misses by more than SUPPORT_GAP has no facet LP point either.
+    #[test]
+    fn a_row_beyond_the_support_gap_has_no_facet() {
+        let tol = Tolerances::default();
+        let mut poly = Polytope::from_box(&[-1.0; 3], &[1.0; 3]);
+        let g = [1.0 / 3f64.sqrt(); 3];
+        // The box reaches g·θ = √3; the row sits just beyond the gap.
+        poly.push(&g, 3f64.sqrt() + 2.0 * SUPPORT_GAP);
+        let row = poly.rows() - 1;
+        let support = poly.supports(&[&g], Some(&[0.0; 3]))[0].unwrap();
+        assert!(support < poly.b[row] - SUPPORT_GAP);
+        assert!(facet_centre(&poly, row, &[0.0; 3], &tol).is_none());
+    }
+
+    #[test]
+    fn one_constraint_neighbours_add_a_primal_row_and_drop_a_dual_row() {
+        assert_eq!(
+            one_constraint_neighbour(&[1, 5], RowKind::Primal(3)),
+            Some((vec![1, 3, 5], RowKind::Dual(3)))
+        );
+        assert_eq!(
+            one_constraint_neighbour(&[1, 3, 5], RowKind::Dual(3)),
+            Some((vec![1, 5], RowKind::Primal(3)))
+        );
+        assert_eq!(one_constraint_neighbour(&[1], RowKind::Theta), None);
+    }
+}

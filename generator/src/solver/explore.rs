@@ -513,12 +513,7 @@ impl<'a> Explorer<'a> {
         let normal = region.poly.row(j);
         let mut step = tol.step.min(0.5 * facet.radius);
         loop {
-            let point: Vec<f64> = facet
-                .point
-                .iter()
-                .zip(normal)
-                .map(|(c, n)| c + step * n)
-                .collect();
+            let point = beyond(&facet.point, normal, step);
             match self.locate(&point, Some(std::slice::from_ref(hint)), counters, cache) {
                 Located::Region(r)
                     if r.active == *hint && r.poly.violation(&facet.point) <= tol.touch =>
@@ -556,11 +551,7 @@ impl<'a> Explorer<'a> {
             let mut step = tol.step.min(0.5 * reach);
             while step >= tol.step_min {
                 let used = step;
-                let point: Vec<f64> = origin
-                    .iter()
-                    .zip(normal)
-                    .map(|(c, n)| c + step * n)
-                    .collect();
+                let point = beyond(&origin, normal, step);
                 step *= 0.1;
                 let located = match met
                     .iter()
@@ -732,6 +723,15 @@ fn kkt_holds(prep: &Prepared, subset: &[usize], grad: &DVector<f64>, tol: &Toler
     };
     let resid = (&a_s * &lam - &rhs).norm();
     resid <= tol.stationarity * (1.0 + rhs.norm()) && lam.iter().all(|&l| l >= -tol.multiplier)
+}
+
+/// The point `step` beyond `origin` along the facet's outward unit `normal`.
+fn beyond(origin: &[f64], normal: &[f64], step: f64) -> Vec<f64> {
+    origin
+        .iter()
+        .zip(normal)
+        .map(|(c, n)| c + step * n)
+        .collect()
 }
 
 /// Adds a region met beyond a facet to `found` unless it is known already.

@@ -30,8 +30,6 @@ pub struct Kkt {
     /// H⁻¹ f and H⁻¹ F.
     pub u0: DVector<f64>,
     pub uu: DMatrix<f64>,
-    /// The constraint rows A, row-major (contiguous rows for the candidate rows' products).
-    pub a_rows: Vec<f64>,
 }
 
 impl Kkt {
@@ -45,15 +43,7 @@ impl Kkt {
         };
         let u0 = &hinv * &prep.f;
         let uu = &hinv * &prep.f_theta;
-        let a_rows = (0..prep.m())
-            .flat_map(|i| prep.a.row(i).iter().copied().collect::<Vec<_>>())
-            .collect();
-        Self {
-            hinv,
-            u0,
-            uu,
-            a_rows,
-        }
+        Self { hinv, u0, uu }
     }
 }
 
@@ -176,12 +166,11 @@ pub fn candidate(
             next += 1;
             continue;
         }
-        // A_j (Kθ̃ + k) ≤ b_j + B_j θ̃, each product summed in column order as nalgebra's
-        // row-times-column product does, without its allocation per product.
-        let aj = &kkt.a_rows[j * prep.nw..(j + 1) * prep.nw];
+        // A_j (Kθ̃ + k) ≤ b_j + B_j θ̃.
+        let aj = prep.a.row(j);
         g.clear();
-        g.extend((0..p).map(|c| row_times(aj, w_gain.column(c).as_slice()) - prep.b_theta[(j, c)]));
-        let h = prep.b[j] - row_times(aj, w_offset.as_slice());
+        g.extend((0..p).map(|c| (aj * w_gain.column(c))[0] - prep.b_theta[(j, c)]));
+        let h = prep.b[j] - (aj * &w_offset)[0];
         if !push(&g, h, RowKind::Primal(j), &mut poly) {
             return None;
         }
@@ -251,14 +240,10 @@ pub const FACET_POINT_SLACK: f64 = 1e-7;
 /// the facet LP keeps).
 pub const SUPPORT_GAP: f64 = 10.0 * FACET_POINT_SLACK;
 
-/// The support LPs run when at least this many rows lack a witness (a sequence pays for
-/// itself only when its LPs start near each other's optima).
+/// The support LPs run when at least this many rows lack a witness: for a single row, a
+/// support LP is spent in vain whenever the row touches the region (its facet LP follows), so
+/// that row goes to the facet LP directly. (2 is a choice, not measured against 1 or 3.)
 pub const SUPPORT_SEQUENCE_MIN_ROWS: usize = 2;
-
-/// Σₖ row[k]·v[k], summed in order of k.
-fn row_times(row: &[f64], v: &[f64]) -> f64 {
-    row.iter().zip(v).fold(0.0, |s, (a, b)| s + a * b)
-}
 
 /// The active set of the region across a row of `kind` of the region of `active` under the
 /// one-constraint rule (`None` for a row of Θ): `active` ∪ {j} across a primal row of j,

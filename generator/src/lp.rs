@@ -13,7 +13,10 @@
 //!   or a *pseudo row* `e_k` that just pins the free coordinate `x_k` at its current value. The
 //!   explicit inverse of the n×n basis matrix is kept (its columns are the edge directions) with
 //!   rank-one (product-form) updates and a fresh Gauss–Jordan refactorisation every
-//!   [`LP_REFACTOR_EVERY`] pivots and before any final verdict.
+//!   [`LP_REFACTOR_EVERY`] pivots. An optimal verdict on an updated inverse needs a certificate:
+//!   the point recomputed from it must lie on its basis rows and the multipliers must
+//!   reproduce the objective, both to [`LP_CERTIFY_TOL`]; otherwise the basis is refactorised
+//!   and priced again.
 //! * The current point is always (primal) feasible. Pricing computes the multipliers
 //!   `u = B⁻ᵀ c`; a pseudo slot with `u ≠ 0` or an inequality slot with `u < 0` gives an improving
 //!   edge (pseudo slots first, then steepest edge `u_p/‖d_p‖`). A Harris two-pass ratio test with
@@ -43,13 +46,16 @@ pub enum LpStatus {
     Unbounded,
     /// The dense path and the clarabel fallback both failed to certify an answer.
     NumericalFailure,
+    /// [`maximize_until`] only: a feasible point whose objective exceeds the caller's target,
+    /// where phase 2 stopped (not an optimum).
+    Reached,
 }
 
 #[derive(Clone, Debug)]
 pub struct LpSolution {
     pub status: LpStatus,
-    /// Optimal point (length n) when `status == Optimal`; a feasible point when `Unbounded`;
-    /// empty otherwise.
+    /// Optimal point (length n) when `status == Optimal`; a feasible point when `Unbounded` or
+    /// `Reached`; empty otherwise.
     pub x: Vec<f64>,
     /// cᵀx when `Optimal`, +∞ when `Unbounded`, −∞ when `Infeasible`, NaN on failure.
     pub objective: f64,
@@ -77,6 +83,12 @@ pub const LP_EQ_UPDATE_PIVOT: f64 = 1e-3;
 pub const LP_BLAND_AFTER: usize = 30;
 /// Pivots between fresh refactorisations of the basis inverse.
 pub const LP_REFACTOR_EVERY: usize = 25;
+/// Residuals that certify an optimal basis on an updated inverse ([`Core::certified`]):
+/// |a_i·x − b_i| ≤ LP_CERTIFY_TOL·(1 + |b_i|) on every basic row (rows are unit norm) and
+/// ‖Bᵀu − c‖∞ ≤ LP_CERTIFY_TOL·‖c‖∞. A few rank-one updates of a well-conditioned basis leave
+/// residuals near 1e-15; above this the inverse is refactorised before the verdict (as it was
+/// before every verdict, at the price of most of a warm-started LP).
+pub const LP_CERTIFY_TOL: f64 = 1e-12;
 
 static FALLBACKS: AtomicUsize = AtomicUsize::new(0);
 
@@ -140,6 +152,30 @@ pub fn maximize_each(
     })
 }
 
+/// As [`maximize_from`], but phase 2 may stop at the first point whose objective exceeds
+/// `target` (status [`LpStatus::Reached`], a feasible point); an optimum at or below it is
+/// returned as by [`maximize_from`]. For a question that any good enough point answers
+/// (does a facet have in-plane room?), the pivots after that point are saved.
+pub fn maximize_until(
+    c: &[f64],
+    a: &[f64],
+    b: &[f64],
+    meq: usize,
+    start: Option<&[f64]>,
+    target: f64,
+) -> LpSolution {
+    let solve = |ws: &mut LpWorkspace| {
+        ws.target = Some(target);
+        let sol = ws.solve_reporting(c, a, b, meq, start).0;
+        ws.target = None;
+        sol
+    };
+    WORKSPACE.with(|ws| match ws.try_borrow_mut() {
+        Ok(mut ws) => solve(&mut ws),
+        Err(_) => solve(&mut LpWorkspace::new()),
+    })
+}
+
 thread_local! {
     static WORKSPACE: std::cell::RefCell<LpWorkspace> = std::cell::RefCell::new(LpWorkspace::new());
 }
@@ -150,6 +186,8 @@ enum CoreStatus {
     Unbounded,
     /// The stop row entered the basis.
     Stopped,
+    /// The objective exceeded [`Core::target`].
+    Reached,
     Failed,
 }
 
@@ -202,6 +240,14 @@ struct Core {
     /// Slots whose edge improves the objective only by rounding noise (see [`Core::run`]).
     skip: Vec<bool>,
     iterations: usize,
+    /// Whether an optimal verdict may rest on [`Core::certified`] instead of a fresh
+    /// factorisation: only in sequences of support LPs ([`maximize_each`]), whose values the
+    /// solver compares with margins far above rounding. A single LP (a Chebyshev ball, whose
+    /// centre and radius are the artifact's and decide facets at `facet_radius`) is always
+    /// refactorised before its verdict, so its answer does not move with the certificate.
+    certify: bool,
+    /// Phase 2 stops at the first pivot whose point has an objective above this.
+    target: Option<f64>,
 }
 
 /// Dot product with four independent accumulators (short vectors: latency-bound otherwise).
@@ -227,7 +273,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// In-place Gauss–Jordan inverse of the n×n row-major `m` (using `inv` as output). Returns false
 /// if a pivot falls below `tol`. Row operations on slices (no index arithmetic, no bounds
 /// checks in the inner loops: this runs before every LP verdict).
-fn invert(n: usize, m: &mut [f64], inv: &mut [f64], tol: f64) -> bool {
+pub(crate) fn invert(n: usize, m: &mut [f64], inv: &mut [f64], tol: f64) -> bool {
     inv.iter_mut().for_each(|v| *v = 0.0);
     for i in 0..n {
         inv[i * n + i] = 1.0;
@@ -427,7 +473,7 @@ impl Core {
                 }
             }
             let Some(slot) = choice else {
-                if fresh {
+                if fresh || (self.certify && self.certified(p)) {
                     return CoreStatus::Optimal;
                 }
                 if !self.refactor(p) {
@@ -571,7 +617,44 @@ impl Core {
             if Some(enter) == stop_row {
                 return CoreStatus::Stopped;
             }
+            if self.target.is_some_and(|t| dot(p.c, &self.x) > t) {
+                return CoreStatus::Reached;
+            }
         }
+    }
+
+    /// Whether the current basis is optimal to the accuracy of its (updated) inverse: with x
+    /// recomputed from it (and the slacks at x), every basic row holds as an equality and the
+    /// multipliers `u` of the last pricing satisfy Bᵀu = c, both to [`LP_CERTIFY_TOL`]. Pricing
+    /// found no improving slot, so then the KKT conditions hold at x.
+    fn certified(&mut self, p: &Prob) -> bool {
+        let (n, m) = (p.n, p.m);
+        // recompute_point leaves the previous x in xtmp: a pseudo slot pins its coordinate.
+        if !self.recompute_point(p) {
+            return false;
+        }
+        let primal = self.basis.iter().all(|&bi| {
+            let (value, target) = if bi < m {
+                (dot(&p.a[bi * n..bi * n + n], &self.x), p.b[bi])
+            } else {
+                (self.x[bi - m], self.xtmp[bi - m])
+            };
+            (value - target).abs() <= LP_CERTIFY_TOL * (1.0 + target.abs())
+        });
+        if !primal {
+            return false;
+        }
+        // Bᵀu − c, in w.
+        self.w.iter_mut().zip(p.c).for_each(|(r, c)| *r = -c);
+        for (&bi, &u) in self.basis.iter().zip(&self.u) {
+            if bi < m {
+                axpy_neg(&mut self.w, -u, &p.a[bi * n..bi * n + n]);
+            } else {
+                self.w[bi - m] += u;
+            }
+        }
+        let cmax = p.c.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        self.w.iter().all(|r| r.abs() <= LP_CERTIFY_TOL * cmax)
     }
 
     /// Replaces the row in `slot` by `row` in the explicit inverse (rank-one update).
@@ -616,6 +699,8 @@ pub struct LpWorkspace {
     map1: Vec<usize>,
     c1: Vec<f64>,
     p1_iters: usize,
+    /// See [`maximize_until`]; `None` otherwise.
+    target: Option<f64>,
 }
 
 impl LpWorkspace {
@@ -683,6 +768,7 @@ impl LpWorkspace {
         let mut out = Vec::with_capacity(objectives.len());
         // Whether the core holds a basis of these rows that the next objective may start from.
         let mut warm = false;
+        self.core.certify = true;
         for &c in objectives {
             let resolved =
                 if warm && c.len() == self.core.x.len() && c.iter().all(|v| v.is_finite()) {
@@ -701,11 +787,13 @@ impl LpWorkspace {
             };
             out.push(sol);
         }
+        self.core.certify = false;
         out
     }
 
     /// Phase 2 for a new objective over the rows of the last dense solve, from the basis it
-    /// ended with (feasible, freshly factorised: `Core::run` returns a verdict only then).
+    /// ended with (feasible, and certified or freshly factorised: `Core::run` returns a
+    /// verdict only then).
     /// `None` when it cannot certify an answer (the caller solves afresh).
     fn resolve(&mut self, c: &[f64]) -> Option<LpSolution> {
         let (n, mr) = (c.len(), self.bn.len());
@@ -719,26 +807,22 @@ impl LpWorkspace {
     /// The answer of a phase 2 that ended in `st`, with the final feasibility check of an
     /// optimal point; `None` when it cannot be certified.
     fn verdict(&self, st: CoreStatus, c: &[f64]) -> Option<LpSolution> {
-        let mr = self.bn.len();
         match st {
             CoreStatus::Failed | CoreStatus::Stopped => None,
+            CoreStatus::Reached => self.feasible_at_x().then(|| LpSolution {
+                status: LpStatus::Reached,
+                objective: dot(c, &self.core.x),
+                x: self.core.x.clone(),
+            }),
             CoreStatus::Unbounded => Some(LpSolution {
                 status: LpStatus::Unbounded,
                 x: self.core.x.clone(),
                 objective: f64::INFINITY,
             }),
             CoreStatus::Optimal => {
-                // Final check on the freshly refactorised point.
-                for j in 0..mr {
-                    let s = self.core.slack[j];
-                    let bad = if self.eq[j] {
-                        s.abs() > 10.0 * self.ftol[j]
-                    } else {
-                        s < -10.0 * self.ftol[j]
-                    };
-                    if bad {
-                        return None;
-                    }
+                // Final check on the certified (or freshly refactorised) point.
+                if !self.feasible_at_x() {
+                    return None;
                 }
                 let x = self.core.x.clone();
                 Some(LpSolution {
@@ -748,6 +832,18 @@ impl LpWorkspace {
                 })
             }
         }
+    }
+
+    /// Whether the core's slacks satisfy every row to ten times its tolerance.
+    fn feasible_at_x(&self) -> bool {
+        (0..self.bn.len()).all(|j| {
+            let s = self.core.slack[j];
+            if self.eq[j] {
+                s.abs() <= 10.0 * self.ftol[j]
+            } else {
+                s >= -10.0 * self.ftol[j]
+            }
+        })
     }
 
     /// Dense path. `None` means "could not certify": the caller falls back. On `None` the
@@ -895,7 +991,8 @@ impl LpWorkspace {
             }
             let st = self.core.run(&p1, Some(srow), max_iter);
             match st {
-                CoreStatus::Failed | CoreStatus::Unbounded => return None,
+                // (No target in phase 1: Reached cannot occur.)
+                CoreStatus::Failed | CoreStatus::Unbounded | CoreStatus::Reached => return None,
                 CoreStatus::Optimal => {
                     if self.core.x[n] > LP_FEAS_TOL {
                         return Some(infeasible);
@@ -990,7 +1087,9 @@ impl LpWorkspace {
         if (0..mr).any(|j| self.core.slack[j] < -10.0 * self.ftol[j]) {
             return None;
         }
+        self.core.target = self.target;
         let st = self.core.run(&p2, None, max_iter);
+        self.core.target = None;
         self.verdict(st, c)
     }
 }
@@ -1209,6 +1308,35 @@ mod tests {
         }
         let c = random_row(rng, n);
         (c, a, b, xc)
+    }
+
+    /// The certificate that spares the refactorisation before a verdict: it holds on the final
+    /// basis of a solve and fails once the inverse (the point recomputed from it) or the
+    /// multipliers are off by 1e-6.
+    #[test]
+    fn certificate_holds_on_an_optimal_basis_and_fails_on_a_perturbed_one() {
+        let mut rng = SplitMix64::new(23);
+        for trial in 0..20 {
+            let (c, a, b) = random_box_lp(&mut rng, 2 + trial % 5, 12, 0);
+            let mut ws = LpWorkspace::new();
+            assert_eq!(ws.maximize(&c, &a, &b, 0).status, LpStatus::Optimal);
+            let LpWorkspace {
+                core,
+                an,
+                bn,
+                eq,
+                ftol,
+                ..
+            } = &mut ws;
+            let p = Prob::phase2(an, bn, eq, ftol, &c);
+            assert!(core.certified(&p), "trial {trial}");
+            let mut perturbed = core.clone();
+            perturbed.binv[0] += 1e-6;
+            assert!(!perturbed.certified(&p), "trial {trial}: inverse");
+            let mut perturbed = core.clone();
+            perturbed.u[0] += 1e-6;
+            assert!(!perturbed.certified(&p), "trial {trial}: multipliers");
+        }
     }
 
     /// A feasible start skips phase 1 and gives the same optimum; an infeasible one is ignored.

@@ -21,6 +21,17 @@ pub const WARM_START_MAX_DEPTH: f64 = 1e3;
 /// Two unit rows are the same half-space when normals and offsets agree to this.
 pub const SAME_ROW_TOLERANCE: f64 = 1e-10;
 
+/// [`Polytope::enclosing_simplex`] gives up on a simplex with a vertex farther than this from
+/// the origin (unit-scaled parameters: the domain is [−1, 1]^p): such a simplex bounds nothing
+/// the domain does not, and its vertices come from nearly parallel rows.
+pub const SIMPLEX_MAX_REACH: f64 = 1e2;
+
+/// [`Polytope::enclosing_simplex`] gives up when an entry of the inverse of its (p+1)×(p+1)
+/// system exceeds this: the system's rows have norm √2, so its condition number stays below
+/// about 1e7·p and the vertices (|v| ≤ [`SIMPLEX_MAX_REACH`]) are accurate to about 1e-7·p
+/// times the unit roundoff, far inside the margin the caller tests them with.
+pub const SIMPLEX_MAX_INVERSE: f64 = 1e6;
+
 /// Outcome of normalising a single row.
 #[derive(Clone, Debug, PartialEq)]
 pub enum NormalisedRow {
@@ -159,7 +170,21 @@ impl Polytope {
         extra: &[(&[f64], f64)],
         anchor: Option<&[f64]>,
     ) -> Option<(Vec<f64>, f64)> {
-        with_lp_scratch(|lp| self.chebyshev_lp(hyperplane, skip_row, extra, anchor, lp))
+        with_lp_scratch(|lp| self.chebyshev_lp(hyperplane, skip_row, extra, anchor, None, lp))
+            .map(|(x, r, _)| (x, r))
+    }
+
+    /// As [`Polytope::chebyshev_with`] (no extra rows), but the LP may stop at the first point
+    /// whose ball radius exceeds `target`: (point, radius, whether it stopped there). A point
+    /// where it stopped is not the centre; its radius is the LP's, to its tolerances.
+    pub fn chebyshev_until(
+        &self,
+        hyperplane: Option<(&[f64], f64)>,
+        skip_row: Option<usize>,
+        anchor: Option<&[f64]>,
+        target: f64,
+    ) -> Option<(Vec<f64>, f64, bool)> {
+        with_lp_scratch(|lp| self.chebyshev_lp(hyperplane, skip_row, &[], anchor, Some(target), lp))
     }
 
     /// The LP of [`Polytope::chebyshev_with`], built in `lp`.
@@ -169,8 +194,9 @@ impl Polytope {
         skip_row: Option<usize>,
         extra: &[(&[f64], f64)],
         anchor: Option<&[f64]>,
+        target: Option<f64>,
         lp: &mut LpScratch,
-    ) -> Option<(Vec<f64>, f64)> {
+    ) -> Option<(Vec<f64>, f64, bool)> {
         let d = self.dim;
         let n = d + 1;
         let LpScratch { a, b, c, start } = lp;
@@ -219,20 +245,24 @@ impl Polytope {
         c[d] = 1.0;
         let warm = r0.is_finite() && r0 >= -WARM_START_MAX_DEPTH;
         start.push(r0);
-        let sol = lp::maximize_from(c, a, b, meq, warm.then_some(&start[..]));
+        let start = warm.then_some(&start[..]);
+        let sol = match target {
+            Some(t) => lp::maximize_until(c, a, b, meq, start, t),
+            None => lp::maximize_from(c, a, b, meq, start),
+        };
         match sol.status {
-            LpStatus::Optimal => {
+            LpStatus::Optimal | LpStatus::Reached => {
                 let r = sol.x[d];
                 let mut x = sol.x;
                 x.truncate(d);
-                Some((x, r.max(0.0)))
+                Some((x, r.max(0.0), sol.status == LpStatus::Reached))
             }
             // Only when every row is parallel to the hyperplane (e.g. a facet of a 1-D
             // polytope, which is a point): the in-plane ball is unbounded.
             LpStatus::Unbounded if sol.x.len() == n => {
                 let mut x = sol.x;
                 x.truncate(d);
-                Some((x, f64::INFINITY))
+                Some((x, f64::INFINITY, false))
             }
             _ => None,
         }
@@ -261,6 +291,96 @@ impl Polytope {
             });
         }
         (point, radius)
+    }
+
+    /// [`Polytope::facet_witness`]'s radius for every row at once (unit rows): with the slacks
+    /// s_k at `anchor` and G_ik = g_i·g_k, the projection onto row i's hyperplane leaves row k
+    /// the slack s_k − s_i·G_ik over an in-plane weight √(‖g_k‖² − G_ik²), so each pair of
+    /// rows costs one dot product (instead of three per ordered pair).
+    pub fn facet_witness_radii(&self, anchor: &[f64]) -> Vec<f64> {
+        let rows = self.rows();
+        let slack: Vec<f64> = (0..rows)
+            .map(|k| self.b[k] - dot(self.row(k), anchor))
+            .collect();
+        let norm2: Vec<f64> = (0..rows).map(|k| dot(self.row(k), self.row(k))).collect();
+        let mut radius = vec![f64::INFINITY; rows];
+        // Row k's bound on the witness radius of row i.
+        let bound = |i: usize, k: usize, gik: f64| {
+            let weight = (norm2[k] - gik * gik).max(0.0).sqrt();
+            let s = slack[k] - slack[i] * gik;
+            if weight > 0.0 {
+                s / weight
+            } else if s >= 0.0 {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        for i in 0..rows {
+            for k in i + 1..rows {
+                let gik = dot(self.row(i), self.row(k));
+                radius[i] = radius[i].min(bound(i, k, gik));
+                radius[k] = radius[k].min(bound(k, i, gik));
+            }
+        }
+        radius
+    }
+
+    /// The vertices of a simplex that contains the polytope: the one bounded by the p + 1 rows
+    /// nearest to `center` (for the Chebyshev centre: the rows its ball touches). Any subset of
+    /// the rows bounds a superset of the polytope, and p + 1 rows bound a simplex when their
+    /// normals combine to zero with positive weights.
+    ///
+    /// With M = [G 1] (the p + 1 rows, and a column of ones: the Chebyshev LP's basis), the last
+    /// row of M⁻¹ is those weights up to a positive factor, and the vertex opposite row j (the
+    /// other p rows as equalities) lies on the line (θ, r) = M⁻¹h + t·M⁻¹e_j where r = 0.
+    /// `None` when the rows do not bound a simplex, or (see [`SIMPLEX_MAX_REACH`] and
+    /// [`SIMPLEX_MAX_INVERSE`]) not a useful or accurate one.
+    pub fn enclosing_simplex(&self, center: &[f64]) -> Option<Vec<Vec<f64>>> {
+        let d = self.dim;
+        let n = d + 1;
+        if d == 0 || self.rows() <= d {
+            return None;
+        }
+        let slack: Vec<f64> = (0..self.rows())
+            .map(|k| self.b[k] - dot(self.row(k), center))
+            .collect();
+        let mut order: Vec<usize> = (0..self.rows()).collect();
+        order.select_nth_unstable_by(d, |&i, &j| slack[i].total_cmp(&slack[j]).then(i.cmp(&j)));
+        let rows = &mut order[..n];
+        rows.sort_unstable();
+        let mut m = vec![0.0; n * n];
+        for (r, &k) in rows.iter().enumerate() {
+            m[r * n..r * n + d].copy_from_slice(self.row(k));
+            m[r * n + d] = 1.0;
+        }
+        let mut inv = vec![0.0; n * n];
+        if !lp::invert(n, &mut m, &mut inv, lp::LP_SINGULAR_TOL)
+            || inv.iter().any(|v| !(v.abs() <= SIMPLEX_MAX_INVERSE))
+        {
+            return None;
+        }
+        let weights = &inv[d * n..];
+        if !weights.iter().all(|&u| u > 0.0) {
+            return None;
+        }
+        // (θ₀, r₀) = M⁻¹h: every row of the simplex at distance r₀.
+        let mut point = vec![0.0; n];
+        for (c, pc) in point.iter_mut().enumerate() {
+            *pc = rows
+                .iter()
+                .enumerate()
+                .map(|(r, &k)| inv[c * n + r] * self.b[k])
+                .sum();
+        }
+        (0..n)
+            .map(|j| {
+                // Along column j of M⁻¹ only row j's equation changes; r reaches 0 at t.
+                let t = -point[d] / inv[d * n + j];
+                let v: Vec<f64> = (0..d).map(|c| point[c] + t * inv[c * n + j]).collect();
+                v.iter().all(|x| x.abs() <= SIMPLEX_MAX_REACH).then_some(v)
+            })
+            .collect()
     }
 
     /// max (g·θ) over the polytope for each g of `objectives`, in order, each LP started
@@ -351,7 +471,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Moves θ along the unit `normal` onto the hyperplane `normal · θ = offset`.
-fn project_onto(theta: &mut [f64], normal: &[f64], offset: f64) {
+pub fn project_onto(theta: &mut [f64], normal: &[f64], offset: f64) {
     let shift = offset - dot(normal, theta);
     for (t, n) in theta.iter_mut().zip(normal) {
         *t += shift * n;
@@ -422,6 +542,57 @@ mod tests {
         }
         // The shortcut matters only if it proves facets often enough.
         assert!(proved * 4 > tried, "{proved} of {tried}");
+    }
+
+    /// The radii of all rows at once are the radii of one row at a time.
+    #[test]
+    fn facet_witness_radii_agree_with_facet_witness() {
+        let mut rng = SplitMix64::new(0x4ad11);
+        for _ in 0..100 {
+            let mut poly = random_polytope(&mut rng, 8);
+            // A row parallel to another, beyond and in front of it: ±∞ cases.
+            poly.push(&[1.0, 0.0, 0.0], 2.0);
+            let anchor: Vec<f64> = (0..3).map(|_| rng.range(-0.5, 0.5)).collect();
+            let radii = poly.facet_witness_radii(&anchor);
+            for (row, &radius) in radii.iter().enumerate() {
+                let (_, one) = poly.facet_witness(row, &anchor);
+                assert!(
+                    radius == one || (radius - one).abs() <= 1e-12 * (1.0 + one.abs()),
+                    "row {row}: {radius} vs {one}"
+                );
+            }
+        }
+    }
+
+    /// Every support of the polytope is reached by a vertex of its enclosing simplex (the
+    /// simplex contains it), and the simplex is found on almost every random polytope.
+    #[test]
+    fn enclosing_simplex_contains_the_polytope() {
+        let mut rng = SplitMix64::new(0x51e7);
+        let mut found = 0;
+        for _ in 0..200 {
+            let poly = random_polytope(&mut rng, 6);
+            let (center, _) = poly.chebyshev(None, None).expect("contains a ball about 0");
+            let Some(simplex) = poly.enclosing_simplex(&center) else {
+                continue;
+            };
+            found += 1;
+            assert_eq!(simplex.len(), 4);
+            for _ in 0..20 {
+                let g: Vec<f64> = (0..3).map(|_| rng.range(-1.0, 1.0)).collect();
+                let support = poly.support(&g, None, Some(&center)).expect("bounded");
+                let reach = simplex.iter().map(|v| dot(&g, v)).fold(f64::MIN, f64::max);
+                assert!(support <= reach + 1e-9, "{support} > {reach}");
+            }
+        }
+        assert!(found > 180, "{found} of 200");
+        // Rows that cannot bound a simplex (a slab: opposite normals only): none.
+        let mut slab = Polytope::new(2);
+        for h in [1.0, 2.0, 3.0] {
+            slab.push(&[1.0, 0.0], h);
+            slab.push(&[-1.0, 0.0], h);
+        }
+        assert!(slab.enclosing_simplex(&[0.0, 0.0]).is_none());
     }
 
     #[test]

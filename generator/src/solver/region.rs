@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::polytope::{dot, normalise_row_into, Polytope, UnitRow};
+use crate::polytope::{dot, normalise_row_into, project_onto, Polytope, UnitRow};
 
 use super::prepare::Prepared;
 use super::Tolerances;
@@ -301,6 +301,20 @@ pub fn finish(
     if radius < tol.min_radius {
         return None;
     }
+    // Rows that no vertex of a simplex containing the region reaches (the simplex of the rows
+    // the Chebyshev ball touches, so no LP) are redundant.
+    if let Some(simplex) = poly.enclosing_simplex(&center) {
+        let mut i = 0;
+        while i < poly.rows() {
+            let (g, h) = (poly.row(i), poly.b[i]);
+            if simplex.iter().all(|v| dot(g, v) < h - SUPPORT_GAP) {
+                poly.remove_row(i);
+                kinds.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+    }
     // Points of the region where the box LPs ended (vertices, mostly): a row through one of
     // them touches the region.
     let mut vertices: Vec<Vec<f64>> = Vec::new();
@@ -355,11 +369,19 @@ pub fn finish(
     // Rows are decided in order and a redundant one is removed before the next is decided, so
     // that two rows through the same facet cannot both be dropped; the facet LP of a row sees
     // the rows it would see without the first two proofs, which therefore change no decision.
+    let radii = poly.facet_witness_radii(&center);
     let mut witnesses: Vec<Option<FacetPoint>> = (0..poly.rows())
         .map(|i| {
-            witness(&poly, i, kinds[i], &center, tol).or_else(|| {
-                shared(kinds[i]).and_then(|point| witness(&poly, i, kinds[i], &point, tol))
-            })
+            if radii[i] > witness_room(kinds[i], tol) {
+                let mut point = center.clone();
+                project_onto(&mut point, poly.row(i), poly.b[i]);
+                return Some(FacetPoint {
+                    point,
+                    radius: radii[i],
+                    centred: false,
+                });
+            }
+            shared(kinds[i]).and_then(|point| witness(&poly, i, kinds[i], &point, tol))
         })
         .collect();
     let unproven: Vec<usize> = (0..poly.rows())
@@ -387,14 +409,7 @@ pub fn finish(
             witnesses[i]
                 .take()
                 .or_else(|| witness(&poly, i, kinds[i], &center, tol))
-                .or_else(|| {
-                    work.lps += 1;
-                    facet_centre(&poly, i, &center, tol).map(|(point, radius)| FacetPoint {
-                        point,
-                        radius,
-                        centred: true,
-                    })
-                })
+                .or_else(|| facet_point(&poly, i, kinds[i], &center, tol, work))
         };
         match facet {
             Some(facet) => {
@@ -418,6 +433,56 @@ pub fn finish(
         radius,
         w_gain: c.w_gain,
         w_offset: c.w_offset,
+    })
+}
+
+/// The facet LP stops once its in-plane ball is this many times the room the row needs
+/// ([`witness_room`]; at least [`SUPPORT_GAP`]), so that the witness recomputed at that point
+/// from the rows themselves keeps the room despite the LP's tolerances.
+pub const FACET_STOP_ROOM_FACTOR: f64 = 2.0;
+
+/// A point of row `row`'s facet for [`finish`], or `None` if the row is redundant. For a row of
+/// Θ the facet LP (from `anchor`) stops at the first point with [`FACET_STOP_ROOM_FACTOR`]
+/// times the room the row needs, a witness once [`witness`] confirms that room: the decision
+/// is the facet LP's (its optimum has at least that radius), and no one steps across a row of
+/// Θ from that point. Every other row gets the LP's optimum, the facet's in-plane centre, as
+/// [`facet_centre`] gives it: the explorer steps across from it, and stepping from the first
+/// good-enough point instead (near the facet's boundary) changed what the paper-literal M = 3
+/// found (14 of 16 021 regions fewer before pruning, 17 % more QPs).
+fn facet_point(
+    poly: &Polytope,
+    row: usize,
+    kind: RowKind,
+    anchor: &[f64],
+    tol: &Tolerances,
+    work: &mut Work,
+) -> Option<FacetPoint> {
+    let plane = (poly.row(row), poly.b[row]);
+    let target = if kind == RowKind::Theta {
+        (FACET_STOP_ROOM_FACTOR * witness_room(kind, tol)).max(SUPPORT_GAP)
+    } else {
+        f64::INFINITY
+    };
+    work.lps += 1;
+    let (point, radius, stopped) =
+        poly.chebyshev_until(Some(plane), Some(row), Some(anchor), target)?;
+    if !stopped {
+        return (radius > tol.facet_radius && support_ok(poly, row, &point, tol)).then_some(
+            FacetPoint {
+                point,
+                radius,
+                centred: true,
+            },
+        );
+    }
+    witness(poly, row, kind, &point, tol).or_else(|| {
+        // The rows themselves leave less room at that point than the LP saw: the whole LP.
+        work.lps += 1;
+        facet_centre(poly, row, anchor, tol).map(|(point, radius)| FacetPoint {
+            point,
+            radius,
+            centred: true,
+        })
     })
 }
 

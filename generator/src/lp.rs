@@ -13,10 +13,10 @@
 //!   or a *pseudo row* `e_k` that just pins the free coordinate `x_k` at its current value. The
 //!   explicit inverse of the n×n basis matrix is kept (its columns are the edge directions) with
 //!   rank-one (product-form) updates and a fresh Gauss–Jordan refactorisation every
-//!   [`LP_REFACTOR_EVERY`] pivots. An optimal verdict on an updated inverse needs a certificate:
-//!   the point recomputed from it must lie on its basis rows and the multipliers must
-//!   reproduce the objective, both to [`LP_CERTIFY_TOL`]; otherwise the basis is refactorised
-//!   and priced again.
+//!   [`LP_REFACTOR_EVERY`] pivots and before an optimal verdict — except in a sequence of
+//!   objectives ([`maximize_each`]), where a certificate on the updated inverse may stand in
+//!   for it: the point recomputed from it lies on its basis rows and the multipliers
+//!   reproduce the objective, both to [`LP_CERTIFY_TOL`].
 //! * The current point is always (primal) feasible. Pricing computes the multipliers
 //!   `u = B⁻ᵀ c`; a pseudo slot with `u ≠ 0` or an inequality slot with `u < 0` gives an improving
 //!   edge (pseudo slots first, then steepest edge `u_p/‖d_p‖`). A Harris two-pass ratio test with
@@ -31,7 +31,7 @@
 //! * Equality rows are pivoted into the basis at the start of phase 2 (a degenerate exchange) and
 //!   never leave; an equality row that is a combination of basic equalities is redundant.
 //! * A sequence of objectives over the same rows ([`maximize_each`]) runs phase 2 again from
-//!   the basis the previous objective ended with (feasible and freshly factorised).
+//!   the basis the previous objective ended with (feasible, certified or freshly factorised).
 //!
 //! If the dense path cannot certify its answer (iteration limit, singular basis, failed final
 //! check) it falls back to clarabel; [`fallback_count`] counts those calls (process-wide).

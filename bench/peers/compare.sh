@@ -2,8 +2,12 @@
 # Side-by-side benchmark: Tessera (timed in-process by the `synthesis` bench binary, so process
 # start-up is excluded) against PPOPT's mpQP algorithms on the same mpQPs.
 #
-#   bench/peers/compare.sh [--only A,B] [--repeat K] [--timeout S] [--algorithms a,b] [--out DIR]
-#                          [--skip-tessera] [--skip-ppopt]
+#   bench/peers/compare.sh [--only A,B] [--repeat K] [--tessera-repeat K] [--timeout S]
+#                          [--algorithms a,b] [--out DIR] [--skip-tessera] [--skip-ppopt]
+#
+# --repeat: PPOPT's runs per algorithm (default 3). --tessera-repeat: Tessera's (default 20, capped
+# by the bench's 60 s budget per problem): a 3-5 ms problem needs more than 3 runs for a stable
+# minimum (quadrotor_m1_torques_ts01_n4 on 2026-12-21: 5.00 ms in 3 runs, 3.13 ms in 20).
 #
 # Steps: (1) bench/peers/setup.sh; (2) export every benchmark problem as raw mpQP JSON: problem
 # files with `tessera mpqp problems/X.toml -o DIR/X.json`, random mpQPs with the bench binary's
@@ -15,17 +19,18 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 out="${TMPDIR:-/tmp}/tessera-peers"
-only="" repeat=3 timeout=300 algorithms="" skip_tessera=0 skip_ppopt=0
+only="" repeat=3 tessera_repeat=20 timeout=300 algorithms="" skip_tessera=0 skip_ppopt=0
 while [ $# -gt 0 ]; do
     case "$1" in
         --only) only="$2"; shift 2 ;;
         --repeat) repeat="$2"; shift 2 ;;
+        --tessera-repeat) tessera_repeat="$2"; shift 2 ;;
         --timeout) timeout="$2"; shift 2 ;;
         --algorithms) algorithms="$2"; shift 2 ;;
         --out) out="$2"; shift 2 ;;
         --skip-tessera) skip_tessera=1; shift ;;
         --skip-ppopt) skip_ppopt=1; shift ;;
-        -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
         *) echo "unknown argument $1" >&2; exit 2 ;;
     esac
 done
@@ -70,7 +75,7 @@ done
 
 if [ "$skip_tessera" = 0 ]; then
     echo "== Tessera (cargo bench)" >&2
-    bench --repeat "$repeat" --json "$out/tessera.jsonl" "${only_args[@]}" | tee "$out/tessera.md" >&2
+    bench --repeat "$tessera_repeat" --json "$out/tessera.jsonl" "${only_args[@]}" | tee "$out/tessera.md" >&2
 fi
 
 if [ "$skip_ppopt" = 0 ] && [ ${#files[@]} -gt 0 ]; then

@@ -114,6 +114,24 @@ impl Polytope {
         self.b.remove(i);
     }
 
+    /// Keeps, in order, the rows i for which `keep(i, g_i, h_i)` holds, in one pass (removing
+    /// rows one by one would move the rest each time); returns which rows were kept.
+    pub fn retain_rows(&mut self, mut keep: impl FnMut(usize, &[f64], f64) -> bool) -> Vec<bool> {
+        let d = self.dim;
+        let kept: Vec<bool> = (0..self.rows())
+            .map(|i| keep(i, self.row(i), self.b[i]))
+            .collect();
+        let mut to = 0;
+        for (from, _) in kept.iter().enumerate().filter(|(_, k)| **k) {
+            self.a.copy_within(from * d..(from + 1) * d, to * d);
+            self.b[to] = self.b[from];
+            to += 1;
+        }
+        self.a.truncate(to * d);
+        self.b.truncate(to);
+        kept
+    }
+
     /// The box lo ≤ θ ≤ hi as 2·dim unit rows (upper bounds first, then lower bounds).
     pub fn from_box(lo: &[f64], hi: &[f64]) -> Self {
         let dim = lo.len();
@@ -280,15 +298,8 @@ impl Polytope {
         let mut radius = f64::INFINITY;
         for k in (0..self.rows()).filter(|&k| k != row) {
             let g = self.row(k);
-            let weight = in_plane_norm(g, normal);
             let slack = self.b[k] - dot(g, &point);
-            radius = radius.min(if weight > 0.0 {
-                slack / weight
-            } else if slack >= 0.0 {
-                f64::INFINITY
-            } else {
-                f64::NEG_INFINITY
-            });
+            radius = radius.min(in_plane_room(slack, in_plane_norm(g, normal)));
         }
         (point, radius)
     }
@@ -306,15 +317,10 @@ impl Polytope {
         let mut radius = vec![f64::INFINITY; rows];
         // Row k's bound on the witness radius of row i.
         let bound = |i: usize, k: usize, gik: f64| {
-            let weight = (norm2[k] - gik * gik).max(0.0).sqrt();
-            let s = slack[k] - slack[i] * gik;
-            if weight > 0.0 {
-                s / weight
-            } else if s >= 0.0 {
-                f64::INFINITY
-            } else {
-                f64::NEG_INFINITY
-            }
+            in_plane_room(
+                slack[k] - slack[i] * gik,
+                (norm2[k] - gik * gik).max(0.0).sqrt(),
+            )
         };
         for i in 0..rows {
             for k in i + 1..rows {
@@ -470,6 +476,19 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// The in-plane room a row with `slack` at a point leaves a ball about it within a hyperplane,
+/// `weight` being the norm of the row's normal within that hyperplane: a row parallel to the
+/// hyperplane (weight 0) leaves all the room or none.
+fn in_plane_room(slack: f64, weight: f64) -> f64 {
+    if weight > 0.0 {
+        slack / weight
+    } else if slack >= 0.0 {
+        f64::INFINITY
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
 /// Moves θ along the unit `normal` onto the hyperplane `normal · θ = offset`.
 pub fn project_onto(theta: &mut [f64], normal: &[f64], offset: f64) {
     let shift = offset - dot(normal, theta);
@@ -593,6 +612,18 @@ mod tests {
             slab.push(&[-1.0, 0.0], h);
         }
         assert!(slab.enclosing_simplex(&[0.0, 0.0]).is_none());
+    }
+
+    #[test]
+    fn retain_rows_keeps_the_chosen_rows_in_order() {
+        let mut poly = Polytope::from_box(&[-1.0, -2.0], &[3.0, 4.0]);
+        let kept = poly.retain_rows(|i, g, h| i != 1 && g[1] + h != 5.0);
+        // Rows: (e₁, 3), (−e₁, 1), (e₂, 4), (−e₂, 2); row 1 by index, row 2 by content.
+        assert_eq!(kept, vec![true, false, false, true]);
+        assert_eq!(poly.rows(), 2);
+        assert_eq!((poly.row(0), poly.b[0]), (&[1.0, 0.0][..], 3.0));
+        assert_eq!((poly.row(1), poly.b[1]), (&[0.0, -1.0][..], 2.0));
+        assert_eq!(poly.a.len(), 4);
     }
 
     #[test]

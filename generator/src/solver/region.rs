@@ -280,22 +280,11 @@ pub fn finish(
     shared: &dyn Fn(RowKind) -> Option<Vec<f64>>,
 ) -> Option<CriticalRegion> {
     let p = c.poly.dim;
+    let (mut poly, mut kinds) = (c.poly, c.kinds);
     // Cheap filter first: rows implied by the unit box (Θ's first 2p rows) are redundant.
-    let mut keep: Vec<usize> = Vec::new();
-    for i in 0..c.poly.rows() {
-        let is_box = matches!(c.kinds[i], RowKind::Theta) && i < 2 * p;
-        let g = c.poly.row(i);
-        if !is_box && g.iter().map(|v| v.abs()).sum::<f64>() <= c.poly.b[i] {
-            continue;
-        }
-        keep.push(i);
-    }
-    let mut poly = Polytope::new(p);
-    let mut kinds = Vec::new();
-    for &i in &keep {
-        poly.push(c.poly.row(i), c.poly.b[i]);
-        kinds.push(c.kinds[i]);
-    }
+    retain_rows(&mut poly, &mut kinds, |i, kind, g, h| {
+        (kind == RowKind::Theta && i < 2 * p) || g.iter().map(|v| v.abs()).sum::<f64>() > h
+    });
     work.lps += 1;
     let (center, radius) = poly.chebyshev(None, None)?;
     if radius < tol.min_radius {
@@ -304,16 +293,9 @@ pub fn finish(
     // Rows that no vertex of a simplex containing the region reaches (the simplex of the rows
     // the Chebyshev ball touches, so no LP) are redundant.
     if let Some(simplex) = poly.enclosing_simplex(&center) {
-        let mut i = 0;
-        while i < poly.rows() {
-            let (g, h) = (poly.row(i), poly.b[i]);
-            if simplex.iter().all(|v| dot(g, v) < h - SUPPORT_GAP) {
-                poly.remove_row(i);
-                kinds.remove(i);
-            } else {
-                i += 1;
-            }
-        }
+        retain_rows(&mut poly, &mut kinds, |_, _, g, h| {
+            simplex.iter().any(|v| dot(g, v) >= h - SUPPORT_GAP)
+        });
     }
     // Points of the region where the box LPs ended (vertices, mostly): a row through one of
     // them touches the region.
@@ -337,9 +319,7 @@ pub fn finish(
             .map(|d| -support[p + d].as_ref().map_or(1.0, |s| s.0).max(-1.0))
             .collect();
         vertices.extend(support.into_iter().flatten().map(|(_, x)| x));
-        let mut i = 0;
-        while i < poly.rows() {
-            let g = poly.row(i);
+        retain_rows(&mut poly, &mut kinds, |_, _, g, h| {
             let reach: f64 = (0..p)
                 .map(|d| {
                     if g[d] > 0.0 {
@@ -349,13 +329,8 @@ pub fn finish(
                     }
                 })
                 .sum();
-            if reach < poly.b[i] - tol.facet_radius {
-                poly.remove_row(i);
-                kinds.remove(i);
-            } else {
-                i += 1;
-            }
-        }
+            reach >= h - tol.facet_radius
+        });
     }
     // A row is a facet iff its hyperplane meets the polytope in a set of positive in-plane
     // radius; the others are redundant. Three proofs, cheapest first:
@@ -436,6 +411,18 @@ pub fn finish(
     })
 }
 
+/// Keeps the rows i of `poly` (and their kinds) for which `keep(i, kind, g_i, h_i)` holds; a
+/// filter whose test of a row does not depend on the rows removed before it.
+fn retain_rows(
+    poly: &mut Polytope,
+    kinds: &mut Vec<RowKind>,
+    mut keep: impl FnMut(usize, RowKind, &[f64], f64) -> bool,
+) {
+    let kept = poly.retain_rows(|i, g, h| keep(i, kinds[i], g, h));
+    let mut kept = kept.into_iter();
+    kinds.retain(|_| kept.next() == Some(true));
+}
+
 /// The facet LP stops once its in-plane ball is this many times the room the row needs
 /// ([`witness_room`]; at least [`SUPPORT_GAP`]), so that the witness recomputed at that point
 /// from the rows themselves keeps the room despite the LP's tolerances.
@@ -457,33 +444,32 @@ fn facet_point(
     tol: &Tolerances,
     work: &mut Work,
 ) -> Option<FacetPoint> {
-    let plane = (poly.row(row), poly.b[row]);
-    let target = if kind == RowKind::Theta {
-        (FACET_STOP_ROOM_FACTOR * witness_room(kind, tol)).max(SUPPORT_GAP)
-    } else {
-        f64::INFINITY
-    };
     work.lps += 1;
+    if kind != RowKind::Theta {
+        return facet_centre(poly, row, anchor, tol).map(centred);
+    }
+    let plane = (poly.row(row), poly.b[row]);
+    let target = (FACET_STOP_ROOM_FACTOR * witness_room(kind, tol)).max(SUPPORT_GAP);
     let (point, radius, stopped) =
         poly.chebyshev_until(Some(plane), Some(row), Some(anchor), target)?;
     if !stopped {
-        return (radius > tol.facet_radius && support_ok(poly, row, &point, tol)).then_some(
-            FacetPoint {
-                point,
-                radius,
-                centred: true,
-            },
-        );
+        return (radius > tol.facet_radius && support_ok(poly, row, &point, tol))
+            .then(|| centred((point, radius)));
     }
     witness(poly, row, kind, &point, tol).or_else(|| {
         // The rows themselves leave less room at that point than the LP saw: the whole LP.
         work.lps += 1;
-        facet_centre(poly, row, anchor, tol).map(|(point, radius)| FacetPoint {
-            point,
-            radius,
-            centred: true,
-        })
+        facet_centre(poly, row, anchor, tol).map(centred)
     })
+}
+
+/// A facet's in-plane Chebyshev centre and radius ([`facet_centre`]) as its facet point.
+fn centred((point, radius): (Vec<f64>, f64)) -> FacetPoint {
+    FacetPoint {
+        point,
+        radius,
+        centred: true,
+    }
 }
 
 /// The in-plane Chebyshev centre and radius of row `row`'s facet (the LP started from `anchor`),

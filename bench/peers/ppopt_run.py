@@ -2,7 +2,7 @@
 """Solve a raw mpQP JSON (Tessera's exchange format) with PPOPT's mpQP algorithms and time them.
 
     ppopt_run.py FILE.json [FILE.json ...] [--algorithms geometric,graph,...] [--repeat K]
-                 [--timeout SECONDS]
+                 [--timeout SECONDS] [--active-sets DIR]
 
 Tessera's mpQP (generator/src/mpqp.rs):
 
@@ -26,6 +26,11 @@ For each file and algorithm, one JSON line on stdout:
      "error" (only on failure or timeout)}
      "gurobi_calls" (calls PPOPT still made to Gurobi in the last run: 0 unless --ppopt-defaults),
 Every run is a forked child with a wall-clock timeout, so a hanging algorithm cannot hang the run.
+
+--active-sets DIR also writes, after each run (untimed), DIR/NAME.ALGORITHM.json:
+    {"regions", "active_sets": [sorted row indices of FILE, ...] (sorted)}
+with PPOPT's row numbers (after its redundant-constraint removal) mapped back to the file's rows,
+for `active_sets.py`, which compares them with a Tessera artifact's.
 """
 
 import argparse
@@ -152,7 +157,31 @@ def install_solver_patches(lp_solver, patch_defaults=True):
     return calls
 
 
-def _child(program, algorithm, conn, patch_defaults):
+def file_row_map(q, program):
+    """PPOPT's constraint rows (after MPQP_Program's processing) as row indices of the file: each
+    row [A −B b] of the program matched, after normalising its [A −B] part, to the file's."""
+    def unit(m):
+        return m / np.linalg.norm(m[:, :-1], axis=1, keepdims=True)
+
+    ours = unit(np.hstack([q["A"], -q["B"], np.asarray(q["b"], float).reshape(-1, 1)]))
+    theirs = unit(np.hstack([program.A, -program.F, np.asarray(program.b, float).reshape(-1, 1)]))
+    rows = []
+    for r in theirs:
+        gap = np.abs(ours - r).max(axis=1)
+        j = int(gap.argmin())
+        if gap[j] > 1e-9:
+            raise ValueError(f"PPOPT's constraint row {len(rows)} matches no row of the file (gap {gap[j]:.1e})")
+        rows.append(j)
+    return rows
+
+
+def write_active_sets(path, sol, rows):
+    sets = sorted(sorted(rows[i] for i in cr.active_set) for cr in sol.critical_regions)
+    with open(path, "w") as f:
+        json.dump({"regions": len(sets), "active_sets": sets}, f)
+
+
+def _child(program, algorithm, conn, patch_defaults, sets_path=None, rows=None):
     # Own process group, so that a timeout also ends the pool workers of the parallel algorithms.
     os.setsid()
     try:
@@ -166,6 +195,8 @@ def _child(program, algorithm, conn, patch_defaults):
             t0 = time.perf_counter()
             sol = solve_mpqp(program, algo)
             dt = time.perf_counter() - t0
+        if sets_path is not None:
+            write_active_sets(sets_path, sol, rows)
         conn.send({"seconds": dt, "regions": len(sol.critical_regions), "gurobi_calls": calls})
     except BaseException as e:  # report, never hang the parent
         conn.send({"error": f"{type(e).__name__}: {e}", "trace": traceback.format_exc(limit=3)})
@@ -173,10 +204,11 @@ def _child(program, algorithm, conn, patch_defaults):
         conn.close()
 
 
-def run_once(program, algorithm, timeout, patch_defaults=True):
+def run_once(program, algorithm, timeout, patch_defaults=True, sets_path=None, rows=None):
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(program, algorithm, child, patch_defaults))
+    proc = ctx.Process(target=_child,
+                       args=(program, algorithm, child, patch_defaults, sets_path, rows))
     proc.start()
     child.close()
     result = None
@@ -211,7 +243,11 @@ def main(argv=None):
     ap.add_argument("--ppopt-defaults", action="store_true",
                     help="do not route CriticalRegion.is_full_dimension's LP away from PPOPT's "
                          "default (Gurobi); see install_solver_patches")
+    ap.add_argument("--active-sets", metavar="DIR",
+                    help="write each run's active sets to DIR/NAME.ALGORITHM.json (see above)")
     args = ap.parse_args(argv)
+    if args.active_sets:
+        os.makedirs(args.active_sets, exist_ok=True)
 
     # Results go to the real stdout; anything else that writes to fd 1 (gurobipy, installed as a
     # PPOPT dependency, prints its licence banner from C) is sent to stderr instead.
@@ -245,6 +281,7 @@ def main(argv=None):
                 program = to_ppopt(q)
                 setup = time.perf_counter() - t0
             base["setup_seconds"] = setup
+            rows = file_row_map(q, program) if args.active_sets else None
         except Exception as e:
             emit({**base, "algorithm": None, "error": f"{type(e).__name__}: {e}"})
             status = 1
@@ -252,7 +289,10 @@ def main(argv=None):
         for algorithm in algorithms:
             times, regions, error, gurobi_calls = [], None, None, {}
             for _ in range(max(1, args.repeat)):
-                r = run_once(program, algorithm, args.timeout, not args.ppopt_defaults)
+                sets_path = (os.path.join(args.active_sets, f"{q['name']}.{algorithm}.json")
+                             if args.active_sets else None)
+                r = run_once(program, algorithm, args.timeout, not args.ppopt_defaults,
+                             sets_path, rows)
                 if "error" in r:
                     error = r["error"]
                     break

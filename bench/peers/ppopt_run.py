@@ -175,13 +175,13 @@ def file_row_map(q, program):
     return rows
 
 
-def write_active_sets(path, sol, rows):
+def write_active_sets(path, rows, sol):
     sets = sorted(sorted(rows[i] for i in cr.active_set) for cr in sol.critical_regions)
     with open(path, "w") as f:
         json.dump({"regions": len(sets), "active_sets": sets}, f)
 
 
-def _child(program, algorithm, conn, patch_defaults, sets_path=None, rows=None):
+def _child(program, algorithm, conn, patch_defaults, dump=None):
     # Own process group, so that a timeout also ends the pool workers of the parallel algorithms.
     os.setsid()
     try:
@@ -195,8 +195,8 @@ def _child(program, algorithm, conn, patch_defaults, sets_path=None, rows=None):
             t0 = time.perf_counter()
             sol = solve_mpqp(program, algo)
             dt = time.perf_counter() - t0
-        if sets_path is not None:
-            write_active_sets(sets_path, sol, rows)
+        if dump is not None:
+            write_active_sets(*dump, sol)
         conn.send({"seconds": dt, "regions": len(sol.critical_regions), "gurobi_calls": calls})
     except BaseException as e:  # report, never hang the parent
         conn.send({"error": f"{type(e).__name__}: {e}", "trace": traceback.format_exc(limit=3)})
@@ -204,11 +204,12 @@ def _child(program, algorithm, conn, patch_defaults, sets_path=None, rows=None):
         conn.close()
 
 
-def run_once(program, algorithm, timeout, patch_defaults=True, sets_path=None, rows=None):
+def run_once(program, algorithm, timeout, patch_defaults=True, dump=None):
+    """One timed run in a forked child; `dump` = (path, file_row_map) writes its active sets."""
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child,
-                       args=(program, algorithm, child, patch_defaults, sets_path, rows))
+                       args=(program, algorithm, child, patch_defaults, dump))
     proc.start()
     child.close()
     result = None
@@ -288,11 +289,10 @@ def main(argv=None):
             continue
         for algorithm in algorithms:
             times, regions, error, gurobi_calls = [], None, None, {}
+            dump = ((os.path.join(args.active_sets, f"{q['name']}.{algorithm}.json"), rows)
+                    if args.active_sets else None)
             for _ in range(max(1, args.repeat)):
-                sets_path = (os.path.join(args.active_sets, f"{q['name']}.{algorithm}.json")
-                             if args.active_sets else None)
-                r = run_once(program, algorithm, args.timeout, not args.ppopt_defaults,
-                             sets_path, rows)
+                r = run_once(program, algorithm, args.timeout, not args.ppopt_defaults, dump)
                 if "error" in r:
                     error = r["error"]
                     break

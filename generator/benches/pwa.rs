@@ -118,6 +118,9 @@ fn load(s: &Source) -> Result<Cftoc, String> {
     }
 }
 
+#[global_allocator]
+static ALLOC: tessera::SolverAllocator = tessera::SolverAllocator;
+
 fn main() {
     let args = match parse_args() {
         Ok(a) => a,

@@ -248,6 +248,9 @@ fn export(dir: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
+#[global_allocator]
+static ALLOC: tessera::SolverAllocator = tessera::SolverAllocator;
+
 fn main() {
     let args = match parse_args() {
         Ok(a) => a,

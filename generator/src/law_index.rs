@@ -14,13 +14,16 @@
 //! [`count_distinct`] is the same idea for `tessera info`'s coefficient-wise count: the key is a
 //! weighted sum of all coefficients, and laws equal to tol lie within a key window.
 
+use std::borrow::Borrow;
 use std::collections::BTreeMap;
 
 use crate::artifact::AffineLaw;
 
-pub struct LawIndex {
+/// The representatives, owned (`AffineLaw`) or borrowed (`&AffineLaw`, when they stay where
+/// they are and only their indices are wanted).
+pub struct LawIndex<L = AffineLaw> {
     point: Vec<f64>,
-    laws: Vec<AffineLaw>,
+    laws: Vec<L>,
     by_key: BTreeMap<LawKey, Vec<usize>>,
 }
 
@@ -50,7 +53,17 @@ fn output_weight(k: usize) -> f64 {
     1.0 + ((k + 1) as f64 * 0.754_877_666_246_692_7).fract()
 }
 
-impl LawIndex {
+/// θ* for [`LawIndex::new`] spread over the box |θ_i| ≤ `bound_i` by the golden-ratio
+/// sequence, away from its centre and faces (the key then separates laws by their gains too).
+pub fn spread_point(bound: &[f64]) -> Vec<f64> {
+    bound
+        .iter()
+        .enumerate()
+        .map(|(i, m)| m * (2.0 * (0.5 + (i + 1) as f64 * 0.618_033_988_749_894_9).fract() - 1.0))
+        .collect()
+}
+
+impl<L: Borrow<AffineLaw>> LawIndex<L> {
     /// `point` (θ*) must lie in every box later queried.
     pub fn new(point: &[f64]) -> Self {
         Self {
@@ -58,18 +71,6 @@ impl LawIndex {
             laws: Vec::new(),
             by_key: BTreeMap::new(),
         }
-    }
-
-    /// θ* spread over the box |θ_i| ≤ `bound_i` by the golden-ratio sequence, away from its
-    /// centre and faces (the key then separates laws by their gains too).
-    pub fn spread_point(bound: &[f64]) -> Vec<f64> {
-        bound
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                m * (2.0 * (0.5 + (i + 1) as f64 * 0.618_033_988_749_894_9).fract() - 1.0)
-            })
-            .collect()
     }
 
     /// The key of `law`.
@@ -117,18 +118,13 @@ impl LawIndex {
         self.by_key
             .range(LawKey(key - window)..=LawKey(key + window))
             .flat_map(|(_, indices)| indices.iter().copied())
-            .filter(|&i| self.laws[i].within(law, bound, tol))
+            .filter(|&i| self.laws[i].borrow().within(law, bound, tol))
             .min()
     }
 
-    /// The representative [`position_within`](Self::position_within) finds.
-    pub fn first_within(&self, law: &AffineLaw, bound: &[f64], tol: f64) -> Option<&AffineLaw> {
-        self.position_within(law, bound, tol).map(|i| &self.laws[i])
-    }
-
     /// Adds a representative; returns its index.
-    pub fn push(&mut self, law: AffineLaw) -> usize {
-        let key = self.key(&law);
+    pub fn push(&mut self, law: L) -> usize {
+        let key = self.key(law.borrow());
         self.by_key
             .entry(LawKey(key))
             .or_default()
@@ -137,7 +133,7 @@ impl LawIndex {
         self.laws.len() - 1
     }
 
-    pub fn into_laws(self) -> Vec<AffineLaw> {
+    pub fn into_laws(self) -> Vec<L> {
         self.laws
     }
 }
@@ -264,7 +260,7 @@ mod tests {
         let laws = laws(&mut rng);
         let bound = vec![1.5, 1.0, 3.0];
         let bounds = vec![bound.clone(); laws.len()];
-        let (by_index, by_scan) = both(&laws, &LawIndex::spread_point(&bound), &bounds, 1e-8);
+        let (by_index, by_scan) = both(&laws, &spread_point(&bound), &bounds, 1e-8);
         assert_eq!(by_index, by_scan);
         // The test means something: some laws merged, some did not.
         let n = distinct(&by_scan);

@@ -50,3 +50,12 @@ pub mod solver;
 pub mod synth;
 #[cfg(feature = "synthesis")]
 pub mod verify;
+
+/// The allocator that the `tessera` binary and the benchmarks install
+/// (`#[global_allocator] static ALLOC: tessera::SolverAllocator = tessera::SolverAllocator;`):
+/// the solver allocates and frees millions of small blocks from every rayon thread, which
+/// glibc's allocator answered with trimming and fresh page faults (see the `mimalloc` entry of
+/// generator/Cargo.toml). A library cannot choose the allocator of its users; a program that
+/// synthesises large problems should install this one too.
+#[cfg(feature = "synthesis")]
+pub use mimalloc::MiMalloc as SolverAllocator;

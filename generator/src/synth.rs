@@ -1,12 +1,13 @@
 //! From a validated problem to an artifact: condense, solve, package.
 
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 use crate::artifact::{
     AffineLaw, Artifact, ArtifactKind, BoxDomain, Dimensions, QuadraticValue, Region, SolverReport,
     SolverStats, SCHEMA_VERSION,
 };
-use crate::law_index::LawIndex;
+use crate::law_index::{spread_point, LawIndex};
 use crate::problem::{Problem, ProblemKind};
 use crate::solver::{self, SolvedRegion, SolverOptions, Tolerances};
 use crate::tree::{build_tree, TreeError, TreeOptions};
@@ -150,8 +151,10 @@ fn package(
             m.n(),
         ),
     };
+    // In parallel: building the rows is allocation-bound (6.6 s of 47 s serially on the
+    // 259 665 regions of random_p8_n30_m60_s5); collected in order.
     let regions = solved
-        .iter()
+        .par_iter()
         .map(|(sequence, r)| Region {
             a: rows(&r.a),
             b: r.b.iter().copied().collect(),
@@ -225,15 +228,32 @@ fn package(
 /// admits is two orders below the 1e-6 that `tessera verify` checks against the online optimum.
 pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
 
-/// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`].
+/// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`]. The index
+/// borrows the representatives where they are (259 665 distinct laws of 30 outputs on the
+/// largest random benchmark: cloning them doubled the laws' memory).
 fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
-    let mut representatives = LawIndex::new(&LawIndex::spread_point(bound));
-    for r in &mut regions {
-        match representatives.first_within(&r.law, bound, LAW_SNAP_TOLERANCE) {
-            Some(l) => r.law = l.clone(),
-            None => {
-                representatives.push(r.law.clone());
-            }
+    let representative: Vec<usize> = {
+        let mut index = LawIndex::new(&spread_point(bound));
+        let mut owner: Vec<usize> = Vec::new();
+        regions
+            .iter()
+            .enumerate()
+            .map(
+                |(i, r)| match index.position_within(&r.law, bound, LAW_SNAP_TOLERANCE) {
+                    Some(k) => owner[k],
+                    None => {
+                        index.push(&r.law);
+                        owner.push(i);
+                        i
+                    }
+                },
+            )
+            .collect()
+    };
+    // A representative keeps its own law, so no law is read after it was replaced.
+    for (i, rep) in representative.into_iter().enumerate() {
+        if rep != i {
+            regions[i].law = regions[rep].law.clone();
         }
     }
     regions

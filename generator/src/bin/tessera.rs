@@ -187,6 +187,9 @@ fn input(message: impl Into<String>) -> Failure {
     }
 }
 
+#[global_allocator]
+static ALLOC: tessera::SolverAllocator = tessera::SolverAllocator;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let command = cli.command.unwrap_or(Command::Demo {

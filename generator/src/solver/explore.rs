@@ -194,7 +194,11 @@ impl<'a> Explorer<'a> {
             }
             wave = next;
         }
-        for entry in self.finished.lock().expect("no task panics").values() {
+        // Emptied here: the entries are needed during the run only, and the regions they share
+        // are freed one by one as the caller maps them back (memory, not time: 259 665 regions
+        // on the largest random benchmark).
+        let finished = std::mem::take(&mut *self.finished.lock().expect("no task panics"));
+        for entry in finished.values() {
             counters.lps += entry.lps;
             counters.lower_dimensional += usize::from(entry.region.is_none());
         }

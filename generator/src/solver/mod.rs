@@ -212,10 +212,11 @@ pub fn solve(qp: &MpQp, options: &SolverOptions) -> Result<Solution, SolverError
     let result = explorer.run(options, &progress);
     progress.finish();
     let (regions, mut counters) = result?;
-    // One LP per region (its Chebyshev ball in θ): in parallel, collected in order.
+    // One LP per region (its Chebyshev ball in θ): in parallel, collected in order; each region
+    // of the explorer is dropped once mapped, so its memory is reused rather than held.
     let mapped: Vec<(SolvedRegion, usize)> = regions
-        .par_iter()
-        .map(|r| to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol))
+        .into_par_iter()
+        .map(|r| to_original(qp, &prep, &r, &explorer.original_rows(&r.active), tol))
         .collect::<Result<_, _>>()?;
     let mut out = Vec::with_capacity(mapped.len());
     for (solved, lps) in mapped {

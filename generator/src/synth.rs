@@ -151,8 +151,9 @@ fn package(
             m.n(),
         ),
     };
-    // In parallel: building the rows is allocation-bound (6.6 s of 47 s serially on the
-    // 259 665 regions of random_p8_n30_m60_s5); collected in order.
+    // In parallel: building the rows is allocation-bound (with glibc, serially, 6.6 s of a 47 s
+    // synthesis of random_p8_n30_m60_s5's 259 665 regions, the freeing of the explorer's
+    // regions that happened there included); collected in order.
     let regions = solved
         .par_iter()
         .map(|(sequence, r)| Region {

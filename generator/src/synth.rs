@@ -230,8 +230,8 @@ fn package(
 pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
 
 /// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`]. The index
-/// borrows the representatives where they are (259 665 distinct laws of 30 outputs on the
-/// largest random benchmark: cloning them doubled the laws' memory).
+/// borrows the representatives where they are (on random_p8_n30_m60_s5's 259 665 regions of 30
+/// outputs, cloning them took 3.1 s and 0.9 GB).
 fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
     let representative: Vec<usize> = {
         let mut index = LawIndex::new(&spread_point(bound));

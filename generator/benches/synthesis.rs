@@ -11,7 +11,11 @@
 //! Options: `--repeat K` (runs per problem, default 5), `--budget SECONDS` (stop repeating a
 //! problem once its runs add up to this, default 60; at least one run), `--time-limit SECONDS`
 //! (passed to the solver, default 600), `--only A,B` (problems whose name contains A or B),
-//! `--problems DIR` (default: the workspace's `problems/`), `--list`.
+//! `--problems DIR` (default: the workspace's `problems/`), `--list`, `--tree-max-regions N`
+//! (build the tree only on artifacts with at most N regions; default: every artifact).
+//! After the timed runs, the default search tree is built on the last artifact (without the
+//! size limits, repeated as the mpQP is) and timed beside it: `tree ms` (fastest build),
+//! `tree / min` (over the fastest mpQP run), its node count and worst-case multiply-adds.
 //! A problem whose file is missing is reported as skipped, never a panic.
 
 use std::io::Write;
@@ -21,6 +25,7 @@ use std::time::Instant;
 use tessera::problem::{MpQp, Problem, ProblemKind, ProblemSpec};
 use tessera::random_mpqp::{random_mpqp, random_name, to_raw_json};
 use tessera::synth::{synthesize, SynthOptions};
+use tessera::tree::TreeOptions;
 
 /// Problem files, relative to the problems directory.
 const FILES: &[&str] = &[
@@ -33,10 +38,6 @@ const FILES: &[&str] = &[
     "quadrotor_m1_paper_ts05_n4_xN0.toml",
 ];
 
-/// The search tree is timed only up to this many regions (its build grows faster than the
-/// solve; the column is empty above).
-const TREE_TIMING_MAX_REGIONS: usize = 700;
-
 /// Random mpQPs: (seed, nθ, n, m).
 const RANDOM: &[(u64, usize, usize, usize)] = &[
     (1, 4, 5, 20),
@@ -44,6 +45,10 @@ const RANDOM: &[(u64, usize, usize, usize)] = &[
     (3, 6, 15, 40),
     (4, 8, 20, 50),
     (5, 8, 30, 60),
+    (4, 5, 8, 20),
+    (8, 5, 8, 20),
+    (1, 5, 8, 40),
+    (2, 5, 8, 40),
 ];
 
 /// The one place that wraps a raw mpQP into a `Problem`.
@@ -68,6 +73,8 @@ struct Args {
     json: Option<PathBuf>,
     export: Option<PathBuf>,
     list: bool,
+    /// Build (and time) the search tree only on artifacts with at most this many regions.
+    tree_max_regions: usize,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -83,6 +90,7 @@ fn parse_args() -> Result<Args, String> {
         json: None,
         export: None,
         list: false,
+        tree_max_regions: usize::MAX,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -112,6 +120,11 @@ fn parse_args() -> Result<Args, String> {
             "--json" => args.json = Some(PathBuf::from(value(&a)?)),
             "--export" => args.export = Some(PathBuf::from(value(&a)?)),
             "--list" => args.list = true,
+            "--tree-max-regions" => {
+                args.tree_max_regions = value(&a)?
+                    .parse()
+                    .map_err(|e| format!("--tree-max-regions: {e}"))?
+            }
             "-h" | "--help" => {
                 println!("{}", HELP);
                 std::process::exit(0);
@@ -123,7 +136,8 @@ fn parse_args() -> Result<Args, String> {
 }
 
 const HELP: &str = "usage: cargo bench -p tessera --bench synthesis -- [--repeat K] [--budget S] \
-[--time-limit S] [--only A,B] [--problems DIR] [--json FILE|-] [--export DIR] [--list]";
+[--time-limit S] [--only A,B] [--problems DIR] [--json FILE|-] [--export DIR] [--list] \
+[--tree-max-regions N]";
 
 /// A benchmark problem: a file to load, or a random mpQP to build.
 enum Source {
@@ -157,8 +171,9 @@ enum Outcome {
     Timed {
         regions: usize,
         times_ms: Vec<f64>,
-        /// One search-tree build on the last artifact (None: it failed).
-        tree_ms: Option<f64>,
+        /// The search tree of the last artifact: (fastest build in ms, nodes, worst-case
+        /// multiply-adds), or why it failed.
+        tree: Option<Result<(f64, usize, usize), String>>,
     },
 }
 
@@ -208,19 +223,37 @@ fn run_case(case: &Case, args: &Args) -> Outcome {
         spent += dt;
         last = Some(artifact);
     }
-    let tree_ms = last
+    // The default tree, without the size limits (the largest random mpQPs' law tables alone
+    // exceed the default `max_bytes`): the build is what is timed.
+    let tree_options = TreeOptions {
+        max_nodes: usize::MAX,
+        max_bytes: usize::MAX,
+        ..TreeOptions::default()
+    };
+    // Repeated like the mpQP (`--repeat`, `--budget`), and the fastest run reported: a single
+    // cold build of a small tree is several times its warm time.
+    let tree = last
         .as_ref()
-        .filter(|a| a.regions.len() <= TREE_TIMING_MAX_REGIONS)
-        .and_then(|a| {
-            let t0 = Instant::now();
-            let tree = tessera::tree::build_tree(a, &Default::default()).ok()?;
-            std::hint::black_box(&tree);
-            Some(t0.elapsed().as_secs_f64() * 1e3)
+        .filter(|a| a.regions.len() <= args.tree_max_regions)
+        .map(|a| {
+            let (mut best, mut spent, mut runs) = (f64::INFINITY, 0.0, 0);
+            loop {
+                let t0 = Instant::now();
+                let tree =
+                    tessera::tree::build_tree(a, &tree_options).map_err(|e| e.to_string())?;
+                let dt = t0.elapsed().as_secs_f64();
+                best = best.min(dt * 1e3);
+                spent += dt;
+                runs += 1;
+                if runs >= args.repeat || spent >= args.budget {
+                    return Ok((best, tree.stats.nodes, tree.stats.worst_case_multiply_adds));
+                }
+            }
         });
     Outcome::Timed {
         regions: regions.unwrap_or(0),
         times_ms,
-        tree_ms,
+        tree,
     }
 }
 
@@ -285,37 +318,50 @@ fn main() {
         },
     };
 
-    println!("| problem | regions | runs | min ms | median ms | tree ms | note |");
-    println!("|---|---:|---:|---:|---:|---:|---|");
+    println!("| problem | regions | runs | min ms | median ms | tree ms | tree / min | tree nodes | worst multiply-adds | note |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|");
     let mut failures = 0;
     for case in &cases {
         let outcome = run_case(case, &args);
         let record = match &outcome {
             Outcome::Skipped(why) => {
-                println!("| {} | | | | | | skipped: {why} |", case.name);
+                println!("| {} | | | | | | | | | skipped: {why} |", case.name);
                 serde_json::json!({"problem": case.name, "skipped": why})
             }
             Outcome::Failed(why) => {
                 failures += 1;
-                println!("| {} | | | | | | error: {why} |", case.name);
+                println!("| {} | | | | | | | | | error: {why} |", case.name);
                 serde_json::json!({"problem": case.name, "error": why})
             }
             Outcome::Timed {
                 regions,
                 times_ms,
-                tree_ms,
+                tree,
             } => {
                 let (min, median) = min_median(times_ms);
-                let tree = tree_ms.map_or("-".to_string(), |t| format!("{t:.2}"));
+                let (tree_cells, note) = match tree {
+                    Some(Ok((ms, nodes, madds))) => (
+                        format!("{ms:.2} | {:.2} | {nodes} | {madds}", ms / min),
+                        String::new(),
+                    ),
+                    Some(Err(e)) => ("- | - | - | -".to_string(), format!("tree: {e}")),
+                    None => ("- | - | - | -".to_string(), String::new()),
+                };
                 println!(
-                    "| {} | {regions} | {} | {min:.2} | {median:.2} | {tree} | |",
+                    "| {} | {regions} | {} | {min:.2} | {median:.2} | {tree_cells} | {note} |",
                     case.name,
                     times_ms.len()
                 );
+                let (tree_ms, tree_nodes, tree_madds, tree_error) = match tree {
+                    Some(Ok((ms, n, m))) => (Some(*ms), Some(*n), Some(*m), None),
+                    Some(Err(e)) => (None, None, None, Some(e.clone())),
+                    None => (None, None, None, None),
+                };
                 serde_json::json!({
                     "problem": case.name, "regions": regions, "runs": times_ms.len(),
                     "min_ms": min, "median_ms": median, "times_ms": times_ms,
-                    "tree_ms": tree_ms,
+                    "tree_ms": tree_ms, "tree_nodes": tree_nodes,
+                    "tree_worst_multiply_adds": tree_madds, "tree_error": tree_error,
                 })
             }
         };

@@ -54,6 +54,11 @@ enum Command {
         /// `TreeOptions::max_bytes`).
         #[arg(long)]
         tree_max_bytes: Option<usize>,
+        /// Search-tree node budget per region (default 8, `TreeOptions::nodes_per_region`): the
+        /// tree stops splitting there, and its last leaves hold several candidates. More
+        /// nodes, fewer checks per evaluation.
+        #[arg(long)]
+        tree_nodes_per_region: Option<usize>,
     },
     /// Describe an artifact.
     Info {
@@ -207,13 +212,14 @@ fn main() -> ExitCode {
             quiet,
             no_tree,
             tree_max_bytes,
+            tree_nodes_per_region,
         } => synth(
             &problem,
             &output,
             (time_limit, region_limit),
             full_sequence,
             quiet,
-            (no_tree, tree_max_bytes),
+            (no_tree, tree_max_bytes, tree_nodes_per_region),
         ),
         Command::Info { artifact, json } => info(&artifact, json),
         Command::Eval {
@@ -690,8 +696,14 @@ fn synth(
     (time_limit, region_limit): (Option<f64>, Option<usize>),
     full_sequence: bool,
     quiet: bool,
-    (no_tree, tree_max_bytes): (bool, Option<usize>),
+    (no_tree, tree_max_bytes, tree_nodes_per_region): (bool, Option<usize>, Option<usize>),
 ) -> Result<(), Failure> {
+    if tree_nodes_per_region == Some(0) {
+        return Err(input(format!(
+            "--tree-nodes-per-region 0: must be at least 1 (the default is {})",
+            tessera::tree::DEFAULT_NODES_PER_REGION
+        )));
+    }
     if let Some(t) = time_limit {
         if !(t.is_finite() && t > 0.0) {
             return Err(input(format!(
@@ -712,9 +724,13 @@ fn synth(
         region_limit,
         keep_full_sequence: full_sequence,
         skip_tree: no_tree,
-        tree: tree_max_bytes.map(|max_bytes| tessera::tree::TreeOptions {
-            max_bytes,
-            ..Default::default()
+        tree: (tree_max_bytes.is_some() || tree_nodes_per_region.is_some()).then(|| {
+            let default = tessera::tree::TreeOptions::default();
+            tessera::tree::TreeOptions {
+                max_bytes: tree_max_bytes.unwrap_or(default.max_bytes),
+                nodes_per_region: tree_nodes_per_region.unwrap_or(default.nodes_per_region),
+                ..default
+            }
         }),
         ..tessera::synth::SynthOptions::default()
     };

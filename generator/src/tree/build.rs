@@ -4,15 +4,34 @@
 //!    de-duplicated: a row and its negation are one hyperplane (the region refers to it with a
 //!    side). All geometry below runs in the scaled box θ̃ ∈ [−1, 1]ⁿ (θ = centre + half·θ̃), where
 //!    each hyperplane is re-normalised, so tolerances are relative to the domain.
-//! 2. *Partition.* Breadth-first from the root cell (the box). A node holds the regions that meet
-//!    its cell with positive extent. For every dictionary hyperplane that cuts the cell, each
-//!    region is classified by LP (max and min of h·θ̃ over region ∩ cell; a side counts when the
-//!    region reaches more than [`EXTENT_TOLERANCE`] into it; cheap bounding-box and own-facet
-//!    tests skip most LPs). The split minimises (distinct laws on the worse side, regions on the
-//!    worse side, regions on both sides, hyperplane index). A node becomes a leaf when its
-//!    regions share one law, or when no split lowers (laws, regions) of the worse side. Large
-//!    nodes screen their candidate hyperplanes on a sample of their regions first
-//!    ([`SCREEN_ABOVE`]).
+//! 2. *Partition.* From the root cell (the box), the worst node first: the one with the most
+//!    distinct laws, then the most regions ([`TreeOptions::nodes_per_region`] bounds the nodes;
+//!    where it stops, the leaves hold several candidates). A node holds the regions that meet
+//!    its cell with positive extent, each with a *witness*, a point of region ∩ cell (at the
+//!    root its Chebyshev centre). For a candidate hyperplane each region is classified: which
+//!    sides of it region ∩ cell reaches into by more than [`EXTENT_TOLERANCE`]. The cheap tests
+//!    come first (own facet, bounding box within the cell's box, an inscribed ball cut by the
+//!    hyperplane); then the witness settles its own side, a step from it straight across the
+//!    hyperplane as far as the rows allow settles the other side when it ends beyond, and only
+//!    what remains is an LP (max or min of h·θ̃ over region ∩ cell, started from the witness).
+//!    The points found on each side are the children's witnesses. Candidates are the rows of
+//!    the node's regions that cut the cell (of a sample of [`CANDIDATE_REGIONS`] regions on
+//!    large nodes), ranked by the cheap tests with undecided regions placed by their centre
+//!    (on a sample of [`ESTIMATE_SAMPLE`] regions, after a screening on [`SCREEN_SAMPLE`] when
+//!    candidates × regions exceed [`SCREEN_ABOVE`]), then classified exactly in batches
+//!    ([`SPLIT_CANDIDATES_EXACT`], [`EXACT_PAIRS_PER_BATCH`], [`SPLIT_BATCHES_EXACT`]). The
+//!    split minimises (distinct laws on the worse side, regions on the worse side, regions on
+//!    both sides, hyperplane index). A node becomes a leaf when its regions share one law, when
+//!    no classified split lowers (laws, regions) of the worse side, or when the budget is spent.
+//!    Whether and how a node splits depends only on its path and regions, so a tree within its
+//!    budget is the same tree whatever the order of growth; nodes are numbered breadth-first.
+//!
+//!    Why a budget: a facet hyperplane of one region cuts many others, more so the higher the
+//!    dimension (a random mpQP in θ ∈ R⁵ with 558 regions needed 288 539 nodes to separate
+//!    every law). Splitting until one law per leaf grows faster than the region count; the
+//!    budget keeps the tree linear in it, and worst-first growth spends it where the leaves are
+//!    largest. The shipped controllers' trees need less than one node per region and are
+//!    unaffected.
 //!
 //!    Overlapping (PWA) artifacts get a *forest*: one tree per mode sequence, over that
 //!    sequence's regions (which do not overlap each other), roots in sequence order. The
@@ -56,20 +75,37 @@ pub const LAW_MERGE_TOLERANCE: f64 = 1e-10;
 /// this (scaled box; below the evaluator's containment tolerance, so a state of K is never cut).
 pub const OUTER_TOLERANCE: f64 = 1e-10;
 
-/// Split candidates of a node that are classified exactly (by LP); the others are ranked out by
-/// the cheap tests first (bounding boxes, own facets, region centres). Larger finds slightly
-/// better splits at proportionally more LPs; the split chosen is always classified exactly.
+/// Split candidates of a node that are classified exactly (by LP) at a time; the others are
+/// ranked out by the cheap tests first (bounding boxes, own facets, region centres). Larger
+/// finds slightly better splits at proportionally more LPs; the split chosen is always
+/// classified exactly.
 pub const SPLIT_CANDIDATES_EXACT: usize = 8;
+/// A node with more regions than this / [`SPLIT_CANDIDATES_EXACT`] classifies fewer candidates
+/// per batch (at least one), so that a batch costs about this many region classifications.
+/// The nodes of the shipped controllers' trees stay below it (their trees are unchanged).
+pub const EXACT_PAIRS_PER_BATCH: usize = 2048;
+/// Batches of [`SPLIT_CANDIDATES_EXACT`] classified before a node gives up and becomes a leaf.
+/// Where the best-ranked candidates make no progress the others seldom do, and trying every
+/// candidate of a node whose regions no split separates cost thousands of LPs per region.
+pub const SPLIT_BATCHES_EXACT: usize = 4;
+/// Nodes with more regions take their split candidates from the rows of every k-th region
+/// only, about this many regions (a node's candidates are otherwise most of the dictionary,
+/// and ranking them cost more than classifying the best). The nodes of the shipped
+/// controllers' trees stay below it.
+pub const CANDIDATE_REGIONS: usize = 256;
+/// Nodes with more regions rank their candidates on every k-th region only (k chosen so that
+/// about this many remain): the ranking only orders the exact classification.
+pub const ESTIMATE_SAMPLE: usize = 1024;
 /// A node where (candidate hyperplanes × regions) exceeds this screens its candidates first:
 /// each is estimated on [`SCREEN_SAMPLE`] regions (every k-th, deterministic), and only the
 /// [`SCREEN_KEEP`] best are estimated on all regions. The shipped linear artifacts stay below it
 /// (their trees are unchanged); the PWA artifacts with 10⁴ regions and 10⁵ hyperplanes would
 /// otherwise spend hours in the estimate alone.
-pub const SCREEN_ABOVE: usize = 4_000_000;
+pub const SCREEN_ABOVE: usize = 65_536;
 /// Regions in the screening sample.
 pub const SCREEN_SAMPLE: usize = 256;
 /// Candidates that survive the screening.
-pub const SCREEN_KEEP: usize = 256;
+pub const SCREEN_KEEP: usize = 32;
 
 /// Budget of one build.
 #[derive(Clone, Debug)]
@@ -86,7 +122,19 @@ pub struct TreeOptions {
     /// splits: 6-D regions of one sequence fragment into ≈ 6.5 leaves each when split down to
     /// one law. 1 splits down to one law, as for non-overlapping artifacts.
     pub forest_leaf_regions: usize,
+    /// Each tree stops splitting once it has this many nodes per region (at least
+    /// [`MIN_NODE_BUDGET`]): the leaves left then hold several candidates. The trees of the
+    /// shipped controllers need less than one node per region; a random mpQP in θ ∈ R⁵ needs
+    /// hundreds to separate every law, and more the higher the dimension, because every
+    /// facet hyperplane cuts many other regions. Growth is worst node first, so the budget
+    /// goes where the leaves are largest.
+    pub nodes_per_region: usize,
 }
+
+/// Default of [`TreeOptions::nodes_per_region`].
+pub const DEFAULT_NODES_PER_REGION: usize = 8;
+/// The smallest node budget of a tree, whatever its region count.
+pub const MIN_NODE_BUDGET: usize = 64;
 
 /// Default of [`TreeOptions::forest_leaf_regions`].
 pub const DEFAULT_FOREST_LEAF_REGIONS: usize = 4;
@@ -98,6 +146,7 @@ impl Default for TreeOptions {
             max_bytes: 64 << 20,
             progress: false,
             forest_leaf_regions: DEFAULT_FOREST_LEAF_REGIONS,
+            nodes_per_region: DEFAULT_NODES_PER_REGION,
         }
     }
 }
@@ -132,6 +181,27 @@ struct Hp {
     so: f64,
 }
 
+/// Which sides of a hyperplane a region reaches into within a cell, with a point of
+/// region ∩ cell on each reached side where one is known (the witnesses of the children).
+#[derive(Default)]
+struct Classified {
+    left: bool,
+    right: bool,
+    left_point: Option<Vec<f64>>,
+    right_point: Option<Vec<f64>>,
+}
+
+impl Classified {
+    /// Both sides, no points: the safe answer when an LP fails.
+    fn both() -> Self {
+        Self {
+            left: true,
+            right: true,
+            ..Self::default()
+        }
+    }
+}
+
 /// A half-space `±h`: `(index, reversed)`; reversed means `−n·θ ≤ −o`.
 type Side = (u32, bool);
 
@@ -147,8 +217,6 @@ struct Builder<'a> {
     /// lies in the region (the radius over the largest half-width of the box).
     region_centre: Vec<Vec<f64>>,
     region_radius: Vec<f64>,
-    /// Memo of [`Builder::global_sides`].
-    global_cache: std::sync::Mutex<std::collections::HashMap<(u32, u32), (bool, bool)>>,
     box_rows: Vec<Side>,
     /// Per region, the box rows that its own rows do not imply (within [`IMPLIED_TOLERANCE`]):
     /// the only ones its LPs and its leaf checks need. Regions of an mpQP over the box usually
@@ -167,6 +235,41 @@ impl Builder<'_> {
     /// max c·θ̃ over the half-spaces (plus the unit box if `boxed`): `Some(value)`, `+∞` when
     /// unbounded, `None` when empty or the LP failed.
     fn lp_max(&self, c: &[f64], rows: &[Side], boxed: bool) -> Option<f64> {
+        self.lp_max_from(c, rows, boxed, None)
+    }
+
+    /// [`Self::lp_max`] starting from `start`, a point of the half-spaces (phase 1 skipped;
+    /// the answer is the same up to the LP's tolerances).
+    fn lp_max_from(
+        &self,
+        c: &[f64],
+        rows: &[Side],
+        boxed: bool,
+        start: Option<&[f64]>,
+    ) -> Option<f64> {
+        if rows.is_empty() && !boxed {
+            return Some(if c.iter().all(|v| *v == 0.0) {
+                0.0
+            } else {
+                f64::INFINITY
+            });
+        }
+        let sol = self.lp_solve(c, rows, boxed, start);
+        match sol.status {
+            LpStatus::Optimal => Some(sol.objective),
+            LpStatus::Unbounded => Some(f64::INFINITY),
+            _ => None,
+        }
+    }
+
+    /// The LP of [`Self::lp_max_from`] (at least one row or `boxed`).
+    fn lp_solve(
+        &self,
+        c: &[f64],
+        rows: &[Side],
+        boxed: bool,
+        start: Option<&[f64]>,
+    ) -> lp::LpSolution {
         let p = self.p;
         let mut a = Vec::with_capacity((rows.len() + 2 * p) * p);
         let mut b = Vec::with_capacity(rows.len() + 2 * p);
@@ -183,19 +286,7 @@ impl Builder<'_> {
                 }
             }
         }
-        if b.is_empty() {
-            return Some(if c.iter().all(|v| *v == 0.0) {
-                0.0
-            } else {
-                f64::INFINITY
-            });
-        }
-        let sol = lp::maximize(c, &a, &b, 0);
-        match sol.status {
-            LpStatus::Optimal => Some(sol.objective),
-            LpStatus::Unbounded => Some(f64::INFINITY),
-            _ => None,
-        }
+        lp::maximize_from(c, &a, &b, 0, start)
     }
 
     fn count_laws(&self, regions: &[u32]) -> usize {
@@ -208,95 +299,164 @@ impl Builder<'_> {
         laws.len()
     }
 
-    /// Which sides of hyperplane `h` region `r` reaches into within the cell: (left, right).
-    /// `None` when the LP failed (the caller then keeps the region on both sides).
+    /// Which sides of hyperplane `h` region `r` reaches into within the cell, with a point of
+    /// region ∩ cell on each side it reaches when one is known. `witness` is a point of
+    /// region ∩ cell (or `None`): its own side needs no LP, and the LP of the other side
+    /// starts from it. When the LP fails the region is kept on both sides (safe).
     fn classify(
         &self,
         r: u32,
         h: u32,
         cell: &[Side],
         cell_box: &(Vec<f64>, Vec<f64>),
-    ) -> (bool, bool) {
+        witness: Option<&[f64]>,
+    ) -> Classified {
         let hp = &self.hps[h as usize];
         let rows = &self.region_rows[r as usize];
-        let (mut left, mut right) = self.classify_cheap(r, h, cell_box);
-        if left && right && self.ball_straddles(r, hp, cell) {
-            return (true, true);
+        let one_side = |left: bool, right: bool| Classified {
+            left,
+            right,
+            // The region meets one side only: the cell's point is that side's point.
+            left_point: (left && !right)
+                .then(|| witness.map(<[f64]>::to_vec))
+                .flatten(),
+            right_point: (right && !left)
+                .then(|| witness.map(<[f64]>::to_vec))
+                .flatten(),
+        };
+        let (left, right) = self.classify_cheap(r, h, cell_box);
+        if !(left && right) {
+            return one_side(left, right);
         }
-        if left && right && !cell.is_empty() {
-            // The region as a whole on one side is that side within any cell too; cached, as
-            // the same pairs come back in every node below.
-            match self.global_sides(r, h) {
-                (true, false) => return (true, false),
-                (false, true) => return (false, true),
-                _ => {}
+        if let Some(points) = self.ball_straddles(r, hp, cell) {
+            return points;
+        }
+        let mut all: Vec<Side> = rows.clone();
+        all.extend_from_slice(cell);
+        all.extend_from_slice(&self.region_box_rows[r as usize]);
+        let over = |x: &[f64]| hp.sn.iter().zip(x).map(|(a, v)| a * v).sum::<f64>() - hp.so;
+        // The witness decides its own side without an LP.
+        let w_over = witness.map(over);
+        let mut out = Classified::default();
+        if let Some(d) = w_over {
+            if d > EXTENT_TOLERANCE {
+                out.right = true;
+                out.right_point = witness.map(<[f64]>::to_vec);
+            }
+            if d < -EXTENT_TOLERANCE {
+                out.left = true;
+                out.left_point = witness.map(<[f64]>::to_vec);
             }
         }
-        if left && right {
-            let mut all: Vec<Side> = rows.clone();
-            all.extend_from_slice(cell);
-            all.extend_from_slice(&self.region_box_rows[r as usize]);
-            // A centre inside the cell decides its own side without an LP.
-            let c = &self.region_centre[r as usize];
-            let d: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
-            let centre_in_cell = cell.iter().all(|&side| {
-                let (n, o) = self.row(side);
-                n.zip(c).map(|(a, x)| a * x).sum::<f64>() <= o
-            });
-            let known_right = centre_in_cell && d > EXTENT_TOLERANCE;
-            let known_left = centre_in_cell && d < -EXTENT_TOLERANCE;
-            let max = if known_right {
-                Some(f64::INFINITY)
-            } else {
-                self.lp_max(&hp.sn, &all, false)
-            };
-            let min = if known_left {
-                Some(f64::NEG_INFINITY)
-            } else {
-                let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
-                self.lp_max(&neg, &all, false).map(|v| -v)
-            };
-            match (max, min) {
-                (Some(max), Some(min)) => {
-                    right = max - hp.so > EXTENT_TOLERANCE;
-                    left = hp.so - min > EXTENT_TOLERANCE;
+        // A step from the witness straight across the hyperplane, as far as the rows allow,
+        // that ends beyond it proves that side without an LP (and gives its point).
+        if let (Some(w), Some(d)) = (witness, w_over) {
+            let sign = if out.right { -1.0 } else { 1.0 };
+            if !(out.left && out.right) {
+                let reach = self.ray_reach(&all, w, &hp.sn, sign);
+                // Along the ray the hyperplane's value is d + sign·t.
+                if sign * d + reach > EXTENT_TOLERANCE {
+                    let t = 0.5 * (reach - sign * d);
+                    let x: Vec<f64> = w
+                        .iter()
+                        .zip(&hp.sn)
+                        .map(|(x, n)| x + sign * t * n)
+                        .collect();
+                    if sign > 0.0 {
+                        out.right = true;
+                        out.right_point = Some(x);
+                    } else {
+                        out.left = true;
+                        out.left_point = Some(x);
+                    }
                 }
-                // Empty or failed: keep the region on both sides (safe).
-                _ => return (true, true),
             }
         }
-        (left || !right, right)
+        if !out.right {
+            match self.lp_argmax(&hp.sn, &all, witness) {
+                Some((v, x)) => {
+                    out.right = v - hp.so > EXTENT_TOLERANCE;
+                    out.right_point = x.filter(|x| out.right && over(x) > EXTENT_TOLERANCE);
+                }
+                None => return Classified::both(),
+            }
+        }
+        if !out.left {
+            let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
+            match self.lp_argmax(&neg, &all, witness) {
+                Some((v, x)) => {
+                    out.left = hp.so + v > EXTENT_TOLERANCE;
+                    out.left_point = x.filter(|x| out.left && over(x) < -EXTENT_TOLERANCE);
+                }
+                None => return Classified::both(),
+            }
+        }
+        if !out.left && !out.right {
+            // Within tolerance of the hyperplane: on the left, as the cheap tests have it.
+            out.left = true;
+            out.left_point = witness.map(<[f64]>::to_vec);
+        }
+        out
     }
 
-    /// [`Self::classify`] of region `r` against hyperplane `h` without a cell (the root's answer),
-    /// memoised.
-    fn global_sides(&self, r: u32, h: u32) -> (bool, bool) {
-        if let Some(v) = self
-            .global_cache
-            .lock()
-            .ok()
-            .and_then(|c| c.get(&(r, h)).copied())
-        {
-            return v;
+    /// How far the ray x + t·sign·n (t ≥ 0) stays in the half-spaces, from a point x of them
+    /// (+∞ when no row stops it).
+    fn ray_reach(&self, rows: &[Side], x: &[f64], n: &[f64], sign: f64) -> f64 {
+        let mut reach = f64::INFINITY;
+        for &side in rows {
+            let (a, o) = self.row(side);
+            let (mut ax, mut an) = (0.0, 0.0);
+            for ((ai, xi), ni) in a.zip(x).zip(n) {
+                ax += ai * xi;
+                an += ai * ni;
+            }
+            let an = sign * an;
+            if an > 0.0 {
+                reach = reach.min(((o - ax) / an).max(0.0));
+            }
         }
-        let v = self.classify(r, h, &[], &(vec![-1.0; self.p], vec![1.0; self.p]));
-        if let Ok(mut c) = self.global_cache.lock() {
-            c.insert((r, h), v);
+        reach
+    }
+
+    /// max c·θ̃ over the half-spaces from `start` (see [`Self::lp_max_from`]), with the
+    /// maximiser when the LP found one.
+    fn lp_argmax(
+        &self,
+        c: &[f64],
+        rows: &[Side],
+        start: Option<&[f64]>,
+    ) -> Option<(f64, Option<Vec<f64>>)> {
+        if rows.is_empty() {
+            return Some((f64::INFINITY, None));
         }
-        v
+        let sol = self.lp_solve(c, rows, false, start);
+        match sol.status {
+            LpStatus::Optimal => Some((sol.objective, Some(sol.x))),
+            LpStatus::Unbounded => Some((f64::INFINITY, None)),
+            _ => None,
+        }
     }
 
     /// Exact "both sides" without an LP: the region's inscribed ball lies in the cell and the
     /// hyperplane passes through it with more than [`EXTENT_TOLERANCE`] to spare on each side.
-    fn ball_straddles(&self, r: u32, hp: &Hp, cell: &[Side]) -> bool {
+    /// The points of the ball on the normal through the centre, halfway between the hyperplane
+    /// and the sphere, are the two sides' points.
+    fn ball_straddles(&self, r: u32, hp: &Hp, cell: &[Side]) -> Option<Classified> {
         let c = &self.region_centre[r as usize];
         let rho = self.region_radius[r as usize];
         let d: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
-        d.abs() + EXTENT_TOLERANCE < rho
+        let straddles = d.abs() + EXTENT_TOLERANCE < rho
             && cell.iter().all(|&side| {
                 let (n, o) = self.row(side);
                 n.zip(c).map(|(a, x)| a * x).sum::<f64>() - o <= -rho
-            })
+            });
+        let along = |t: f64| -> Vec<f64> { c.iter().zip(&hp.sn).map(|(x, n)| x + t * n).collect() };
+        straddles.then(|| Classified {
+            left: true,
+            right: true,
+            left_point: Some(along(-(rho + d) / 2.0)),
+            right_point: Some(along((rho - d) / 2.0)),
+        })
     }
 
     /// Whether the scaled point lies in some region (every row satisfied, no tolerance).
@@ -316,7 +476,6 @@ impl Builder<'_> {
     /// The sides of `h` that region `r` reaches into by the cheap tests only (own facet, bounding
     /// box within the cell): `(left, right)`, both `true` when undecided.
     fn classify_cheap(&self, r: u32, h: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
-        let hp = &self.hps[h as usize];
         let rows = &self.region_rows[r as usize];
         if rows.contains(&(h, false)) {
             return (true, false);
@@ -324,6 +483,13 @@ impl Builder<'_> {
         if rows.contains(&(h, true)) {
             return (false, true);
         }
+        self.box_sides(r, h, cell_box)
+    }
+
+    /// The bounding-box part of [`Self::classify_cheap`]: the sides of `h` that the box of
+    /// region `r` within the cell reaches into, both `true` when undecided.
+    fn box_sides(&self, r: u32, h: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
+        let hp = &self.hps[h as usize];
         let (rlo, rhi) = &self.region_box[r as usize];
         let (clo, chi) = cell_box;
         let (mut lo, mut hi) = (0.0, 0.0);
@@ -341,7 +507,12 @@ impl Builder<'_> {
 
     /// The bounding box of the half-spaces, within the unit box if `boxed` (entries ±∞ where
     /// an unboxed set is unbounded); `None` when empty or an LP failed.
-    fn bounding_box_of(&self, rows: &[Side], boxed: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+    fn bounding_box_of(
+        &self,
+        rows: &[Side],
+        boxed: bool,
+        start: Option<&[f64]>,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
         let p = self.p;
         let cap = if boxed { 1.0 } else { f64::INFINITY };
         let mut lo = vec![-cap; p];
@@ -349,30 +520,45 @@ impl Builder<'_> {
         let mut e = vec![0.0; p];
         for i in 0..p {
             e[i] = 1.0;
-            hi[i] = self.lp_max(&e, rows, boxed)?.min(cap);
+            hi[i] = self.lp_max_from(&e, rows, boxed, start)?.min(cap);
             e[i] = -1.0;
-            lo[i] = (-self.lp_max(&e, rows, boxed)?).max(-cap);
+            lo[i] = (-self.lp_max_from(&e, rows, boxed, start)?).max(-cap);
             e[i] = 0.0;
         }
         Some((lo, hi))
     }
 
     fn bounding_box(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.bounding_box_of(rows, true)
+        self.bounding_box_of(rows, true, None)
+    }
+
+    /// [`Self::bounding_box`] with its LPs started from `start`, a point of the rows.
+    fn bounding_box_from(
+        &self,
+        rows: &[Side],
+        start: Option<&[f64]>,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.bounding_box_of(rows, true, start)
     }
 
     /// Checks for a leaf with path half-spaces `path`: `rows` minus those that the domain box
     /// (checked before the descent), the path and the checks kept so far imply. Rows implied by
     /// the bounding box of the path within the box are dropped first without an LP, the rest
-    /// by sequential redundancy removal (an LP each).
-    fn checks(&self, rows: &[Side], path: &[Side]) -> (Vec<u32>, Vec<u32>) {
-        let cell_box = self.bounding_box(path);
+    /// by sequential redundancy removal (an LP each, from `start`, a point of the rows and the
+    /// path when one is known).
+    fn checks(
+        &self,
+        rows: &[Side],
+        path: &[Side],
+        cell_box: Option<&(Vec<f64>, Vec<f64>)>,
+        start: Option<&[f64]>,
+    ) -> (Vec<u32>, Vec<u32>) {
         let mut kept: Vec<Side> = Vec::new();
         for &s in rows {
             if kept.contains(&s) {
                 continue;
             }
-            if let Some((lo, hi)) = &cell_box {
+            if let Some((lo, hi)) = cell_box {
                 let (n, o) = self.row(s);
                 let top: f64 = n
                     .zip(lo.iter().zip(hi))
@@ -396,7 +582,7 @@ impl Builder<'_> {
             );
             let (c, o) = self.row(target);
             let c: Vec<f64> = c.collect();
-            match self.lp_max(&c, &others, true) {
+            match self.lp_max_from(&c, &others, true, start) {
                 Some(v) if v <= o + IMPLIED_TOLERANCE => {
                     kept.remove(i);
                 }
@@ -469,14 +655,58 @@ impl Builder<'_> {
 }
 
 /// One tree of a forest (or the only tree), numbered locally: root 0, nodes in breadth-first
-/// order, leaves in the order they were closed.
+/// order, leaves in breadth-first order.
 struct GrownTree {
     nodes: Vec<TreeNode>,
-    leaves: Vec<(Vec<Side>, Vec<u32>)>,
+    leaves: Vec<LeafSpec>,
 }
 
-/// Grows one tree over `regions` breadth-first; `report(nodes, pending, leaves)` is called
+/// A leaf before its checks: the path to it, the regions that meet its cell and a point of
+/// region ∩ cell per region where known.
+struct LeafSpec {
+    path: Vec<Side>,
+    regions: Vec<u32>,
+    witnesses: Vec<Option<Vec<f64>>>,
+}
+
+/// A node waiting to be split or closed: its provisional id (creation order), the half-spaces
+/// on the way to it and the regions that meet its cell.
+struct Pending {
+    id: usize,
+    path: Vec<Side>,
+    regions: Vec<u32>,
+    /// A point of region ∩ cell per region, where known.
+    witnesses: Vec<Option<Vec<f64>>>,
+    laws: usize,
+}
+
+impl Pending {
+    /// The order of growth, largest first: the node with the most distinct laws, then the
+    /// most regions, then the oldest. It is the worst leaf the tree would have if it stopped
+    /// now.
+    fn priority(&self) -> (usize, usize, std::cmp::Reverse<usize>) {
+        (self.laws, self.regions.len(), std::cmp::Reverse(self.id))
+    }
+}
+
+/// The node budget of one tree over `regions` regions: [`TreeOptions::nodes_per_region`] nodes
+/// per region, at least [`MIN_NODE_BUDGET`].
+fn node_budget(options: &TreeOptions, regions: usize) -> usize {
+    options
+        .nodes_per_region
+        .saturating_mul(regions)
+        .max(MIN_NODE_BUDGET)
+}
+
+/// Grows one tree over `regions`, worst node first (see [`Pending::priority`]), until every
+/// node is a leaf or the node budget is spent; `report(nodes, pending, leaves)` is called
 /// before each node for the progress display.
+///
+/// Whether a node splits, and how, depends only on its path and its regions, never on the
+/// order of growth: a tree that stays within its budget is the tree that splitting every node
+/// would give. Within the budget, growing worst-first leaves the smallest worst leaf; the
+/// leaves where it stops hold several candidates, each with its own checks (correct, and
+/// dearer to evaluate). The nodes are then numbered breadth-first.
 fn grow_tree(
     b: &Builder,
     artifact: &Artifact,
@@ -484,31 +714,45 @@ fn grow_tree(
     regions: Vec<u32>,
     report: &(dyn Fn(usize, usize, usize) + Sync),
 ) -> Result<GrownTree, TreeError> {
-    struct Pending {
-        id: usize,
-        path: Vec<Side>,
-        regions: Vec<u32>,
+    let budget = node_budget(options, regions.len());
+    // Provisional nodes in creation order: children of a split, or the leaf it became.
+    enum Grown {
+        Split(u32, usize, usize),
+        Leaf(LeafSpec),
     }
-    let mut nodes: Vec<Option<TreeNode>> = vec![None];
-    let mut leaves: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
-    let mut queue = VecDeque::from([Pending {
+    let mut grown: Vec<Option<Grown>> = vec![None];
+    let laws = b.count_laws(&regions);
+    // At the root the cell is the box: each region's centre is its point.
+    let witnesses = regions
+        .iter()
+        .map(|&r| Some(b.region_centre[r as usize].clone()))
+        .collect();
+    // The heap orders (priority, id); the nodes themselves wait in `waiting`, by id.
+    let root = Pending {
         id: 0,
         path: Vec::new(),
         regions,
-    }]);
-    while let Some(node) = queue.pop_front() {
-        report(nodes.len(), queue.len() + 1, leaves.len());
-        let nlaws = b.count_laws(&node.regions);
+        witnesses,
+        laws,
+    };
+    let mut heap = std::collections::BinaryHeap::from([(root.priority(), 0usize)]);
+    let mut waiting: Vec<Option<Pending>> = vec![Some(root)];
+    let mut leaves = 0usize;
+    while let Some((_, id)) = heap.pop() {
+        let Some(node) = waiting[id].take() else {
+            continue;
+        };
+        report(grown.len(), heap.len() + 1, leaves);
         let small_forest_leaf =
             artifact.overlapping && node.regions.len() <= options.forest_leaf_regions;
-        let split = if nlaws <= 1 || small_forest_leaf {
+        let split = if node.laws <= 1 || small_forest_leaf || grown.len() + 2 > budget {
             None
         } else {
-            choose_split(b, &node.path, &node.regions, nlaws)
+            choose_split(b, &node.path, &node.regions, &node.witnesses, node.laws)
         };
         match split {
             Some((h, left, right)) => {
-                let l = nodes.len();
+                let l = grown.len();
                 if l + 2 > options.max_nodes {
                     return Err(TreeError::Budget {
                         option: "max_nodes",
@@ -516,43 +760,69 @@ fn grow_tree(
                         needed: l + 2,
                     });
                 }
-                nodes[node.id] = Some(TreeNode::Split {
-                    hyperplane: h,
-                    left: l as u32,
-                    right: l as u32 + 1,
-                });
-                nodes.push(None);
-                nodes.push(None);
+                grown[node.id] = Some(Grown::Split(h, l, l + 1));
+                grown.push(None);
+                grown.push(None);
                 let mut lp = node.path.clone();
                 lp.push((h, false));
                 let mut rp = node.path;
                 rp.push((h, true));
-                queue.push_back(Pending {
-                    id: l,
-                    path: lp,
-                    regions: left,
-                });
-                queue.push_back(Pending {
-                    id: l + 1,
-                    path: rp,
-                    regions: right,
-                });
+                for (id, path, members) in [(l, lp, left), (l + 1, rp, right)] {
+                    let child = Pending {
+                        id,
+                        path,
+                        laws: b.count_laws(&members.regions),
+                        regions: members.regions,
+                        witnesses: members.witnesses,
+                    };
+                    heap.push((child.priority(), id));
+                    waiting.push(Some(child));
+                }
             }
             None => {
-                nodes[node.id] = Some(TreeNode::Leaf {
-                    leaf: leaves.len() as u32,
+                leaves += 1;
+                grown[node.id] = Some(Grown::Leaf(LeafSpec {
+                    path: node.path,
+                    regions: node.regions,
+                    witnesses: node.witnesses,
+                }));
+            }
+        }
+    }
+    // Breadth-first numbering: a node's children get the next two numbers when it is
+    // reached, leaves are numbered in the order they are reached.
+    let mut nodes: Vec<TreeNode> = Vec::with_capacity(grown.len());
+    let mut leaf_specs: Vec<LeafSpec> = Vec::with_capacity(leaves);
+    let mut queue = VecDeque::from([0usize]);
+    while let Some(g) = queue.pop_front() {
+        // Every provisional id was filled: a node is pushed only together with its heap entry.
+        match grown[g].take() {
+            Some(Grown::Split(h, l, r)) => {
+                let first = (nodes.len() + queue.len() + 1) as u32;
+                nodes.push(TreeNode::Split {
+                    hyperplane: h,
+                    left: first,
+                    right: first + 1,
                 });
-                leaves.push((node.path, node.regions));
+                queue.push_back(l);
+                queue.push_back(r);
+            }
+            Some(Grown::Leaf(spec)) => {
+                nodes.push(TreeNode::Leaf {
+                    leaf: leaf_specs.len() as u32,
+                });
+                leaf_specs.push(spec);
+            }
+            None => {
+                return Err(TreeError::Invalid(format!(
+                    "search tree node {g} was never grown (a bug in the builder)"
+                )))
             }
         }
     }
     Ok(GrownTree {
-        // Every id was filled: a node is pushed only together with its queue entry.
-        nodes: nodes
-            .into_iter()
-            .map(|n| n.unwrap_or(TreeNode::Leaf { leaf: 0 }))
-            .collect(),
-        leaves,
+        nodes,
+        leaves: leaf_specs,
     })
 }
 
@@ -705,7 +975,6 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         region_box: Vec::new(),
         region_law: Vec::new(),
         region_centre: centres,
-        global_cache: Default::default(),
         region_radius: artifact
             .regions
             .iter()
@@ -839,7 +1108,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     };
     let mut nodes: Vec<TreeNode> = Vec::new();
     // (path, regions) of every leaf, in leaf order.
-    let mut leaf_specs: Vec<(Vec<Side>, Vec<u32>)> = Vec::new();
+    let mut leaf_specs: Vec<LeafSpec> = Vec::new();
     let mut roots: Vec<u32> = Vec::with_capacity(ntrees);
     for tree in trees {
         let (node_base, leaf_base) = (nodes.len() as u32, leaf_specs.len() as u32);
@@ -880,9 +1149,15 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     progress.message(|| format!("search tree: checks of {} leaves", leaf_specs.len()));
     let leaves: Vec<Leaf> = leaf_specs
         .par_iter()
-        .map(|(path, regions)| {
+        .map(|spec| {
+            let (path, regions) = (&spec.path, &spec.regions);
+            let any_witness = spec.witnesses.iter().flatten().next().map(|w| &w[..]);
+            // The path's box in the unit box: once per leaf, for every candidate's checks.
+            let cell_box = b.bounding_box_from(path, any_witness);
+            let cell_box = cell_box.as_ref();
             if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
-                let (checks, checks_reversed) = b.checks(&outer, path);
+                // Every region lies in K, so a point of one of them is a point of K's facets.
+                let (checks, checks_reversed) = b.checks(&outer, path, cell_box, any_witness);
                 return Leaf {
                     candidates: vec![LeafCandidate {
                         law: b.region_law[regions[0] as usize],
@@ -895,8 +1170,11 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             Leaf {
                 candidates: regions
                     .iter()
-                    .map(|&r| {
-                        let (checks, checks_reversed) = b.checks(&b.region_rows[r as usize], path);
+                    .zip(&spec.witnesses)
+                    .map(|(&r, w)| {
+                        let rows = &b.region_rows[r as usize];
+                        let (checks, checks_reversed) =
+                            b.checks(rows, path, cell_box, w.as_deref());
                         LeafCandidate {
                             law: b.region_law[r as usize],
                             checks,
@@ -980,7 +1258,9 @@ fn estimate_split(
     let hp = &b.hps[h as usize];
     let (mut left, mut right) = (Vec::new(), Vec::new());
     for &r in regions {
-        let (mut l, mut rt) = b.classify_cheap(r, h, cell_box);
+        // The own-facet test of classify_cheap is left out: the centre, strictly inside the
+        // region, puts a region on the side of its own facet anyway.
+        let (mut l, mut rt) = b.box_sides(r, h, cell_box);
         if l && rt {
             let c = &b.region_centre[r as usize];
             let over: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
@@ -1003,12 +1283,16 @@ fn choose_split(
     b: &Builder<'_>,
     path: &[Side],
     regions: &[u32],
+    witnesses: &[Option<Vec<f64>>],
     nlaws: usize,
-) -> Option<(u32, Vec<u32>, Vec<u32>)> {
+) -> Option<(u32, Members, Members)> {
     let cell_box = b.bounding_box(path)?;
-    // Candidate hyperplanes: every row of the node's regions that cuts the cell's bounding box.
+    // Candidate hyperplanes: every row of the node's regions (of every k-th region on large
+    // nodes, about CANDIDATE_REGIONS of them) that cuts the cell's bounding box.
+    let step = regions.len().div_ceil(CANDIDATE_REGIONS).max(1);
     let mut cands: Vec<u32> = regions
         .iter()
+        .step_by(step)
         .flat_map(|&r| b.region_rows[r as usize].iter().map(|s| s.0))
         .collect();
     cands.sort_unstable();
@@ -1046,38 +1330,60 @@ fn choose_split(
                 .map(|(_, h)| h)
                 .collect();
         }
+        // Above ESTIMATE_SAMPLE regions the estimate itself runs on a sample.
+        let sample: Vec<u32>;
+        let estimated_on = if regions.len() > ESTIMATE_SAMPLE {
+            let step = regions.len().div_ceil(ESTIMATE_SAMPLE);
+            sample = regions.iter().copied().step_by(step).collect();
+            &sample[..]
+        } else {
+            regions
+        };
         let mut estimated: Vec<((usize, usize, u32), u32)> = cands
             .par_iter()
-            .map(|&h| (estimate_split(b, h, regions, &cell_box), h))
+            .map(|&h| (estimate_split(b, h, estimated_on, &cell_box), h))
             .collect();
         estimated.sort_unstable();
         cands = estimated.into_iter().map(|(_, h)| h).collect();
     }
     // (score, regions on the left, regions on the right) of a split candidate.
-    type Scored = ((usize, usize, usize, u32), Vec<u32>, Vec<u32>);
+    type Scored = ((usize, usize, usize, u32), Members, Members);
     let progress = |s: &Scored| {
         let ((laws, worst, _, _), left, right) = s;
-        (*laws, *worst) < (nlaws, regions.len()) && !left.is_empty() && !right.is_empty()
+        (*laws, *worst) < (nlaws, regions.len())
+            && !left.regions.is_empty()
+            && !right.regions.is_empty()
     };
     let mut best: Option<Scored> = None;
-    for batch in cands.chunks(SPLIT_CANDIDATES_EXACT) {
+    // Wide batches on small nodes, one candidate at a time on large ones: the exact
+    // classification costs (candidates × regions) LPs at worst.
+    let width = (EXACT_PAIRS_PER_BATCH / regions.len()).clamp(1, SPLIT_CANDIDATES_EXACT);
+    for batch in cands.chunks(width).take(SPLIT_BATCHES_EXACT) {
         let scored: Vec<Scored> = batch
             .par_iter()
             .map(|&h| {
-                let mut left = Vec::new();
-                let mut right = Vec::new();
-                for &r in regions {
-                    let (l, rt) = b.classify(r, h, path, &cell_box);
-                    if l {
-                        left.push(r);
+                let sides: Vec<Classified> = regions
+                    .par_iter()
+                    .zip(witnesses)
+                    .map(|(&r, w)| b.classify(r, h, path, &cell_box, w.as_deref()))
+                    .collect();
+                let (mut left, mut right) = (Members::default(), Members::default());
+                for (&r, c) in regions.iter().zip(sides) {
+                    if c.left {
+                        left.regions.push(r);
+                        left.witnesses.push(c.left_point);
                     }
-                    if rt {
-                        right.push(r);
+                    if c.right {
+                        right.regions.push(r);
+                        right.witnesses.push(c.right_point);
                     }
                 }
-                let laws = b.count_laws(&left).max(b.count_laws(&right));
-                let worst = left.len().max(right.len());
-                ((laws, worst, left.len() + right.len(), h), left, right)
+                let laws = b
+                    .count_laws(&left.regions)
+                    .max(b.count_laws(&right.regions));
+                let worst = left.regions.len().max(right.regions.len());
+                let total = left.regions.len() + right.regions.len();
+                ((laws, worst, total, h), left, right)
             })
             .collect();
         let batch_best = scored.into_iter().filter(progress).min_by_key(|s| s.0);
@@ -1088,4 +1394,11 @@ fn choose_split(
     }
     // Only splits that make progress are kept in `best`.
     best.map(|((_, _, _, h), left, right)| (h, left, right))
+}
+
+/// The regions of a node, each with a point of region ∩ cell when one is known.
+#[derive(Default)]
+struct Members {
+    regions: Vec<u32>,
+    witnesses: Vec<Option<Vec<f64>>>,
 }

@@ -10,6 +10,14 @@ use tessera::rng::SplitMix64 as Rng;
 use tessera::synth::{synthesize, SynthOptions};
 use tessera::tree::{evaluate_tree, TreeOptions, MIN_NODE_BUDGET};
 
+/// The default tree options with `nodes_per_region` nodes per region.
+fn budget(nodes_per_region: usize) -> TreeOptions {
+    TreeOptions {
+        nodes_per_region,
+        ..TreeOptions::default()
+    }
+}
+
 fn synth_with(problem: &Problem, tree: TreeOptions) -> Artifact {
     let options = SynthOptions {
         tree: Some(tree),
@@ -56,11 +64,7 @@ fn assert_same_answer(a: &Artifact, tree: &SearchTree, theta: &[f64]) -> bool {
 #[test]
 fn a_tree_cut_short_by_its_budget_answers_as_the_region_list() {
     // One node per region: far below what separating every law needs in θ ∈ R⁴.
-    let options = TreeOptions {
-        nodes_per_region: 1,
-        ..TreeOptions::default()
-    };
-    let a = synth_random(1, 4, 5, 20, options);
+    let a = synth_random(1, 4, 5, 20, budget(1));
     let tree = a.tree.as_ref().unwrap();
     let budget = a.regions.len().max(MIN_NODE_BUDGET);
     assert!(
@@ -110,13 +114,7 @@ fn a_budget_that_does_not_bind_changes_nothing() {
     // same tree, so the order of growth does not show in the result.
     for file in ["double_integrator_n10.toml", "quadrotor_m1_paper_ts05.toml"] {
         let default = synth_file(file, TreeOptions::default());
-        let large = synth_file(
-            file,
-            TreeOptions {
-                nodes_per_region: 1_000,
-                ..TreeOptions::default()
-            },
-        );
+        let large = synth_file(file, budget(1_000));
         assert_eq!(default.tree, large.tree, "{file}");
     }
 }
@@ -126,16 +124,7 @@ fn the_budget_grows_the_worst_leaves_first() {
     // Raising the budget never makes the worst leaf larger.
     let mut last = usize::MAX;
     for nodes_per_region in [1, 2, 4] {
-        let a = synth_random(
-            1,
-            4,
-            5,
-            20,
-            TreeOptions {
-                nodes_per_region,
-                ..TreeOptions::default()
-            },
-        );
+        let a = synth_random(1, 4, 5, 20, budget(nodes_per_region));
         let tree = a.tree.as_ref().unwrap();
         let worst = tree
             .leaves

@@ -247,29 +247,21 @@ impl Builder<'_> {
         boxed: bool,
         start: Option<&[f64]>,
     ) -> Option<f64> {
-        if rows.is_empty() && !boxed {
-            return Some(if c.iter().all(|v| *v == 0.0) {
-                0.0
-            } else {
-                f64::INFINITY
-            });
-        }
-        let sol = self.lp_solve(c, rows, boxed, start);
-        match sol.status {
-            LpStatus::Optimal => Some(sol.objective),
-            LpStatus::Unbounded => Some(f64::INFINITY),
-            _ => None,
-        }
+        self.lp_argmax(c, rows, boxed, start).map(|(v, _)| v)
     }
 
-    /// The LP of [`Self::lp_max_from`] (at least one row or `boxed`).
-    fn lp_solve(
+    /// [`Self::lp_max_from`] with the maximiser, when the LP found one.
+    fn lp_argmax(
         &self,
         c: &[f64],
         rows: &[Side],
         boxed: bool,
         start: Option<&[f64]>,
-    ) -> lp::LpSolution {
+    ) -> Option<(f64, Option<Vec<f64>>)> {
+        if rows.is_empty() && !boxed {
+            let unbounded = c.iter().any(|v| *v != 0.0);
+            return Some((if unbounded { f64::INFINITY } else { 0.0 }, None));
+        }
         let p = self.p;
         let mut a = Vec::with_capacity((rows.len() + 2 * p) * p);
         let mut b = Vec::with_capacity(rows.len() + 2 * p);
@@ -286,7 +278,12 @@ impl Builder<'_> {
                 }
             }
         }
-        lp::maximize_from(c, &a, &b, 0, start)
+        let sol = lp::maximize_from(c, &a, &b, 0, start);
+        match sol.status {
+            LpStatus::Optimal => Some((sol.objective, Some(sol.x))),
+            LpStatus::Unbounded => Some((f64::INFINITY, None)),
+            _ => None,
+        }
     }
 
     fn count_laws(&self, regions: &[u32]) -> usize {
@@ -373,7 +370,7 @@ impl Builder<'_> {
             }
         }
         if !out.right {
-            match self.lp_argmax(&hp.sn, &all, witness) {
+            match self.lp_argmax(&hp.sn, &all, false, witness) {
                 Some((v, x)) => {
                     out.right = v - hp.so > EXTENT_TOLERANCE;
                     out.right_point = x.filter(|x| out.right && over(x) > EXTENT_TOLERANCE);
@@ -383,7 +380,7 @@ impl Builder<'_> {
         }
         if !out.left {
             let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
-            match self.lp_argmax(&neg, &all, witness) {
+            match self.lp_argmax(&neg, &all, false, witness) {
                 Some((v, x)) => {
                     out.left = hp.so + v > EXTENT_TOLERANCE;
                     out.left_point = x.filter(|x| out.left && over(x) < -EXTENT_TOLERANCE);
@@ -416,25 +413,6 @@ impl Builder<'_> {
             }
         }
         reach
-    }
-
-    /// max c·θ̃ over the half-spaces from `start` (see [`Self::lp_max_from`]), with the
-    /// maximiser when the LP found one.
-    fn lp_argmax(
-        &self,
-        c: &[f64],
-        rows: &[Side],
-        start: Option<&[f64]>,
-    ) -> Option<(f64, Option<Vec<f64>>)> {
-        if rows.is_empty() {
-            return Some((f64::INFINITY, None));
-        }
-        let sol = self.lp_solve(c, rows, false, start);
-        match sol.status {
-            LpStatus::Optimal => Some((sol.objective, Some(sol.x))),
-            LpStatus::Unbounded => Some((f64::INFINITY, None)),
-            _ => None,
-        }
     }
 
     /// Exact "both sides" without an LP: the region's inscribed ball lies in the cell and the
@@ -505,40 +483,21 @@ impl Builder<'_> {
         (left || !right, right)
     }
 
-    /// The bounding box of the half-spaces, within the unit box if `boxed` (entries ±∞ where
-    /// an unboxed set is unbounded); `None` when empty or an LP failed.
-    fn bounding_box_of(
-        &self,
-        rows: &[Side],
-        boxed: bool,
-        start: Option<&[f64]>,
-    ) -> Option<(Vec<f64>, Vec<f64>)> {
+    /// The bounding box of the half-spaces within the unit box; its LPs start from `start`, a
+    /// point of the half-spaces, when one is known. `None` when empty or an LP failed.
+    fn bounding_box(&self, rows: &[Side], start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
         let p = self.p;
-        let cap = if boxed { 1.0 } else { f64::INFINITY };
-        let mut lo = vec![-cap; p];
-        let mut hi = vec![cap; p];
+        let mut lo = vec![-1.0; p];
+        let mut hi = vec![1.0; p];
         let mut e = vec![0.0; p];
         for i in 0..p {
             e[i] = 1.0;
-            hi[i] = self.lp_max_from(&e, rows, boxed, start)?.min(cap);
+            hi[i] = self.lp_max_from(&e, rows, true, start)?.min(1.0);
             e[i] = -1.0;
-            lo[i] = (-self.lp_max_from(&e, rows, boxed, start)?).max(-cap);
+            lo[i] = (-self.lp_max_from(&e, rows, true, start)?).max(-1.0);
             e[i] = 0.0;
         }
         Some((lo, hi))
-    }
-
-    fn bounding_box(&self, rows: &[Side]) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.bounding_box_of(rows, true, None)
-    }
-
-    /// [`Self::bounding_box`] with its LPs started from `start`, a point of the rows.
-    fn bounding_box_from(
-        &self,
-        rows: &[Side],
-        start: Option<&[f64]>,
-    ) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.bounding_box_of(rows, true, start)
     }
 
     /// Checks for a leaf with path half-spaces `path`: `rows` minus those that the domain box
@@ -669,10 +628,9 @@ struct LeafSpec {
     witnesses: Vec<Option<Vec<f64>>>,
 }
 
-/// A node waiting to be split or closed: its provisional id (creation order), the half-spaces
-/// on the way to it and the regions that meet its cell.
+/// A node waiting to be split or closed: the half-spaces on the way to it, the regions that
+/// meet its cell and their distinct laws.
 struct Pending {
-    id: usize,
     path: Vec<Side>,
     regions: Vec<u32>,
     /// A point of region ∩ cell per region, where known.
@@ -681,11 +639,11 @@ struct Pending {
 }
 
 impl Pending {
-    /// The order of growth, largest first: the node with the most distinct laws, then the
-    /// most regions, then the oldest. It is the worst leaf the tree would have if it stopped
-    /// now.
-    fn priority(&self) -> (usize, usize, std::cmp::Reverse<usize>) {
-        (self.laws, self.regions.len(), std::cmp::Reverse(self.id))
+    /// The order of growth of node `id` (ids in creation order), largest first: the most
+    /// distinct laws, then the most regions, then the oldest. It is the worst leaf the tree
+    /// would have if it stopped now.
+    fn priority(&self, id: usize) -> (usize, usize, std::cmp::Reverse<usize>) {
+        (self.laws, self.regions.len(), std::cmp::Reverse(id))
     }
 }
 
@@ -715,31 +673,30 @@ fn grow_tree(
     report: &(dyn Fn(usize, usize, usize) + Sync),
 ) -> Result<GrownTree, TreeError> {
     let budget = node_budget(options, regions.len());
-    // Provisional nodes in creation order: children of a split, or the leaf it became.
+    // Every node in creation order: waiting, split (hyperplane, children), or a leaf.
     enum Grown {
+        Waiting(Pending),
         Split(u32, usize, usize),
         Leaf(LeafSpec),
     }
-    let mut grown: Vec<Option<Grown>> = vec![None];
-    let laws = b.count_laws(&regions);
     // At the root the cell is the box: each region's centre is its point.
     let witnesses = regions
         .iter()
         .map(|&r| Some(b.region_centre[r as usize].clone()))
         .collect();
-    // The heap orders (priority, id); the nodes themselves wait in `waiting`, by id.
     let root = Pending {
-        id: 0,
         path: Vec::new(),
+        laws: b.count_laws(&regions),
         regions,
         witnesses,
-        laws,
     };
-    let mut heap = std::collections::BinaryHeap::from([(root.priority(), 0usize)]);
-    let mut waiting: Vec<Option<Pending>> = vec![Some(root)];
+    let mut heap = std::collections::BinaryHeap::from([(root.priority(0), 0usize)]);
+    let mut grown = vec![Grown::Waiting(root)];
     let mut leaves = 0usize;
     while let Some((_, id)) = heap.pop() {
-        let Some(node) = waiting[id].take() else {
+        // Each id enters the heap once, while its node waits; it is a split or a leaf below
+        // (or the build fails), so the placeholder never stays.
+        let Grown::Waiting(node) = std::mem::replace(&mut grown[id], Grown::Split(0, 0, 0)) else {
             continue;
         };
         report(grown.len(), heap.len() + 1, leaves);
@@ -760,32 +717,29 @@ fn grow_tree(
                         needed: l + 2,
                     });
                 }
-                grown[node.id] = Some(Grown::Split(h, l, l + 1));
-                grown.push(None);
-                grown.push(None);
+                grown[id] = Grown::Split(h, l, l + 1);
                 let mut lp = node.path.clone();
                 lp.push((h, false));
                 let mut rp = node.path;
                 rp.push((h, true));
-                for (id, path, members) in [(l, lp, left), (l + 1, rp, right)] {
+                for (child_id, path, members) in [(l, lp, left), (l + 1, rp, right)] {
                     let child = Pending {
-                        id,
                         path,
                         laws: b.count_laws(&members.regions),
                         regions: members.regions,
                         witnesses: members.witnesses,
                     };
-                    heap.push((child.priority(), id));
-                    waiting.push(Some(child));
+                    heap.push((child.priority(child_id), child_id));
+                    grown.push(Grown::Waiting(child));
                 }
             }
             None => {
                 leaves += 1;
-                grown[node.id] = Some(Grown::Leaf(LeafSpec {
+                grown[id] = Grown::Leaf(LeafSpec {
                     path: node.path,
                     regions: node.regions,
                     witnesses: node.witnesses,
-                }));
+                });
             }
         }
     }
@@ -793,9 +747,9 @@ fn grow_tree(
     // reached, leaves are numbered in the order they are reached.
     let mut nodes: Vec<TreeNode> = Vec::with_capacity(grown.len());
     let mut leaf_specs: Vec<LeafSpec> = Vec::with_capacity(leaves);
+    let mut grown: Vec<Option<Grown>> = grown.into_iter().map(Some).collect();
     let mut queue = VecDeque::from([0usize]);
     while let Some(g) = queue.pop_front() {
-        // Every provisional id was filled: a node is pushed only together with its heap entry.
         match grown[g].take() {
             Some(Grown::Split(h, l, r)) => {
                 let first = (nodes.len() + queue.len() + 1) as u32;
@@ -813,7 +767,7 @@ fn grow_tree(
                 });
                 leaf_specs.push(spec);
             }
-            None => {
+            Some(Grown::Waiting(_)) | None => {
                 return Err(TreeError::Invalid(format!(
                     "search tree node {g} was never grown (a bug in the builder)"
                 )))
@@ -1002,7 +956,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .collect();
     let boxes: Vec<Option<(Vec<f64>, Vec<f64>)>> = (0..artifact.regions.len())
         .into_par_iter()
-        .map(|r| builder.bounding_box(&builder.region_rows[r]))
+        .map(|r| builder.bounding_box(&builder.region_rows[r], None))
         .collect();
     // Regions that are empty in the box (or whose LP failed) keep the whole box: safe.
     let root: Vec<u32> = (0..artifact.regions.len() as u32).collect();
@@ -1153,7 +1107,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             let (path, regions) = (&spec.path, &spec.regions);
             let any_witness = spec.witnesses.iter().flatten().next().map(|w| &w[..]);
             // The path's box in the unit box: once per leaf, for every candidate's checks.
-            let cell_box = b.bounding_box_from(path, any_witness);
+            let cell_box = b.bounding_box(path, any_witness);
             let cell_box = cell_box.as_ref();
             if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
                 // Every region lies in K, so a point of one of them is a point of K's facets.
@@ -1286,7 +1240,7 @@ fn choose_split(
     witnesses: &[Option<Vec<f64>>],
     nlaws: usize,
 ) -> Option<(u32, Members, Members)> {
-    let cell_box = b.bounding_box(path)?;
+    let cell_box = b.bounding_box(path, None)?;
     // Candidate hyperplanes: every row of the node's regions (of every k-th region on large
     // nodes, about CANDIDATE_REGIONS of them) that cuts the cell's bounding box.
     let step = regions.len().div_ceil(CANDIDATE_REGIONS).max(1);

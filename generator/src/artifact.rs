@@ -110,14 +110,23 @@ pub struct QuadraticValue {
 }
 
 impl QuadraticValue {
+    /// J(θ), in the one order that every evaluator (region list, tree, generated Rust and C)
+    /// uses: Σᵢ θᵢ·(Σ_{j ≥ i} Pᵢⱼ·θⱼ) over the packed rows P of
+    /// [`crate::tree::packed_quadratic`] (Pᵢᵢ = Qᵢᵢ, Pᵢⱼ = Qᵢⱼ + Qⱼᵢ), each sum left to right,
+    /// then `+ lane_dot(linear, θ) + constant` ([`crate::tree::lane_dot`]).
     pub fn at(&self, theta: &[f64]) -> f64 {
-        let quad: f64 = self
-            .quadratic
-            .iter()
-            .zip(theta)
-            .map(|(row, t)| t * dot(row, theta))
-            .sum();
-        quad + dot(&self.linear, theta) + self.constant
+        let q = &self.quadratic;
+        let p = q.len().min(theta.len());
+        let mut quad = 0.0;
+        for i in 0..p {
+            let mut row = 0.0;
+            for j in i..p {
+                let coefficient = if j == i { q[i][i] } else { q[i][j] + q[j][i] };
+                row += coefficient * theta[j];
+            }
+            quad += theta[i] * row;
+        }
+        quad + crate::tree::lane_dot(&self.linear, theta) + self.constant
     }
 }
 

@@ -529,7 +529,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         (
             tree.values
                 .iter()
-                .flat_map(|v| v.quadratic.iter().flatten().copied())
+                .flat_map(crate::tree::packed_quadratic)
                 .collect(),
             tree.values
                 .iter()
@@ -687,7 +687,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     if artifact.overlapping {
         tables.push(real_table(
             "value_quadratic",
-            "Value functions theta' Q theta + l' theta + c: Q row-major, one NTHETA x NTHETA block each.",
+            "Value functions theta' Q theta + l' theta + c: Q's upper triangle packed row by row (Q[i][i], then Q[i][j] + Q[j][i] for j > i), NPACKED each.",
             &vq,
             ntheta,
             real,
@@ -758,6 +758,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         },
     );
     ctx.insert("overlapping", &artifact.overlapping);
+    ctx.insert("npacked", &crate::tree::packed_len(ntheta));
     ctx.insert("float", &(real == CReal::Float));
     ctx.insert("real", real.c_type());
     ctx.insert("zero", &real_literal(0.0, real));

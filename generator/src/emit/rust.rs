@@ -376,15 +376,16 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     // ---- candidate selection (first match, or lowest value when overlapping) ------------
     let (value_tables, select) = if artifact.overlapping {
         let nv = tree.values.len();
-        let quad = reals(
-            tree.values
-                .iter()
-                .flat_map(|v| v.quadratic.iter().flatten()),
-            p,
-        );
+        let packed: Vec<f64> = tree
+            .values
+            .iter()
+            .flat_map(crate::tree::packed_quadratic)
+            .collect();
+        let quad = reals(&packed, p);
         let lin = reals(tree.values.iter().flat_map(|v| &v.linear), p);
         let cst = reals(tree.values.iter().map(|v| &v.constant), p);
-        let (quad_len, lin_len) = (nv * ntheta * ntheta, nv * ntheta);
+        let npacked = crate::tree::packed_len(ntheta);
+        let (quad_len, lin_len) = (nv * npacked, nv * ntheta);
         let value_table = index_table(
             "CANDIDATE_VALUE",
             "Value function of each candidate; overlapping candidates resolve to the lowest value.",
@@ -392,16 +393,24 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
         );
         let tables = quote! {
             #value_table
-            /// Value functions `θᵀ·Q·θ + lᵀθ + c`: `Q` row-major, one `NTHETA × NTHETA` block each.
+            /// Value functions `θᵀ·Q·θ + lᵀθ + c`, `Q`'s upper triangle packed row by row
+            /// (`Q[i][i]`, then `Q[i][j] + Q[j][i]` for j > i), `NPACKED` entries each.
             static VALUE_QUADRATIC: [Real; #quad_len] = [#(#quad),*];
             static VALUE_LINEAR: [Real; #lin_len] = [#(#lin),*];
             static VALUE_CONSTANT: [Real; #nv] = [#(#cst),*];
+            const NPACKED: usize = #npacked;
 
             fn value(v: usize, theta: &[Real; NTHETA]) -> Real {
-                let q = &VALUE_QUADRATIC[v * NTHETA * NTHETA..(v + 1) * NTHETA * NTHETA];
+                let q = &VALUE_QUADRATIC[v * NPACKED..(v + 1) * NPACKED];
                 let mut quad: Real = 0.0;
-                for (i, t) in theta.iter().enumerate() {
-                    quad += t * dot(&q[i * NTHETA..(i + 1) * NTHETA], theta);
+                let mut k = 0;
+                for i in 0..NTHETA {
+                    let mut row: Real = 0.0;
+                    for t in &theta[i..] {
+                        row += q[k] * t;
+                        k += 1;
+                    }
+                    quad += theta[i] * row;
                 }
                 quad + dot(&VALUE_LINEAR[v * NTHETA..(v + 1) * NTHETA], theta) + VALUE_CONSTANT[v]
             }

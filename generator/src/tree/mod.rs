@@ -6,7 +6,7 @@
 //! The evaluation semantics are those documented on [`SearchTree`]; [`evaluate_tree`] is their
 //! reference implementation.
 
-use crate::artifact::{BoxDomain, Leaf, SearchTree, TreeNode, TreeStats};
+use crate::artifact::{BoxDomain, Leaf, QuadraticValue, SearchTree, TreeNode, TreeStats};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
 mod check;
@@ -194,6 +194,25 @@ pub fn dot_lanes(ntheta: usize) -> Vec<Vec<usize>> {
         .collect()
 }
 
+/// Entries of a packed value function's quadratic part: the upper triangle, nθ(nθ+1)/2.
+pub fn packed_len(ntheta: usize) -> usize {
+    ntheta * (ntheta + 1) / 2
+}
+
+/// The quadratic part of `v` as the emitters store it: row i holds `Q[i][i]`, then
+/// `Q[i][j] + Q[j][i]` for j > i. θᵀQθ needs only these (a symmetric Q's lower half repeats
+/// the upper): nearly half the bytes and multiply-adds of the full matrix.
+/// [`QuadraticValue::at`] evaluates in this form's order.
+pub fn packed_quadratic(v: &QuadraticValue) -> Vec<f64> {
+    let q = &v.quadratic;
+    let mut packed = Vec::with_capacity(packed_len(q.len()));
+    for (i, row) in q.iter().enumerate() {
+        packed.push(row[i]);
+        packed.extend((i + 1..q.len()).map(|j| row[j] + q[j][i]));
+    }
+    packed
+}
+
 /// Bytes of the smallest unsigned integer type that holds `max_value`.
 pub fn index_bytes(max_value: usize) -> usize {
     if max_value <= u8::MAX as usize {
@@ -220,7 +239,7 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `cand_reversed` (first reversed check of each candidate) | `candidates` | index fitting checks |
 /// | `checks` (hyperplane of each check) | `checks` | index fitting nh |
 /// | `law_gain`, `law_offset` | `laws·nout·(nθ+1)` | real |
-/// | `value_*` (overlapping only) | `values·(nθ²+nθ+1)` | real |
+/// | `value_*` (overlapping only; the quadratic part packed, [`packed_quadratic`]) | `values·(nθ(nθ+1)/2+nθ+1)` | real |
 /// | `roots` (forests only) | `roots` | index fitting nodes |
 /// | `root_low`, `root_high` (forests with root boxes) | `2·roots·nθ` | real |
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -259,7 +278,7 @@ impl TableLayout {
                 + 2 * tree.root_boxes.len() * ntheta
                 + nh * (ntheta + 1)
                 + laws * nout * (ntheta + 1)
-                + values * (ntheta * ntheta + ntheta + 1),
+                + values * (packed_len(ntheta) + ntheta + 1),
             indices,
         }
     }
@@ -267,6 +286,11 @@ impl TableLayout {
     pub fn bytes(&self, real_bytes: usize) -> usize {
         self.reals * real_bytes + self.indices.iter().map(|(n, b)| n * b).sum::<usize>()
     }
+}
+
+/// Multiply-adds of one [`QuadraticValue::at`]: the packed rows, one product per row, the linear part.
+pub fn value_multiply_adds(ntheta: usize) -> usize {
+    packed_len(ntheta) + 2 * ntheta
 }
 
 /// Size and worst-case cost of the tree (see [`TreeStats`]). For a forest the worst cases add
@@ -319,7 +343,7 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
         let values = leaf.candidates.iter().filter(|c| c.value.is_some()).count();
         stats.max_candidates_per_leaf = stats.max_candidates_per_leaf.max(leaf.candidates.len());
         let leaf_law = if leaf.candidates.is_empty() { 0 } else { law };
-        let madd = (d + checks) * p + values * (p * p + p);
+        let madd = (d + checks) * p + values * value_multiply_adds(p);
         let w = &mut per_tree[t.min(roots.len() - 1)];
         w[0] = w[0].max(d + checks + values.saturating_sub(1));
         w[1] = w[1].max(d + checks + values);
@@ -334,16 +358,209 @@ pub fn compute_stats(tree: &SearchTree, ntheta: usize, nout: usize) -> TreeStats
         stats.worst_case_multiply_adds = w[2];
         stats.worst_case_boundary_checks = w[4];
     } else {
-        let sum = |k: usize| per_tree.iter().map(|w| w[k]).sum::<usize>();
+        // A forest descends only the trees whose root box holds θ: the worst case adds up the
+        // trees of the worst stack of boxes that share a point (all trees without boxes).
+        let boxes: Vec<BoxDomain> = if tree.root_boxes.len() == per_tree.len() {
+            tree.root_boxes
+                .iter()
+                .map(|b| {
+                    let (min, max) = box_limits(b, tree.tolerance);
+                    BoxDomain { min, max }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let worst = |k: usize| {
+            let weights: Vec<usize> = per_tree.iter().map(|w| w[k]).collect();
+            if boxes.is_empty() {
+                weights.iter().sum()
+            } else {
+                heaviest_stack(&boxes, &weights)
+            }
+        };
         // Each tree's root box: 2·nθ comparisons more per tree.
         let root_comparisons = 2 * p * tree.root_boxes.len();
         stats.worst_case_comparisons =
-            box_comparisons + root_comparisons + sum(1).saturating_sub(1);
-        stats.worst_case_multiply_adds = sum(3) + law;
-        stats.worst_case_boundary_checks = sum(4);
+            box_comparisons + root_comparisons + worst(1).saturating_sub(1);
+        stats.worst_case_multiply_adds = worst(3) + law;
+        stats.worst_case_boundary_checks = worst(4);
     }
     let layout = TableLayout::of(tree, ntheta, nout);
     stats.bytes_f64 = layout.bytes(8);
     stats.bytes_f32 = layout.bytes(4);
     stats
+}
+
+/// Subsets examined by [`heaviest_stack`] before it settles for the sum of all weights (an
+/// upper bound too): far more than a forest of a few hundred boxes needs, since subsets no
+/// heavier than the best found are not followed.
+const STACK_SEARCH_LIMIT: usize = 1 << 22;
+
+/// The largest total weight of boxes that share a common point (closed boxes).
+///
+/// Boxes meet in a point exactly when they meet coordinate by coordinate, and in one coordinate
+/// the deepest point of a set of intervals is one of their lower ends. So the search fixes the
+/// coordinates one after the other at the lower ends of the boxes still in play, keeps the
+/// boxes that contain it, and follows a subset only while its weight can beat the best found.
+/// Exact, and deterministic; past [`STACK_SEARCH_LIMIT`] subsets it returns the sum of all
+/// weights, which bounds the answer from above.
+pub fn heaviest_stack(boxes: &[BoxDomain], weights: &[usize]) -> usize {
+    let all: Vec<usize> = (0..boxes.len().min(weights.len())).collect();
+    let total: usize = all.iter().map(|&i| weights[i]).sum();
+    let dims = boxes.first().map_or(0, |b| b.min.len());
+    let mut best = 0usize;
+    let mut visited = 0usize;
+    // Depth-first over (coordinate, subset); false when the search gave up.
+    fn search(
+        boxes: &[BoxDomain],
+        weights: &[usize],
+        dims: usize,
+        dim: usize,
+        set: &[usize],
+        best: &mut usize,
+        visited: &mut usize,
+    ) -> bool {
+        let weight: usize = set.iter().map(|&i| weights[i]).sum();
+        if weight <= *best {
+            return true;
+        }
+        if dim == dims {
+            *best = weight;
+            return true;
+        }
+        *visited += 1;
+        if *visited > STACK_SEARCH_LIMIT {
+            return false;
+        }
+        let mut starts: Vec<f64> = set.iter().map(|&i| boxes[i].min[dim]).collect();
+        starts.sort_by(f64::total_cmp);
+        starts.dedup();
+        let mut subsets: Vec<Vec<usize>> = starts
+            .iter()
+            .map(|&c| {
+                set.iter()
+                    .copied()
+                    .filter(|&i| boxes[i].min[dim] <= c && c <= boxes[i].max[dim])
+                    .collect()
+            })
+            .collect();
+        // Heaviest first, so that the bound prunes most; equal subsets once.
+        let weigh = |s: &Vec<usize>| s.iter().map(|&i| weights[i]).sum::<usize>();
+        subsets.sort_by(|a, b| weigh(b).cmp(&weigh(a)).then_with(|| a.cmp(b)));
+        subsets.dedup();
+        subsets
+            .iter()
+            .all(|s| search(boxes, weights, dims, dim + 1, s, best, visited))
+    }
+    if search(boxes, weights, dims, 0, &all, &mut best, &mut visited) {
+        best
+    } else {
+        total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: every point whose coordinates are lower ends of some box.
+    fn heaviest_by_corners(boxes: &[BoxDomain], weights: &[usize]) -> usize {
+        let dims = boxes[0].min.len();
+        let mut best = 0;
+        let n = boxes.len();
+        for code in 0..n.pow(dims as u32) {
+            let point: Vec<f64> = (0..dims)
+                .map(|d| boxes[(code / n.pow(d as u32)) % n].min[d])
+                .collect();
+            let w: usize = (0..n)
+                .filter(|&i| in_widened_box(&point, &boxes[i], 0.0))
+                .map(|i| weights[i])
+                .sum();
+            best = best.max(w);
+        }
+        best
+    }
+
+    #[test]
+    fn heaviest_stack_matches_brute_force() {
+        let mut rng = crate::rng::SplitMix64::new(11);
+        for trial in 0..200 {
+            let dims = 1 + trial % 3;
+            let n = 1 + rng.below(7);
+            let boxes: Vec<BoxDomain> = (0..n)
+                .map(|_| {
+                    let (mut min, mut max) = (Vec::new(), Vec::new());
+                    for _ in 0..dims {
+                        let a = (rng.below(8)) as f64;
+                        min.push(a);
+                        max.push(a + rng.below(4) as f64);
+                    }
+                    BoxDomain { min, max }
+                })
+                .collect();
+            let weights: Vec<usize> = (0..n).map(|_| rng.below(20)).collect();
+            let found = heaviest_stack(&boxes, &weights);
+            assert_eq!(
+                found,
+                heaviest_by_corners(&boxes, &weights),
+                "{boxes:?} {weights:?}"
+            );
+            assert!(found <= weights.iter().sum());
+        }
+    }
+
+    #[test]
+    fn packed_value_is_the_quadratic_form() {
+        let mut rng = crate::rng::SplitMix64::new(5);
+        for p in 1..7 {
+            // Not symmetric: the packed form adds Q[i][j] and Q[j][i].
+            let quadratic: Vec<Vec<f64>> = (0..p)
+                .map(|_| (0..p).map(|_| rng.range(-2.0, 2.0)).collect())
+                .collect();
+            let v = QuadraticValue {
+                quadratic,
+                linear: (0..p).map(|_| rng.range(-1.0, 1.0)).collect(),
+                constant: rng.range(-1.0, 1.0),
+            };
+            let packed = packed_quadratic(&v);
+            assert_eq!(packed.len(), packed_len(p));
+            let theta: Vec<f64> = (0..p).map(|_| rng.range(-3.0, 3.0)).collect();
+            let naive: f64 = (0..p)
+                .flat_map(|i| (0..p).map(move |j| (i, j)))
+                .map(|(i, j)| v.quadratic[i][j] * theta[i] * theta[j])
+                .sum::<f64>()
+                + v.linear.iter().zip(&theta).map(|(l, t)| l * t).sum::<f64>()
+                + v.constant;
+            let at = v.at(&theta);
+            assert!(
+                (at - naive).abs() <= 1e-12 * naive.abs().max(1.0),
+                "{at} vs {naive}"
+            );
+            // The packed table evaluated in the documented order is `at`, bit for bit.
+            let mut k = 0;
+            let mut quad = 0.0;
+            for i in 0..p {
+                let mut row = 0.0;
+                for t in &theta[i..] {
+                    row += packed[k] * t;
+                    k += 1;
+                }
+                quad += theta[i] * row;
+            }
+            assert_eq!(quad + lane_dot(&v.linear, &theta) + v.constant, at);
+        }
+    }
+
+    #[test]
+    fn disjoint_boxes_do_not_add_up() {
+        let unit = |x: f64| BoxDomain {
+            min: vec![x, 0.0],
+            max: vec![x + 1.0, 1.0],
+        };
+        // [0,1] and [1,2] touch at x = 1 (closed boxes); [3,4] is apart.
+        let boxes = [unit(0.0), unit(1.0), unit(3.0)];
+        assert_eq!(heaviest_stack(&boxes, &[5, 7, 100]), 100);
+        assert_eq!(heaviest_stack(&boxes, &[5, 7, 1]), 12);
+    }
 }

@@ -1,6 +1,12 @@
-//! The controller artifact: versioned JSON that carries the problem as solved, every region with
-//! its affine law and value function, and the solver's statistics and tolerances. The tree
-//! builder, the emitters and `include_controller!` read only this.
+//! The controller artifact: a versioned file that carries the problem as solved, every region
+//! with its affine law and value function, the search tree, and the solver's statistics and
+//! tolerances. The tree builder, the emitters and `include_controller!` read only this.
+//!
+//! Two encodings of the same serde data model ([`ArtifactFormat`]): pretty JSON, readable and
+//! diffable (the controllers under `generated/`), and CBOR (RFC 8949), for large artifacts: a
+//! number takes the shortest of 2, 4 or 8 bytes that holds it exactly, and nothing is indented
+//! or printed in decimal, so the file is smaller and loads several times faster. Readers tell
+//! them apart by the first byte, and both decode to the same [`Artifact`].
 //!
 //! Plain `Vec`s (no nalgebra) so that the proc macro can depend on this module alone.
 
@@ -390,11 +396,53 @@ pub struct TreeStats {
     pub bytes_f32: usize,
 }
 
+/// How an artifact file is encoded (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ArtifactFormat {
+    /// Pretty-printed JSON, `.json`.
+    Json,
+    /// CBOR (RFC 8949), `.cbor`.
+    Cbor,
+}
+
+impl ArtifactFormat {
+    /// Both formats, JSON first.
+    pub const ALL: [ArtifactFormat; 2] = [ArtifactFormat::Json, ArtifactFormat::Cbor];
+
+    /// The file extension, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            ArtifactFormat::Json => "json",
+            ArtifactFormat::Cbor => "cbor",
+        }
+    }
+
+    /// The format of a path's extension (`.json`, `.cbor`), if it names one.
+    pub fn of_path(path: &std::path::Path) -> Option<Self> {
+        let extension = path.extension()?.to_str()?;
+        Self::ALL.into_iter().find(|f| f.extension() == extension)
+    }
+
+    /// The format of a file's contents: an artifact is a map, which in JSON starts with `{`
+    /// (after white space) and in CBOR with a map header (major type 5, bytes 0xA0–0xBF).
+    pub fn of_bytes(bytes: &[u8]) -> Option<Self> {
+        match bytes.iter().find(|b| !b.is_ascii_whitespace())? {
+            b'{' => Some(ArtifactFormat::Json),
+            0xA0..=0xBF => Some(ArtifactFormat::Cbor),
+            _ => None,
+        }
+    }
+}
+
 /// Why an artifact could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ArtifactError {
     #[error("artifact is not valid JSON for schema {SCHEMA_VERSION}: {0} (regenerate it with `tessera synth`)")]
     Json(#[from] serde_json::Error),
+    #[error("artifact is not valid CBOR for schema {SCHEMA_VERSION}: {0} (regenerate it with `tessera synth`)")]
+    Cbor(String),
+    #[error("file is not an artifact: it starts neither with `{{` (JSON) nor with a CBOR map (write artifacts with `tessera synth`)")]
+    UnknownFormat,
     #[error("artifact has schema_version {found}, this tessera reads {SCHEMA_VERSION}; regenerate it with `tessera synth`")]
     SchemaVersion { found: u64 },
     #[error("artifact field `{field}`: {problem} (the file is corrupt; regenerate it with `tessera synth`)")]
@@ -425,6 +473,66 @@ impl Artifact {
         let mut s = serde_json::to_string_pretty(self).expect("artifact serialises");
         s.push('\n');
         s
+    }
+
+    /// Parses and checks a CBOR artifact, with the same checks as [`Artifact::from_json`].
+    pub fn from_cbor(bytes: &[u8]) -> Result<Self, ArtifactError> {
+        match ciborium::from_reader::<Artifact, _>(bytes) {
+            Ok(artifact) if artifact.schema_version == SCHEMA_VERSION => {
+                artifact.check()?;
+                Ok(artifact)
+            }
+            Ok(artifact) => Err(ArtifactError::SchemaVersion {
+                found: u64::from(artifact.schema_version),
+            }),
+            Err(e) => {
+                // The error of an older or newer schema is its version, not the first field
+                // that no longer fits.
+                #[derive(Deserialize)]
+                struct Version {
+                    schema_version: Option<u64>,
+                }
+                match ciborium::from_reader::<Version, _>(bytes) {
+                    Ok(Version {
+                        schema_version: Some(v),
+                    }) if v != u64::from(SCHEMA_VERSION) => {
+                        Err(ArtifactError::SchemaVersion { found: v })
+                    }
+                    _ => Err(ArtifactError::Cbor(e.to_string())),
+                }
+            }
+        }
+    }
+
+    /// The artifact as CBOR; deterministic (fields in declaration order, maps of the embedded
+    /// problem sorted, each number in the shortest exact width).
+    pub fn to_cbor(&self) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(self, &mut bytes).expect("artifact serialises");
+        bytes
+    }
+
+    /// Parses and checks an artifact in either format, told apart by its first byte.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, ArtifactError> {
+        match ArtifactFormat::of_bytes(bytes) {
+            Some(ArtifactFormat::Json) => {
+                let text = std::str::from_utf8(bytes).map_err(|e| ArtifactError::Invalid {
+                    field: "(file)".into(),
+                    problem: format!("JSON that is not UTF-8: {e}"),
+                })?;
+                Self::from_json(text)
+            }
+            Some(ArtifactFormat::Cbor) => Self::from_cbor(bytes),
+            None => Err(ArtifactError::UnknownFormat),
+        }
+    }
+
+    /// The artifact in `format`.
+    pub fn encode(&self, format: ArtifactFormat) -> Vec<u8> {
+        match format {
+            ArtifactFormat::Json => self.to_json().into_bytes(),
+            ArtifactFormat::Cbor => self.to_cbor(),
+        }
     }
 
     /// Structural validation: every vector has the length the dimensions promise, every number

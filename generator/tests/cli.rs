@@ -478,3 +478,96 @@ fn synth_takes_a_tree_budget_and_names_it_when_exceeded() {
     let (ok, e) = synth("100000000");
     assert!(ok, "{e}");
 }
+
+#[test]
+fn cbor_artifacts_synthesise_load_and_convert_back_byte_for_byte() {
+    let dir = temp_dir("cbor");
+    let out = dir.to_string_lossy().into_owned();
+    let problem = repo_file("problems/pwa_two_mode_n3.toml");
+    for format in ["json", "cbor"] {
+        let o = run(&["synth", &problem, "-o", &out, "--format", format, "--quiet"]);
+        assert!(o.status.success(), "{format}: {}", stderr(&o));
+    }
+    let (json, cbor) = (
+        dir.join("pwa_two_mode_n3.json"),
+        dir.join("pwa_two_mode_n3.cbor"),
+    );
+    let (json_bytes, cbor_bytes) = (std::fs::read(&json).unwrap(), std::fs::read(&cbor).unwrap());
+    assert!(
+        cbor_bytes.len() * 2 < json_bytes.len(),
+        "CBOR {} B, JSON {} B",
+        cbor_bytes.len(),
+        json_bytes.len()
+    );
+    // The same artifact in both encodings, and every command reads either.
+    assert_eq!(
+        Artifact::from_bytes(&cbor_bytes).unwrap(),
+        Artifact::from_json(std::str::from_utf8(&json_bytes).unwrap()).unwrap()
+    );
+    let (json, cbor) = (json.to_string_lossy(), cbor.to_string_lossy());
+    for args in [vec!["info", "--json"], vec!["eval", "0.1", "0.05"]] {
+        let answer = |path: &str| {
+            let mut a = args.clone();
+            a.insert(1, path);
+            let o = run(&a);
+            assert!(o.status.success(), "{a:?}: {}", stderr(&o));
+            stdout(&o)
+        };
+        assert_eq!(answer(&json), answer(&cbor), "{args:?}");
+    }
+    // convert: CBOR back to JSON is the JSON synth wrote, and JSON to CBOR the CBOR.
+    let back = dir.join("back.json");
+    let o = run(&["convert", &cbor, "-o", &back.to_string_lossy()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&back).unwrap(), json_bytes);
+    let again = dir.join("again.cbor");
+    let o = run(&["convert", &json, "-o", &again.to_string_lossy()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&again).unwrap(), cbor_bytes);
+    // The output's extension picks the encoding; another one is refused before anything is read.
+    let o = run(&["convert", &cbor, "-o", &dir.join("x.txt").to_string_lossy()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(".json` or `.cbor"), "{}", stderr(&o));
+    assert!(!dir.join("x.txt").exists());
+    let o = run(&["synth", &problem, "-o", &out, "--format", "yaml"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`json` or `cbor`"), "{}", stderr(&o));
+}
+
+#[test]
+fn truncated_or_foreign_cbor_is_a_clear_error() {
+    let dir = temp_dir("cbor-bad");
+    let good = tiny_artifact().to_cbor();
+    let cases: [(&str, Vec<u8>, &str); 3] = [
+        (
+            "truncated",
+            good[..good.len() / 2].to_vec(),
+            "not valid CBOR",
+        ),
+        (
+            "text",
+            b"hello".to_vec(),
+            "neither with `{` (JSON) nor with a CBOR map",
+        ),
+        (
+            "array",
+            vec![0x80],
+            "neither with `{` (JSON) nor with a CBOR map",
+        ),
+    ];
+    for (name, bytes, expected) in cases {
+        let path = dir.join(format!("{name}.cbor"));
+        std::fs::write(&path, bytes).unwrap();
+        let o = run(&["info", &path.to_string_lossy()]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{name}: {}", stderr(&o));
+    }
+    // A newer schema is reported as such, in CBOR as in JSON.
+    let mut newer = tiny_artifact();
+    newer.schema_version = SCHEMA_VERSION + 1;
+    let path = dir.join("newer.cbor");
+    std::fs::write(&path, newer.to_cbor()).unwrap();
+    let o = run(&["info", &path.to_string_lossy()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("schema_version"), "{}", stderr(&o));
+}

@@ -133,8 +133,8 @@ fn expand_in(input: &Input, base: &Path) -> TokenStream2 {
     let path = base.join(&given);
     let path = path.canonicalize().unwrap_or(path);
     let shown = path.display();
-    let text = match std::fs::read_to_string(&path) {
-        Ok(text) => text,
+    let bytes = match std::fs::read(&path) {
+        Ok(bytes) => bytes,
         Err(e) => {
             return compile_error(
                 span,
@@ -147,7 +147,7 @@ fn expand_in(input: &Input, base: &Path) -> TokenStream2 {
             )
         }
     };
-    let artifact = match Artifact::from_json(&text) {
+    let artifact = match Artifact::from_bytes(&bytes) {
         Ok(artifact) => artifact,
         Err(e) => {
             return compile_error(span, &format!("include_controller!: `{shown}`: {e}"));
@@ -217,6 +217,32 @@ mod tests {
         assert!(
             out.contains("compile_error") && out.contains("corrupt"),
             "{out}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_cbor_artifact_gives_the_same_module_as_its_json() {
+        let dir = std::env::temp_dir().join(format!("tessera-macros-cbor-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let json = fixtures()
+            .join("pwa_two_mode_n3.json")
+            .canonicalize()
+            .unwrap();
+        let artifact = Artifact::from_json(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let cbor = dir.join("pwa_two_mode_n3.cbor");
+        std::fs::write(&cbor, artifact.to_cbor()).unwrap();
+        let cbor = cbor.canonicalize().unwrap();
+        let (json, cbor) = (
+            json.to_string_lossy().into_owned(),
+            cbor.to_string_lossy().into_owned(),
+        );
+        let (from_json, from_cbor) = (run(quote!(#json)), run(quote!(#cbor)));
+        assert!(!from_cbor.contains("compile_error"), "{from_cbor}");
+        // The modules differ only in the path that `include_bytes!` tracks.
+        assert!(
+            from_json.replace(&json, "PATH") == from_cbor.replace(&cbor, "PATH"),
+            "the modules from {json} and {cbor} differ"
         );
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use serde::Serialize;
-use tessera::artifact::Artifact;
+use tessera::artifact::{Artifact, ArtifactFormat};
 use tessera::evaluate::{self, Evaluation};
 use tessera::verify::{self, VerifyOptions};
 
@@ -28,7 +28,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Solve a problem file and write DIR/<name>.json.
+    /// Solve a problem file and write DIR/<name>.json (or .cbor with `--format cbor`).
     Synth {
         /// Problem file (.toml or .json).
         problem: PathBuf,
@@ -59,6 +59,17 @@ enum Command {
         /// nodes, fewer checks per evaluation.
         #[arg(long)]
         tree_nodes_per_region: Option<usize>,
+        /// Encoding of the artifact: `json` (readable, diffable) or `cbor` (compact and fast
+        /// to load, for large PWA controllers; `tessera convert` turns one into the other).
+        #[arg(long, default_value = "json", value_parser = parse_format)]
+        format: ArtifactFormat,
+    },
+    /// Rewrite an artifact in another encoding: OUTPUT's extension (`.json` or `.cbor`) says
+    /// which. The artifact is checked on the way; its contents are unchanged.
+    Convert {
+        artifact: PathBuf,
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
     },
     /// Describe an artifact.
     Info {
@@ -164,6 +175,14 @@ enum Command {
     },
 }
 
+/// `--format json|cbor`.
+fn parse_format(text: &str) -> Result<ArtifactFormat, String> {
+    ArtifactFormat::ALL
+        .into_iter()
+        .find(|f| f.extension() == text)
+        .ok_or_else(|| format!("`{text}`: expected `json` or `cbor`"))
+}
+
 /// `--part K/N` with 0 ≤ K < N.
 fn parse_part(text: &str) -> Result<(usize, usize), String> {
     let bad = || format!("`{text}`: expected K/N with 0 ≤ K < N, e.g. 0/4");
@@ -213,6 +232,7 @@ fn main() -> ExitCode {
             no_tree,
             tree_max_bytes,
             tree_nodes_per_region,
+            format,
         } => synth(
             &problem,
             &output,
@@ -220,7 +240,9 @@ fn main() -> ExitCode {
             full_sequence,
             quiet,
             (no_tree, tree_max_bytes, tree_nodes_per_region),
+            format,
         ),
+        Command::Convert { artifact, output } => convert(&artifact, &output),
         Command::Info { artifact, json } => info(&artifact, json),
         Command::Eval {
             artifact,
@@ -391,7 +413,7 @@ fn demo(output: &Path) -> Result<(), Failure> {
             )
         })?;
         let json = output.join(format!("{}.json", artifact.name));
-        write_file(&json, &artifact.to_json())?;
+        write_file(&json, artifact.to_json())?;
         let tree = artifact.tree.as_ref().map(|t| &t.stats);
         println!(
             "      {} regions, search tree depth {}, worst case {} comparisons, {} B (f32) in {:.2} s -> {}",
@@ -551,7 +573,7 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
     let (problem, artifact) = demo_synthesize(output, file, text, |name| {
         format!("[PWA] {name}: synthesising (81 mode sequences) and its search forest")
     })?;
-    let json = tessera::sim::cached_artifact_path(&output.join("artifacts"), &problem);
+    let cached = tessera::sim::cached_artifact_path(&output.join("artifacts"), &problem);
     std::fs::create_dir_all(output.join("artifacts"))
         .map_err(|e| input(format!("cannot create `{}`: {e}", output.display())))?;
     let pwa = artifact.solver.pwa.as_ref();
@@ -567,9 +589,9 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
         tree.map_or(0, |t| t.depth),
         tree.map_or(0, |t| t.bytes_f32),
         t0.elapsed().as_secs_f64(),
-        json.display()
+        cached.display()
     );
-    // The Rust rendering is sequential and the longest step; the artifact's JSON and the
+    // The Rust rendering is sequential and the longest step; writing the artifact and the
     // verification run beside it.
     let (emitted, verified) = rayon::join(
         || {
@@ -577,7 +599,7 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
             emit_sources(&artifact, output).map(|e| (e, t.elapsed().as_secs_f64()))
         },
         || {
-            write_file(&json, &artifact.to_json())?;
+            write_file(&cached, artifact.to_cbor())?;
             let t = Instant::now();
             let report = verify::verify(
                 &artifact,
@@ -663,8 +685,9 @@ fn read(path: &Path, what: &str) -> Result<String, Failure> {
 }
 
 fn load_artifact(path: &Path) -> Result<Artifact, Failure> {
-    let text = read(path, "artifact")?;
-    Artifact::from_json(&text).map_err(|e| input(format!("{}: {e}", path.display())))
+    let bytes = std::fs::read(path)
+        .map_err(|e| input(format!("cannot read artifact `{}`: {e}", path.display())))?;
+    Artifact::from_bytes(&bytes).map_err(|e| input(format!("{}: {e}", path.display())))
 }
 
 fn load_problem(path: &Path) -> Result<tessera::problem::Problem, Failure> {
@@ -677,8 +700,9 @@ fn load_problem(path: &Path) -> Result<tessera::problem::Problem, Failure> {
     tessera::problem::load(path).map_err(|e| input(format!("{}: {e}", path.display())))
 }
 
-fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
-    std::fs::write(path, text).map_err(|e| input(format!("cannot write `{}`: {e}", path.display())))
+fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), Failure> {
+    std::fs::write(path, contents)
+        .map_err(|e| input(format!("cannot write `{}`: {e}", path.display())))
 }
 
 fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
@@ -697,6 +721,7 @@ fn synth(
     full_sequence: bool,
     quiet: bool,
     (no_tree, tree_max_bytes, tree_nodes_per_region): (bool, Option<usize>, Option<usize>),
+    format: ArtifactFormat,
 ) -> Result<(), Failure> {
     if tree_nodes_per_region == Some(0) {
         return Err(input(format!(
@@ -738,8 +763,8 @@ fn synth(
     let artifact = tessera::synth::synthesize(&problem, &options)
         .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
     let seconds = start.elapsed().as_secs_f64();
-    let path = output.join(format!("{}.json", artifact.name));
-    write_file(&path, &artifact.to_json())?;
+    let path = output.join(format!("{}.{}", artifact.name, format.extension()));
+    write_file(&path, artifact.encode(format))?;
     if !quiet {
         println!(
             "{}: {} regions in {:.2} s -> {}",
@@ -750,6 +775,17 @@ fn synth(
         );
     }
     Ok(())
+}
+
+fn convert(artifact: &Path, output: &Path) -> Result<(), Failure> {
+    let Some(format) = ArtifactFormat::of_path(output) else {
+        return Err(input(format!(
+            "convert -o `{}`: the extension must be `.json` or `.cbor` (it picks the encoding)",
+            output.display()
+        )));
+    };
+    let artifact = load_artifact(artifact)?;
+    write_file(output, artifact.encode(format))
 }
 
 #[derive(Serialize)]
@@ -1186,7 +1222,7 @@ fn run_verify(
 fn mpqp(problem: &Path, output: &Path) -> Result<(), Failure> {
     let problem = load_problem(problem)?;
     let m = tessera::condense::condense_problem(&problem);
-    write_file(output, &tessera::problem::validate::mpqp_to_json(&m))
+    write_file(output, tessera::problem::validate::mpqp_to_json(&m))
 }
 
 #[cfg(feature = "emit-c")]

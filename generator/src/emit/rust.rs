@@ -728,11 +728,11 @@ impl Builder {
                 .map(PathBuf::from)
                 .ok_or(EmitError::NoOutDir)?,
         };
-        let text = std::fs::read_to_string(path).map_err(|source| EmitError::Read {
+        let bytes = std::fs::read(path).map_err(|source| EmitError::Read {
             path: path.clone(),
             source,
         })?;
-        let artifact = Artifact::from_json(&text).map_err(|source| EmitError::ArtifactFile {
+        let artifact = Artifact::from_bytes(&bytes).map_err(|source| EmitError::ArtifactFile {
             path: path.clone(),
             source,
         })?;

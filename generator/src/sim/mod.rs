@@ -359,7 +359,8 @@ pub fn cached_artifact_path(cache_dir: &Path, problem: &Problem) -> PathBuf {
 
 fn artifact_file(cache_dir: &Path, name: &str, hash: &str) -> PathBuf {
     let digits = hash.trim_start_matches("fnv1a64:");
-    cache_dir.join(format!("{name}-{digits}.json"))
+    // CBOR: the cache holds the PWA artifacts too, whose JSON is four times larger and slower.
+    cache_dir.join(format!("{name}-{digits}.cbor"))
 }
 
 /// Loads (or synthesises and caches) the artifact of `problem` in `cache_dir`; with a search
@@ -376,8 +377,8 @@ fn artifact_for(
         return Ok(a.clone());
     }
     let file = artifact_file(cache_dir, &problem.name, &hash);
-    if let Ok(text) = std::fs::read_to_string(&file) {
-        if let Ok(a) = Artifact::from_json(&text) {
+    if let Ok(bytes) = std::fs::read(&file) {
+        if let Ok(a) = Artifact::from_bytes(&bytes) {
             if a.problem_hash == hash && (a.tree.is_some() || !need_tree) {
                 if progress {
                     eprintln!("  artifact {} (cached)", file.display());
@@ -409,7 +410,7 @@ fn artifact_for(
         );
     }
     std::fs::create_dir_all(cache_dir)
-        .and_then(|_| std::fs::write(&file, a.to_json()))
+        .and_then(|_| std::fs::write(&file, a.to_cbor()))
         .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
     memo.insert(hash, a.clone());
     Ok(a)

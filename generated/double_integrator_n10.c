@@ -108,16 +108,16 @@ static const uint8_t double_integrator_n10_cand_law[18] = {
     1, 4,
 };
 
-/* Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1]. */
+/* Candidate c checks normal_h . theta <= offset_h + tol for the first cand_forward[c] h in checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1], and >= offset_h - tol for the others. */
 static const uint8_t double_integrator_n10_cand_check_start[19] = {
     0, 2, 2, 3, 3, 6, 6, 6, 9, 9, 12, 12, 13, 13, 15, 18,
     18, 18, 18,
 };
 
-/* First reversed (>=) check of each candidate in checks. */
-static const uint8_t double_integrator_n10_cand_reversed[18] = {
-    0, 2, 2, 3, 3, 6, 6, 9, 9, 12, 12, 13, 13, 15, 15, 18,
-    18, 18,
+/* Number of each candidate's checks that must hold as <= (the reversed ones follow). */
+static const uint8_t double_integrator_n10_cand_forward[18] = {
+    0, 0, 0, 0, 0, 0, 0, 3, 0, 3, 0, 1, 0, 2, 0, 0,
+    0, 0,
 };
 
 /* Hyperplanes of the candidates' boundary checks. */
@@ -166,9 +166,10 @@ static double double_integrator_n10_side(size_t h, const double *theta)
 static int double_integrator_n10_matches(size_t c, const double *theta)
 {
     size_t k;
-    const size_t reversed = double_integrator_n10_cand_reversed[c];
+    const size_t first = double_integrator_n10_cand_check_start[c];
+    const size_t reversed = first + double_integrator_n10_cand_forward[c];
     const size_t end = double_integrator_n10_cand_check_start[c + 1];
-    for (k = double_integrator_n10_cand_check_start[c]; k < reversed; ++k) {
+    for (k = first; k < reversed; ++k) {
         size_t h = double_integrator_n10_checks[k];
         if (!(double_integrator_n10_side(h, theta) <= double_integrator_n10_hp_offset[h] + double_integrator_n10_tol)) {
             return 0;
@@ -240,7 +241,6 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
     if (!found) {
         return DOUBLE_INTEGRATOR_N10_OUTSIDE;
     }
-
     gain = double_integrator_n10_law_gain + law * DOUBLE_INTEGRATOR_N10_NU * DOUBLE_INTEGRATOR_N10_NTHETA;
     for (i = 0; i < DOUBLE_INTEGRATOR_N10_NU; ++i) {
         u[i] = double_integrator_n10_dot(gain + i * DOUBLE_INTEGRATOR_N10_NTHETA, theta) + double_integrator_n10_law_offset[law * DOUBLE_INTEGRATOR_N10_NU + i];

@@ -192,13 +192,13 @@ pub mod double_integrator_n10 {
     static CANDIDATE_LAW: [u8; 18usize] = [
         1, 3, 1, 5, 1, 6, 0, 2, 5, 2, 6, 2, 4, 2, 1, 0, 1, 4,
     ];
-    /// Candidate `c` needs `normal · θ ≤ offset + TOLERANCE` for the hyperplanes `CHECKS[CANDIDATE_CHECKS[c]..CANDIDATE_REVERSED[c]]` and `normal · θ ≥ offset − TOLERANCE` for `CHECKS[CANDIDATE_REVERSED[c]..CANDIDATE_CHECKS[c + 1]]`.
+    /// Candidate `c` needs `normal · θ ≤ offset + TOLERANCE` for the first `CANDIDATE_FORWARD[c]` hyperplanes of `CHECKS[CANDIDATE_CHECKS[c]..CANDIDATE_CHECKS[c + 1]]` and `normal · θ ≥ offset − TOLERANCE` for the others.
     static CANDIDATE_CHECKS: [u8; 19usize] = [
         0, 2, 2, 3, 3, 6, 6, 6, 9, 9, 12, 12, 13, 13, 15, 18, 18, 18, 18,
     ];
-    /// Start of each candidate's reversed (≥) checks in `CHECKS`.
-    static CANDIDATE_REVERSED: [u8; 18usize] = [
-        0, 2, 2, 3, 3, 6, 6, 9, 9, 12, 12, 13, 13, 15, 15, 18, 18, 18,
+    /// Number of each candidate's checks that must hold as ≤ (the reversed ones follow).
+    static CANDIDATE_FORWARD: [u8; 18usize] = [
+        0, 0, 0, 0, 0, 0, 0, 3, 0, 3, 0, 1, 0, 2, 0, 0, 0, 0,
     ];
     /// Hyperplane indices of the candidates' boundary checks.
     static CHECKS: [u8; 18usize] = [
@@ -243,9 +243,9 @@ pub mod double_integrator_n10 {
         dot(&NORMALS[h * NTHETA..(h + 1) * NTHETA], theta)
     }
     fn matches(c: usize, theta: &[Real; NTHETA]) -> bool {
-        let (first, reversed, end) = (
-            CANDIDATE_CHECKS[c] as usize,
-            CANDIDATE_REVERSED[c] as usize,
+        let first = CANDIDATE_CHECKS[c] as usize;
+        let (reversed, end) = (
+            first + CANDIDATE_FORWARD[c] as usize,
             CANDIDATE_CHECKS[c + 1] as usize,
         );
         CHECKS[first..reversed]

@@ -25,8 +25,8 @@
  *                45 distinct laws, at most 1 candidates per leaf
  * Worst case:    23 comparisons, 96 multiply-adds per evaluation; saying "outside"
  *                costs the 12 comparisons of the domain box and 3 boundary checks (hyperplane tests)
- * Tables:        14462 bytes of static const data in this file's precision
- *                (tree tables: 14462 bytes with double, 7610 with float)
+ * Tables:        12003 bytes of static const data in this file's precision
+ *                (tree tables: 12003 bytes with double, 6383 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

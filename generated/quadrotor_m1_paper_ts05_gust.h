@@ -25,8 +25,8 @@
  *                27 distinct laws, at most 1 candidates per leaf
  * Worst case:    21 comparisons, 84 multiply-adds per evaluation; saying "outside"
  *                costs the 12 comparisons of the domain box and 3 boundary checks (hyperplane tests)
- * Tables:        8875 bytes of static const data in this file's precision
- *                (tree tables: 8875 bytes with double, 4599 with float)
+ * Tables:        7424 bytes of static const data in this file's precision
+ *                (tree tables: 7424 bytes with double, 3876 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

@@ -27,8 +27,8 @@
  *                27 distinct laws, at most 1 candidates per leaf
  * Worst case:    25 comparisons, 112 multiply-adds per evaluation; saying "outside"
  *                costs the 16 comparisons of the domain box and 3 boundary checks (hyperplane tests)
- * Tables:        11323 bytes of static const data in this file's precision
- *                (tree tables: 11323 bytes with double, 5823 with float)
+ * Tables:        9456 bytes of static const data in this file's precision
+ *                (tree tables: 9456 bytes with double, 4892 with float)
  * Boundary tolerance: 3.141592653589793e-9 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

@@ -504,7 +504,7 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         law: cand_law,
         value: cand_value,
         check_start: cand_check_start,
-        reversed: cand_reversed,
+        forward: cand_forward,
         checks,
     } = candidate_tables(tree);
     let ncand = cand_law.len();
@@ -515,16 +515,8 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         .flat_map(|h| h.normal.iter().copied())
         .collect();
     let offsets: Vec<f64> = tree.hyperplanes.iter().map(|h| h.offset).collect();
-    let gains: Vec<f64> = tree
-        .laws
-        .iter()
-        .flat_map(|l| l.gain.iter().flatten().copied())
-        .collect();
-    let law_offsets: Vec<f64> = tree
-        .laws
-        .iter()
-        .flat_map(|l| l.offset.iter().copied())
-        .collect();
+    let laws = super::law_tables(tree, nu);
+    let (gains, law_offsets) = (&laws.gains, &laws.offsets);
     let (vq, vl, vc): (Vec<f64>, Vec<f64>, Vec<f64>) = if artifact.overlapping {
         (
             tree.values
@@ -546,8 +538,10 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         let all = [
             ("a hyperplane normal", &normals),
             ("a hyperplane offset", &offsets),
-            ("a law gain", &gains),
-            ("a law offset", &law_offsets),
+            ("a law gain", gains),
+            ("a law offset", law_offsets),
+            ("a law gain", &laws.shared_gains),
+            ("a law offset", &laws.shared_offsets),
             ("a value function coefficient", &vq),
             ("a value function coefficient", &vl),
             ("a value function constant", &vc),
@@ -621,15 +615,15 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         ),
         index_table(
             "cand_check_start",
-            "Candidate c checks normal_h . theta <= offset_h + tol for h in checks[cand_check_start[c]] .. checks[cand_reversed[c] - 1], and >= offset_h - tol for h in checks[cand_reversed[c]] .. checks[cand_check_start[c + 1] - 1].",
+            "Candidate c checks normal_h . theta <= offset_h + tol for the first cand_forward[c] h in checks[cand_check_start[c]] .. checks[cand_check_start[c + 1] - 1], and >= offset_h - tol for the others.",
             &cand_check_start,
             checks.len(),
         ),
         index_table(
-            "cand_reversed",
-            "First reversed (>=) check of each candidate in checks.",
-            &cand_reversed,
-            checks.len(),
+            "cand_forward",
+            "Number of each candidate's checks that must hold as <= (the reversed ones follow).",
+            &cand_forward,
+            cand_forward.iter().copied().max().unwrap_or(0),
         ),
         index_table(
             "checks",
@@ -670,20 +664,64 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
             ));
         }
     }
-    tables.push(real_table(
-        "law_gain",
-        &format!("Gains of the {nlaws} laws, row-major, one NU x NTHETA block each."),
-        &gains,
-        ntheta,
-        real,
-    ));
-    tables.push(real_table(
-        "law_offset",
-        "Offsets of the laws, NU each.",
-        &law_offsets,
-        nu,
-        real,
-    ));
+    if laws.shared.is_empty() {
+        tables.push(real_table(
+            "law_gain",
+            &format!("Gains of the {nlaws} laws, row-major, one NU x NTHETA block each."),
+            gains,
+            ntheta,
+            real,
+        ));
+        tables.push(real_table(
+            "law_offset",
+            "Offsets of the laws, NU each.",
+            law_offsets,
+            nu,
+            real,
+        ));
+    } else {
+        let nv = laws.varying.len();
+        tables.push(index_table(
+            "law_output",
+            "Outputs that differ between the laws, in the order of law_gain and law_offset.",
+            &laws.varying,
+            nu,
+        ));
+        tables.push(real_table(
+            "law_gain",
+            &format!("Gains of the {nlaws} laws for law_output, one NVARYING x NTHETA block each."),
+            gains,
+            ntheta,
+            real,
+        ));
+        tables.push(real_table(
+            "law_offset",
+            "Offsets of the laws for law_output, NVARYING each.",
+            law_offsets,
+            nv.max(1),
+            real,
+        ));
+        tables.push(index_table(
+            "shared_output",
+            "Outputs that every law computes alike, with one gain row and offset each.",
+            &laws.shared,
+            nu,
+        ));
+        tables.push(real_table(
+            "shared_gain",
+            "Gains of the shared outputs, NTHETA each.",
+            &laws.shared_gains,
+            ntheta,
+            real,
+        ));
+        tables.push(real_table(
+            "shared_offset",
+            "Offsets of the shared outputs.",
+            &laws.shared_offsets,
+            nu,
+            real,
+        ));
+    }
     if artifact.overlapping {
         tables.push(real_table(
             "value_quadratic",
@@ -759,6 +797,8 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
     );
     ctx.insert("overlapping", &artifact.overlapping);
     ctx.insert("npacked", &crate::tree::packed_len(ntheta));
+    ctx.insert("nvarying", &laws.varying.len());
+    ctx.insert("nshared", &laws.shared.len());
     ctx.insert("float", &(real == CReal::Float));
     ctx.insert("real", real.c_type());
     ctx.insert("zero", &real_literal(0.0, real));

@@ -39,7 +39,8 @@ pub(crate) struct CandidateTables {
     /// 0 for a candidate without a value function (non-overlapping artifacts).
     pub value: Vec<usize>,
     pub check_start: Vec<usize>,
-    pub reversed: Vec<usize>,
+    /// Checks of each candidate that must hold as ≤; its reversed (≥) checks follow them.
+    pub forward: Vec<usize>,
     pub checks: Vec<usize>,
 }
 
@@ -50,7 +51,7 @@ pub(crate) fn candidate_tables(tree: &SearchTree) -> CandidateTables {
         law: Vec::new(),
         value: Vec::new(),
         check_start: vec![0],
-        reversed: Vec::new(),
+        forward: Vec::new(),
         checks: Vec::new(),
     };
     for leaf in &tree.leaves {
@@ -58,7 +59,7 @@ pub(crate) fn candidate_tables(tree: &SearchTree) -> CandidateTables {
             t.law.push(cand.law as usize);
             t.value.push(cand.value.unwrap_or(0) as usize);
             t.checks.extend(cand.checks.iter().map(|h| *h as usize));
-            t.reversed.push(t.checks.len());
+            t.forward.push(cand.checks.len());
             t.checks
                 .extend(cand.checks_reversed.iter().map(|h| *h as usize));
             t.check_start.push(t.checks.len());
@@ -66,4 +67,44 @@ pub(crate) fn candidate_tables(tree: &SearchTree) -> CandidateTables {
         t.leaf_start.push(t.law.len());
     }
     t
+}
+
+/// The law tables as the emitters write them: the rows of the outputs that differ between laws,
+/// law by law, and one row per output that every law shares ([`crate::tree::shared_outputs`]).
+pub(crate) struct LawTables {
+    /// Outputs whose rows `gains` and `offsets` hold, `varying.len()` per law.
+    pub varying: Vec<usize>,
+    pub gains: Vec<f64>,
+    pub offsets: Vec<f64>,
+    /// Outputs that every law computes alike, and their rows.
+    pub shared: Vec<usize>,
+    pub shared_gains: Vec<f64>,
+    pub shared_offsets: Vec<f64>,
+}
+
+#[cfg_attr(not(any(feature = "emit-rust", feature = "emit-c")), allow(dead_code))]
+pub(crate) fn law_tables(tree: &SearchTree, nout: usize) -> LawTables {
+    let is_shared = crate::tree::shared_outputs(&tree.laws, nout);
+    let (shared, varying): (Vec<usize>, Vec<usize>) = (0..nout).partition(|&i| is_shared[i]);
+    let rows = |laws: &[crate::artifact::AffineLaw], outputs: &[usize]| {
+        let gains = laws
+            .iter()
+            .flat_map(|l| outputs.iter().flat_map(|&i| l.gain[i].iter().copied()))
+            .collect();
+        let offsets = laws
+            .iter()
+            .flat_map(|l| outputs.iter().map(|&i| l.offset[i]))
+            .collect();
+        (gains, offsets)
+    };
+    let (gains, offsets) = rows(&tree.laws, &varying);
+    let (shared_gains, shared_offsets) = rows(&tree.laws[..tree.laws.len().min(1)], &shared);
+    LawTables {
+        varying,
+        gains,
+        offsets,
+        shared,
+        shared_gains,
+        shared_offsets,
+    }
 }

@@ -314,15 +314,74 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
         law: cand_law,
         value: cand_value,
         check_start: cand_checks,
-        reversed: cand_reversed,
+        forward: cand_forward,
         checks,
     } = candidate_tables(tree);
 
     let nlaws = tree.laws.len();
-    let gains = reals(tree.laws.iter().flat_map(|l| l.gain.iter().flatten()), p);
-    let law_offsets = reals(tree.laws.iter().flat_map(|l| &l.offset), p);
-    let gains_len = nlaws * nu * ntheta;
-    let law_offsets_len = nlaws * nu;
+    let laws = super::law_tables(tree, nu);
+    let gains = reals(&laws.gains, p);
+    let law_offsets = reals(&laws.offsets, p);
+    let gains_len = laws.gains.len();
+    let law_offsets_len = laws.offsets.len();
+    // Outputs that every law shares are written once (`SHARED_*`); without any, the law tables
+    // hold every output and `evaluate` needs no map.
+    let (law_table_items, shared_tables, apply_law) = if laws.shared.is_empty() {
+        (
+            quote! {
+                /// Gains of the laws, row-major, one `NU × NTHETA` block each.
+                static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
+                /// Offsets of the laws, `NU` each.
+                static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
+            },
+            quote!(),
+            quote! {
+                let gain = &LAW_GAIN[law * NU * NTHETA..(law + 1) * NU * NTHETA];
+                let offset = &LAW_OFFSET[law * NU..(law + 1) * NU];
+                let mut u: [Real; NU] = [0.0; NU];
+                for (i, ui) in u.iter_mut().enumerate() {
+                    *ui = dot(&gain[i * NTHETA..(i + 1) * NTHETA], theta) + offset[i];
+                }
+            },
+        )
+    } else {
+        let (nvarying, nshared) = (laws.varying.len(), laws.shared.len());
+        let out_ty = index_type(nu);
+        let (varying, shared) = (index_lits(&laws.varying), index_lits(&laws.shared));
+        let shared_gains = reals(&laws.shared_gains, p);
+        let shared_offsets = reals(&laws.shared_offsets, p);
+        let shared_gains_len = laws.shared_gains.len();
+        (
+            quote! {
+                /// Outputs that differ between the laws, in the order of `LAW_GAIN` and
+                /// `LAW_OFFSET`.
+                static VARYING_OUTPUTS: [#out_ty; #nvarying] = [#(#varying),*];
+                const NVARYING: usize = #nvarying;
+                /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.
+                static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
+                /// Offsets of the laws for `VARYING_OUTPUTS`, `NVARYING` each.
+                static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
+            },
+            quote! {
+                /// Outputs that every law computes alike, with their one gain row and offset.
+                static SHARED_OUTPUTS: [#out_ty; #nshared] = [#(#shared),*];
+                static SHARED_GAIN: [Real; #shared_gains_len] = [#(#shared_gains),*];
+                static SHARED_OFFSET: [Real; #nshared] = [#(#shared_offsets),*];
+            },
+            quote! {
+                let gain = &LAW_GAIN[law * NVARYING * NTHETA..(law + 1) * NVARYING * NTHETA];
+                let offset = &LAW_OFFSET[law * NVARYING..(law + 1) * NVARYING];
+                let mut u: [Real; NU] = [0.0; NU];
+                for (k, &i) in VARYING_OUTPUTS.iter().enumerate() {
+                    u[i as usize] = dot(&gain[k * NTHETA..(k + 1) * NTHETA], theta) + offset[k];
+                }
+                for (k, &i) in SHARED_OUTPUTS.iter().enumerate() {
+                    u[i as usize] =
+                        dot(&SHARED_GAIN[k * NTHETA..(k + 1) * NTHETA], theta) + SHARED_OFFSET[k];
+                }
+            },
+        )
+    };
 
     let tolerance = real(tree.tolerance, p);
     let theta_names = &d.theta_names;
@@ -357,15 +416,15 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     );
     let checks_table = index_table(
         "CANDIDATE_CHECKS",
-        "Candidate `c` needs `normal · θ ≤ offset + TOLERANCE` for the hyperplanes \
-         `CHECKS[CANDIDATE_CHECKS[c]..CANDIDATE_REVERSED[c]]` and `normal · θ ≥ offset − \
-         TOLERANCE` for `CHECKS[CANDIDATE_REVERSED[c]..CANDIDATE_CHECKS[c + 1]]`.",
+        "Candidate `c` needs `normal · θ ≤ offset + TOLERANCE` for the first \
+         `CANDIDATE_FORWARD[c]` hyperplanes of `CHECKS[CANDIDATE_CHECKS[c]..CANDIDATE_CHECKS[c + 1]]` \
+         and `normal · θ ≥ offset − TOLERANCE` for the others.",
         &cand_checks,
     );
-    let reversed_table = index_table(
-        "CANDIDATE_REVERSED",
-        "Start of each candidate's reversed (≥) checks in `CHECKS`.",
-        &cand_reversed,
+    let forward_table = index_table(
+        "CANDIDATE_FORWARD",
+        "Number of each candidate's checks that must hold as ≤ (the reversed ones follow).",
+        &cand_forward,
     );
     let checks_list = index_table(
         "CHECKS",
@@ -556,13 +615,11 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             #leaf_table
             #law_table
             #checks_table
-            #reversed_table
+            #forward_table
             #checks_list
             #value_tables
-            /// Gains of the laws, row-major, one `NU × NTHETA` block each.
-            static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
-            /// Offsets of the laws, `NU` each.
-            static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
+            #law_table_items
+            #shared_tables
 
             #dot_fn
 
@@ -571,9 +628,9 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             }
 
             fn matches(c: usize, theta: &[Real; NTHETA]) -> bool {
-                let (first, reversed, end) = (
-                    CANDIDATE_CHECKS[c] as usize,
-                    CANDIDATE_REVERSED[c] as usize,
+                let first = CANDIDATE_CHECKS[c] as usize;
+                let (reversed, end) = (
+                    first + CANDIDATE_FORWARD[c] as usize,
                     CANDIDATE_CHECKS[c + 1] as usize,
                 );
                 CHECKS[first..reversed].iter().all(|&h| {
@@ -629,12 +686,7 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             /// feasible set, `EvalError::NonFinite` for a NaN or infinite entry).
             pub fn evaluate(theta: &[Real; NTHETA]) -> Result<[Real; NU], EvalError> {
                 let law = locate(theta)?;
-                let gain = &LAW_GAIN[law * NU * NTHETA..(law + 1) * NU * NTHETA];
-                let offset = &LAW_OFFSET[law * NU..(law + 1) * NU];
-                let mut u: [Real; NU] = [0.0; NU];
-                for (i, ui) in u.iter_mut().enumerate() {
-                    *ui = dot(&gain[i * NTHETA..(i + 1) * NTHETA], theta) + offset[i];
-                }
+                #apply_law
                 Ok(u)
             }
         }

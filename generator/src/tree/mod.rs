@@ -6,7 +6,9 @@
 //! The evaluation semantics are those documented on [`SearchTree`]; [`evaluate_tree`] is their
 //! reference implementation.
 
-use crate::artifact::{BoxDomain, Leaf, QuadraticValue, SearchTree, TreeNode, TreeStats};
+use crate::artifact::{
+    AffineLaw, BoxDomain, Leaf, QuadraticValue, SearchTree, TreeNode, TreeStats,
+};
 use crate::evaluate::{DimensionMismatch, Evaluation};
 
 mod check;
@@ -213,6 +215,28 @@ pub fn packed_quadratic(v: &QuadraticValue) -> Vec<f64> {
     packed
 }
 
+/// Per output, whether every law computes it alike (the same gain row and offset, bit for
+/// bit): the emitters store such an output's row once instead of once per law. The paper
+/// quadrotor's first input (the collective thrust) is zero in every attitude law. Never every
+/// output (distinct laws differ somewhere), and none for fewer than two laws.
+pub fn shared_outputs(laws: &[AffineLaw], nout: usize) -> Vec<bool> {
+    let bits = |xs: &[f64]| xs.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let shared: Vec<bool> = (0..nout)
+        .map(|i| {
+            laws.len() >= 2
+                && laws.iter().all(|l| {
+                    l.offset[i].to_bits() == laws[0].offset[i].to_bits()
+                        && bits(&l.gain[i]) == bits(&laws[0].gain[i])
+                })
+        })
+        .collect();
+    if shared.iter().all(|&s| s) {
+        vec![false; nout]
+    } else {
+        shared
+    }
+}
+
 /// Bytes of the smallest unsigned integer type that holds `max_value`.
 pub fn index_bytes(max_value: usize) -> usize {
     if max_value <= u8::MAX as usize {
@@ -236,9 +260,11 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `cand_law` | `candidates` | index fitting laws |
 /// | `cand_value` (overlapping only) | `candidates` | index fitting values |
 /// | `cand_check_start` | `candidates+1` | index fitting checks |
-/// | `cand_reversed` (first reversed check of each candidate) | `candidates` | index fitting checks |
+/// | `cand_forward` (checks of each candidate that hold as ≤; the reversed ones follow) | `candidates` | index fitting the most of one candidate |
 /// | `checks` (hyperplane of each check) | `checks` | index fitting nh |
-/// | `law_gain`, `law_offset` | `laws·nout·(nθ+1)` | real |
+/// | `law_gain`, `law_offset` (the outputs that differ between laws, [`shared_outputs`]) | `laws·varying·(nθ+1)` | real |
+/// | `law_output`, `shared_output` (only when an output is shared) | `nout` | index fitting nout |
+/// | `shared_gain`, `shared_offset` (one row per shared output) | `shared·(nθ+1)` | real |
 /// | `value_*` (overlapping only; the quadratic part packed, [`packed_quadratic`]) | `values·(nθ(nθ+1)/2+nθ+1)` | real |
 /// | `roots` (forests only) | `roots` | index fitting nodes |
 /// | `root_low`, `root_high` (forests with root boxes) | `2·roots·nθ` | real |
@@ -256,7 +282,18 @@ impl TableLayout {
         let leaves = tree.leaves.len();
         let candidates: usize = tree.leaves.iter().map(|l| l.candidates.len()).sum();
         let checks: usize = tree.leaves.iter().map(Leaf::check_count).sum();
+        let forward = tree
+            .leaves
+            .iter()
+            .flat_map(|l| &l.candidates)
+            .map(|c| c.checks.len())
+            .max()
+            .unwrap_or(0);
         let laws = tree.laws.len();
+        let shared = shared_outputs(&tree.laws, nout)
+            .iter()
+            .filter(|&&s| s)
+            .count();
         let values = tree.values.len();
         let mut indices = vec![
             (nodes, index_bytes(nh.max(leaves))),
@@ -264,7 +301,7 @@ impl TableLayout {
             (leaves + 1, index_bytes(candidates)),
             (candidates, index_bytes(laws)),
             (candidates + 1, index_bytes(checks)),
-            (candidates, index_bytes(checks)),
+            (candidates, index_bytes(forward)),
             (checks, index_bytes(nh)),
         ];
         if values > 0 {
@@ -273,11 +310,14 @@ impl TableLayout {
         if !tree.roots.is_empty() {
             indices.push((tree.roots.len(), index_bytes(nodes)));
         }
+        if shared > 0 {
+            indices.push((nout, index_bytes(nout)));
+        }
         Self {
             reals: 2 * ntheta
                 + 2 * tree.root_boxes.len() * ntheta
                 + nh * (ntheta + 1)
-                + laws * nout * (ntheta + 1)
+                + (laws * (nout - shared) + shared) * (ntheta + 1)
                 + values * (packed_len(ntheta) + ntheta + 1),
             indices,
         }

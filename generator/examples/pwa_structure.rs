@@ -144,17 +144,24 @@ fn main() {
         a.regions.len(),
         roots.len()
     );
+    // The tables as this version's emitters lay them out (the artifact's stored statistics are
+    // those of the version that built the tree).
+    let stats = tessera::tree::compute_stats(tree, p, a.dimensions.nout);
+    println!(
+        "tables: {} bytes (f32), {} (f64); worst case {} multiply-adds",
+        stats.bytes_f32, stats.bytes_f64, stats.worst_case_multiply_adds
+    );
     println!(
         "regions holding a state (count:states): {}",
         show(&layers_hist)
     );
     println!("root boxes holding a state: {}", show(&boxes_hist));
     println!(
-        "multiply-adds of the forest's evaluation: median {}, 99th percentile {}, max {} (bound of `tessera info`: {})",
+        "multiply-adds of the forest's evaluation: median {}, 99th percentile {}, max {} (the bound: {})",
         madds[samples / 2],
         madds[samples * 99 / 100],
         madds[samples - 1],
-        tree.stats.worst_case_multiply_adds
+        stats.worst_case_multiply_adds
     );
     let largest: Vec<String> = largest_input.iter().map(|x| format!("{x:.2e}")).collect();
     println!(

@@ -13,8 +13,8 @@
 
 use std::collections::BTreeMap;
 
-use tessera::artifact::{Artifact, TreeNode};
-use tessera::tree::{in_widened_box, lane_dot, value_multiply_adds};
+use tessera::artifact::Artifact;
+use tessera::tree::evaluation_cost;
 
 /// Per feasible mode sequence at one state: its lowest value there and that region's input.
 type BestPerSequence<'a> = BTreeMap<&'a [usize], (f64, Vec<f64>)>;
@@ -78,56 +78,9 @@ fn main() {
                 largest_input[k] = largest_input[k].max(u.abs() / width[k]);
             }
         }
-        // The forest's evaluation at θ, counted as the generated code does it.
-        let side = |h: u32| {
-            let hp = &tree.hyperplanes[h as usize];
-            lane_dot(&hp.normal, &theta) - hp.offset
-        };
-        let mut spent = 0;
-        let mut reached = 0;
-        for (t, &root) in roots.iter().enumerate() {
-            if !tree
-                .root_boxes
-                .get(t)
-                .is_none_or(|b| in_widened_box(&theta, b, tree.tolerance))
-            {
-                continue;
-            }
-            reached += 1;
-            let mut node = root;
-            let leaf = loop {
-                match tree.nodes[node] {
-                    TreeNode::Split {
-                        hyperplane,
-                        left,
-                        right,
-                    } => {
-                        spent += p;
-                        node = if side(hyperplane) <= 0.0 { left } else { right } as usize;
-                    }
-                    TreeNode::Leaf { leaf } => break leaf as usize,
-                };
-            };
-            for c in &tree.leaves[leaf].candidates {
-                let mut ok = true;
-                for (&h, reversed) in c
-                    .checks
-                    .iter()
-                    .map(|h| (h, false))
-                    .chain(c.checks_reversed.iter().map(|h| (h, true)))
-                {
-                    spent += p;
-                    let s = side(h);
-                    if (!reversed && s > tree.tolerance) || (reversed && s < -tree.tolerance) {
-                        ok = false;
-                        break;
-                    }
-                }
-                if ok && c.value.is_some() {
-                    spent += value_multiply_adds(p);
-                }
-            }
-        }
+        let cost = evaluation_cost(tree, &a.domain, &theta);
+        let reached = cost.trees;
+        let spent = cost.multiply_adds;
         histogram(&mut boxes_hist, reached);
         madds.push(spent);
         per_state.push(sequences);

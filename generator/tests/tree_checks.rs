@@ -163,3 +163,49 @@ fn loading_an_artifact_checks_its_tree() {
         .to_string();
     assert!(e.contains("tree") && e.contains("nodes[0]"), "{e}");
 }
+
+/// The worst case that `tessera info` reports bounds what an evaluation really spends: at
+/// random states and at every region's centre, counted step by step (`evaluation_cost`), for a
+/// single tree and for a forest, whose bound adds up only the root boxes that share a point.
+#[test]
+fn the_worst_case_bounds_every_evaluation() {
+    for file in [
+        "double_integrator_n5.toml",
+        "quadrotor_m1_paper_ts05_gust.toml",
+        "pwa_two_mode_n3.toml",
+    ] {
+        let a = synth(file);
+        let tree = a.tree.as_ref().unwrap();
+        let bound = tree.stats.worst_case_multiply_adds;
+        let mut rng = tessera::rng::SplitMix64::new(3);
+        let random = (0..20_000).map(|_| {
+            (a.domain.min.iter().zip(&a.domain.max))
+                .map(|(l, h)| rng.range(*l, *h))
+                .collect::<Vec<f64>>()
+        });
+        let centres = a.regions.iter().map(|r| r.center.clone());
+        let mut most = 0;
+        for theta in random.chain(centres).collect::<Vec<_>>() {
+            let cost = tessera::tree::evaluation_cost(tree, &a.domain, &theta);
+            assert!(
+                cost.multiply_adds <= bound,
+                "{file}: {} multiply-adds at {theta:?}, bound {bound}",
+                cost.multiply_adds
+            );
+            let ok = matches!(
+                evaluate_tree(tree, &a.domain, &theta).unwrap(),
+                Evaluation::Ok { .. }
+            );
+            assert_eq!(cost.matches > 0, ok, "{file} at {theta:?}");
+            most = most.max(cost.multiply_adds);
+        }
+        // A single tree's bound is not vacuous: the costliest state comes within a factor of
+        // it. (A forest's takes every reached tree's worst leaf at once; loose by design.)
+        if !a.overlapping {
+            assert!(
+                4 * most >= bound,
+                "{file}: at most {most} of a bound of {bound}"
+            );
+        }
+    }
+}

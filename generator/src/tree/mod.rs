@@ -137,6 +137,87 @@ pub fn evaluate_tree(
     }
 }
 
+/// What one evaluation at θ spends, counted step by step as the generated code takes it (the
+/// box checks, every descent, each candidate's checks up to the first that fails, the value of
+/// each match of a forest, the law): the cost that [`TreeStats`]' worst case bounds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EvaluationCost {
+    /// Trees descended (for a forest, those whose root box holds θ).
+    pub trees: usize,
+    /// Candidates that matched.
+    pub matches: usize,
+    pub multiply_adds: usize,
+}
+
+/// The [`EvaluationCost`] of [`evaluate_tree`] at θ. Assumes a tree that passed
+/// [`check_tree`] (as every loaded artifact's has); θ of the wrong length or outside the box
+/// costs nothing beyond the box check.
+pub fn evaluation_cost(tree: &SearchTree, domain: &BoxDomain, theta: &[f64]) -> EvaluationCost {
+    let p = domain.min.len();
+    let mut cost = EvaluationCost::default();
+    if theta.len() != p
+        || theta.iter().any(|t| !t.is_finite())
+        || !in_widened_box(theta, domain, tree.tolerance)
+    {
+        return cost;
+    }
+    let side = |h: u32| {
+        let hp = &tree.hyperplanes[h as usize];
+        lane_dot(&hp.normal, theta) - hp.offset
+    };
+    let overlapping = !tree.values.is_empty();
+    'roots: for (r, root) in tree.root_nodes().into_iter().enumerate() {
+        if tree
+            .root_boxes
+            .get(r)
+            .is_some_and(|b| !in_widened_box(theta, b, tree.tolerance))
+        {
+            continue;
+        }
+        cost.trees += 1;
+        let mut node = root;
+        let leaf = loop {
+            match tree.nodes[node] {
+                TreeNode::Split {
+                    hyperplane,
+                    left,
+                    right,
+                } => {
+                    cost.multiply_adds += p;
+                    node = if side(hyperplane) <= 0.0 { left } else { right } as usize;
+                }
+                TreeNode::Leaf { leaf } => break leaf as usize,
+            }
+        };
+        for c in &tree.leaves[leaf].candidates {
+            let forward = c.checks.iter().map(|&h| side(h) <= tree.tolerance);
+            let reversed = c
+                .checks_reversed
+                .iter()
+                .map(|&h| side(h) >= -tree.tolerance);
+            let mut holds = true;
+            for ok in forward.chain(reversed) {
+                cost.multiply_adds += p;
+                if !ok {
+                    holds = false;
+                    break;
+                }
+            }
+            if holds {
+                cost.matches += 1;
+                if !overlapping {
+                    break 'roots;
+                }
+                cost.multiply_adds += value_multiply_adds(p);
+            }
+        }
+    }
+    if cost.matches > 0 {
+        cost.multiply_adds += tree.laws.first().map_or(0, |l| l.offset.len()) * p;
+    }
+    cost
+}
+
 /// The limits of the box check that precedes the descent: `domain.min − tolerance` and
 /// `domain.max + tolerance`, rounded once (the emitters write these values as constants, and
 /// the reference evaluator's domain test computes the same sums), so that every evaluator

@@ -1,7 +1,10 @@
 //! How the regions of an overlapping (PWA) artifact stack up at sampled states, and what that
 //! means for making its controller smaller: the numbers behind docs/reduction.md.
 //!
-//! `cargo run --release --example pwa_structure -- ARTIFACT [SAMPLES]` (default 3000 states).
+//! `cargo run --release --example pwa_structure -- ARTIFACT [SAMPLES [STATES_FILE]]` (default
+//! 3000 states). With STATES_FILE, the sampled states are also written there in the format of
+//! `bench/peers/eval/tessera_bench.c` (a line `count ntheta`, then one state per line), so that
+//! the generated C can be timed on them.
 //!
 //! States are drawn in and around random regions (within three Chebyshev radii of the centre,
 //! else the centre), so they follow the feasible set however thin it is. Per state it counts
@@ -23,10 +26,11 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let path = args
         .next()
-        .expect("usage: pwa_structure ARTIFACT [SAMPLES]");
+        .expect("usage: pwa_structure ARTIFACT [SAMPLES [STATES_FILE]]");
     let samples: usize = args
         .next()
         .map_or(3000, |s| s.parse().expect("SAMPLES: a count"));
+    let states_file = args.next();
     let bytes = std::fs::read(&path).expect("read the artifact");
     let a = Artifact::from_bytes(&bytes).expect("a valid artifact");
     assert!(a.overlapping, "{path} is not an overlapping (PWA) artifact");
@@ -46,6 +50,7 @@ fn main() {
     let mut madds = Vec::with_capacity(samples);
     let mut largest_input = vec![0.0_f64; width.len()];
     let mut per_state: Vec<BestPerSequence> = Vec::with_capacity(samples);
+    let mut states = format!("{samples} {p}\n");
     while per_state.len() < samples {
         let r = &a.regions[rng.below(a.regions.len())];
         let mut theta: Vec<f64> = r
@@ -56,6 +61,9 @@ fn main() {
         if !r.contains(&theta, 0.0) {
             theta.clone_from(&r.center);
         }
+        let line: Vec<String> = theta.iter().map(|t| format!("{t:e}")).collect();
+        states.push_str(&line.join(" "));
+        states.push('\n');
         let mut sequences = BestPerSequence::new();
         let mut layers = 0;
         for region in a
@@ -84,6 +92,9 @@ fn main() {
         histogram(&mut boxes_hist, reached);
         madds.push(spent);
         per_state.push(sequences);
+    }
+    if let Some(file) = &states_file {
+        std::fs::write(file, &states).expect("write the states file");
     }
     madds.sort_unstable();
     let show = |h: &BTreeMap<usize, usize>| {

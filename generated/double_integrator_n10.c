@@ -126,7 +126,12 @@ static const uint8_t double_integrator_n10_checks[18] = {
     25, 14,
 };
 
-/* Gains of the 7 laws, row-major, one NU x NTHETA block each. */
+/* Outputs that differ between the laws, in the order of law_gain and law_offset. */
+static const uint8_t double_integrator_n10_law_output[1] = {
+    0,
+};
+
+/* Gains of the 7 laws for law_output, one NVARYING x NTHETA block each. */
 static const double double_integrator_n10_law_gain[14] = {
     -0.4220824403854564, -1.2439288539037339,
     8.987951263485561e-17, 1.7975902526971121e-16,
@@ -137,7 +142,7 @@ static const double double_integrator_n10_law_gain[14] = {
     -0.31003790478326065, -1.276568963954765,
 };
 
-/* Offsets of the laws, NU each. */
+/* Offsets of the laws for law_output, NVARYING each. */
 static const double double_integrator_n10_law_offset[7] = {
     0.0,
     1.0000000000000002,
@@ -241,9 +246,11 @@ int double_integrator_n10_evaluate(const double theta[DOUBLE_INTEGRATOR_N10_NTHE
     if (!found) {
         return DOUBLE_INTEGRATOR_N10_OUTSIDE;
     }
-    gain = double_integrator_n10_law_gain + law * DOUBLE_INTEGRATOR_N10_NU * DOUBLE_INTEGRATOR_N10_NTHETA;
-    for (i = 0; i < DOUBLE_INTEGRATOR_N10_NU; ++i) {
-        u[i] = double_integrator_n10_dot(gain + i * DOUBLE_INTEGRATOR_N10_NTHETA, theta) + double_integrator_n10_law_offset[law * DOUBLE_INTEGRATOR_N10_NU + i];
+
+    /* the outputs that differ between the laws, then those that every law shares */
+    gain = double_integrator_n10_law_gain + law * 1u * DOUBLE_INTEGRATOR_N10_NTHETA;
+    for (i = 0; i < 1u; ++i) {
+        u[double_integrator_n10_law_output[i]] = double_integrator_n10_dot(gain + i * DOUBLE_INTEGRATOR_N10_NTHETA, theta) + double_integrator_n10_law_offset[law * 1u + i];
     }
     return DOUBLE_INTEGRATOR_N10_OK;
 }

@@ -17,8 +17,8 @@
  *                7 distinct laws, at most 1 candidates per leaf
  * Worst case:    12 comparisons, 18 multiply-adds per evaluation; saying "outside"
  *                costs the 4 comparisons of the domain box and 3 boundary checks (hyperplane tests)
- * Tables:        1021 bytes of static const data in this file's precision
- *                (tree tables: 1021 bytes with double, 609 with float)
+ * Tables:        1022 bytes of static const data in this file's precision
+ *                (tree tables: 1022 bytes with double, 610 with float)
  * Boundary tolerance: 1e-8 (absolute, on unit-normal hyperplanes)
  *
  * C99, freestanding: no allocation, no recursion, no stdio, no libm, bounded loops only.

@@ -204,7 +204,10 @@ pub mod double_integrator_n10 {
     static CHECKS: [u8; 18usize] = [
         14, 15, 15, 16, 17, 18, 19, 20, 21, 22, 23, 19, 24, 21, 24, 18, 25, 14,
     ];
-    /// Gains of the laws, row-major, one `NU × NTHETA` block each.
+    /// Outputs that differ between the laws, in the order of `LAW_GAIN` and `LAW_OFFSET`.
+    static VARYING_OUTPUTS: [u8; 1usize] = [0];
+    const NVARYING: usize = 1usize;
+    /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.
     static LAW_GAIN: [Real; 14usize] = [
         -0.4220824403854564,
         -1.2439288539037339,
@@ -221,7 +224,7 @@ pub mod double_integrator_n10 {
         -0.31003790478326065,
         -1.276568963954765,
     ];
-    /// Offsets of the laws, `NU` each.
+    /// Offsets of the laws for `VARYING_OUTPUTS`, `NVARYING` each.
     static LAW_OFFSET: [Real; 7usize] = [
         0.0,
         1.0000000000000002,
@@ -231,6 +234,10 @@ pub mod double_integrator_n10 {
         -0.9360105223361547,
         0.9360105223361547,
     ];
+    /// Outputs that every law computes alike, with their one gain row and offset.
+    static SHARED_OUTPUTS: [u8; 0usize] = [];
+    static SHARED_GAIN: [Real; 0usize] = [];
+    static SHARED_OFFSET: [Real; 0usize] = [];
     /// Four partial sums over the entries j ≡ k (mod 4), then (0 + 1) + (2 + 3): short
     /// dependency chains, and the order of the tree evaluator.
     fn dot(row: &[Real], theta: &[Real; NTHETA]) -> Real {
@@ -305,11 +312,15 @@ pub mod double_integrator_n10 {
     /// feasible set, `EvalError::NonFinite` for a NaN or infinite entry).
     pub fn evaluate(theta: &[Real; NTHETA]) -> Result<[Real; NU], EvalError> {
         let law = locate(theta)?;
-        let gain = &LAW_GAIN[law * NU * NTHETA..(law + 1) * NU * NTHETA];
-        let offset = &LAW_OFFSET[law * NU..(law + 1) * NU];
+        let gain = &LAW_GAIN[law * NVARYING * NTHETA..(law + 1) * NVARYING * NTHETA];
+        let offset = &LAW_OFFSET[law * NVARYING..(law + 1) * NVARYING];
         let mut u: [Real; NU] = [0.0; NU];
-        for (i, ui) in u.iter_mut().enumerate() {
-            *ui = dot(&gain[i * NTHETA..(i + 1) * NTHETA], theta) + offset[i];
+        for (k, &i) in VARYING_OUTPUTS.iter().enumerate() {
+            u[i as usize] = dot(&gain[k * NTHETA..(k + 1) * NTHETA], theta) + offset[k];
+        }
+        for (k, &i) in SHARED_OUTPUTS.iter().enumerate() {
+            u[i as usize] = dot(&SHARED_GAIN[k * NTHETA..(k + 1) * NTHETA], theta)
+                + SHARED_OFFSET[k];
         }
         Ok(u)
     }

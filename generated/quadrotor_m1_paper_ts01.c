@@ -503,6 +503,7 @@ int quadrotor_m1_paper_ts01_evaluate(const double theta[QUADROTOR_M1_PAPER_TS01_
     if (!found) {
         return QUADROTOR_M1_PAPER_TS01_OUTSIDE;
     }
+
     /* the outputs that differ between the laws, then those that every law shares */
     gain = quadrotor_m1_paper_ts01_law_gain + law * 4u * QUADROTOR_M1_PAPER_TS01_NTHETA;
     for (i = 0; i < 4u; ++i) {

@@ -503,6 +503,7 @@ int quadrotor_m1_paper_ts01_gust_evaluate(const double theta[QUADROTOR_M1_PAPER_
     if (!found) {
         return QUADROTOR_M1_PAPER_TS01_GUST_OUTSIDE;
     }
+
     /* the outputs that differ between the laws, then those that every law shares */
     gain = quadrotor_m1_paper_ts01_gust_law_gain + law * 4u * QUADROTOR_M1_PAPER_TS01_GUST_NTHETA;
     for (i = 0; i < 4u; ++i) {

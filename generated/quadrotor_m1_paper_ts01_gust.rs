@@ -386,8 +386,7 @@ pub mod quadrotor_m1_paper_ts01_gust {
         15, 12, 17, 15, 12, 16, 17, 14, 14, 16, 14, 17, 14, 15, 15, 16, 15, 17, 15, 15,
         14, 15, 14, 16, 15, 14, 17, 15, 14,
     ];
-    /// Outputs that differ between the laws, in the order of `LAW_GAIN` and
-    /// `LAW_OFFSET`.
+    /// Outputs that differ between the laws, in the order of `LAW_GAIN` and `LAW_OFFSET`.
     static VARYING_OUTPUTS: [u8; 4usize] = [1, 2, 3, 4];
     const NVARYING: usize = 4usize;
     /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.

@@ -385,6 +385,7 @@ int quadrotor_m1_paper_ts05_evaluate(const double theta[QUADROTOR_M1_PAPER_TS05_
     if (!found) {
         return QUADROTOR_M1_PAPER_TS05_OUTSIDE;
     }
+
     /* the outputs that differ between the laws, then those that every law shares */
     gain = quadrotor_m1_paper_ts05_law_gain + law * 4u * QUADROTOR_M1_PAPER_TS05_NTHETA;
     for (i = 0; i < 4u; ++i) {

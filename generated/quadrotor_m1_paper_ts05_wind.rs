@@ -338,8 +338,7 @@ pub mod quadrotor_m1_paper_ts05_wind {
         10, 14, 10, 14, 13, 10, 11, 13, 11, 12, 14, 12, 15, 11, 15, 13, 11, 15, 12, 15,
         14, 12, 13, 14, 14, 13, 15, 15, 13, 15, 14, 15, 14, 13,
     ];
-    /// Outputs that differ between the laws, in the order of `LAW_GAIN` and
-    /// `LAW_OFFSET`.
+    /// Outputs that differ between the laws, in the order of `LAW_GAIN` and `LAW_OFFSET`.
     static VARYING_OUTPUTS: [u8; 4usize] = [1, 2, 3, 4];
     const NVARYING: usize = 4usize;
     /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.

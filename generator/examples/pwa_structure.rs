@@ -86,7 +86,7 @@ fn main() {
                 largest_input[k] = largest_input[k].max(u.abs() / width[k]);
             }
         }
-        let cost = evaluation_cost(tree, &a.domain, &theta);
+        let cost = evaluation_cost(tree, &a.domain, &theta).expect("a checked tree");
         let reached = cost.trees;
         let spent = cost.multiply_adds;
         histogram(&mut boxes_hist, reached);

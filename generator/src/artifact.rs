@@ -417,10 +417,14 @@ impl ArtifactFormat {
         }
     }
 
+    /// The format whose [`ArtifactFormat::extension`] is `extension` (`json`, `cbor`).
+    pub fn of_extension(extension: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.extension() == extension)
+    }
+
     /// The format of a path's extension (`.json`, `.cbor`), if it names one.
     pub fn of_path(path: &std::path::Path) -> Option<Self> {
-        let extension = path.extension()?.to_str()?;
-        Self::ALL.into_iter().find(|f| f.extension() == extension)
+        Self::of_extension(path.extension()?.to_str()?)
     }
 
     /// The format of a file's contents: an artifact is a map, which in JSON starts with `{`

@@ -186,7 +186,7 @@ fn the_worst_case_bounds_every_evaluation() {
         let centres = a.regions.iter().map(|r| r.center.clone());
         let mut most = 0;
         for theta in random.chain(centres).collect::<Vec<_>>() {
-            let cost = tessera::tree::evaluation_cost(tree, &a.domain, &theta);
+            let cost = tessera::tree::evaluation_cost(tree, &a.domain, &theta).unwrap();
             assert!(
                 cost.multiply_adds <= bound,
                 "{file}: {} multiply-adds at {theta:?}, bound {bound}",

@@ -177,10 +177,7 @@ enum Command {
 
 /// `--format json|cbor`.
 fn parse_format(text: &str) -> Result<ArtifactFormat, String> {
-    ArtifactFormat::ALL
-        .into_iter()
-        .find(|f| f.extension() == text)
-        .ok_or_else(|| format!("`{text}`: expected `json` or `cbor`"))
+    ArtifactFormat::of_extension(text).ok_or_else(|| format!("`{text}`: expected `json` or `cbor`"))
 }
 
 /// `--part K/N` with 0 ≤ K < N.

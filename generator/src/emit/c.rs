@@ -664,43 +664,29 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
             ));
         }
     }
-    if laws.shared.is_empty() {
-        tables.push(real_table(
-            "law_gain",
-            &format!("Gains of the {nlaws} laws, row-major, one NU x NTHETA block each."),
-            gains,
-            ntheta,
-            real,
-        ));
-        tables.push(real_table(
-            "law_offset",
-            "Offsets of the laws, NU each.",
-            law_offsets,
-            nu,
-            real,
-        ));
-    } else {
-        let nv = laws.varying.len();
-        tables.push(index_table(
-            "law_output",
-            "Outputs that differ between the laws, in the order of law_gain and law_offset.",
-            &laws.varying,
-            nu,
-        ));
-        tables.push(real_table(
-            "law_gain",
-            &format!("Gains of the {nlaws} laws for law_output, one NVARYING x NTHETA block each."),
-            gains,
-            ntheta,
-            real,
-        ));
-        tables.push(real_table(
-            "law_offset",
-            "Offsets of the laws for law_output, NVARYING each.",
-            law_offsets,
-            nv.max(1),
-            real,
-        ));
+    // The outputs that differ between laws, law by law; those every law shares once (C has no
+    // empty arrays, so their tables only when there are some).
+    tables.push(index_table(
+        "law_output",
+        "Outputs that differ between the laws, in the order of law_gain and law_offset.",
+        &laws.varying,
+        nu,
+    ));
+    tables.push(real_table(
+        "law_gain",
+        &format!("Gains of the {nlaws} laws for law_output, one NVARYING x NTHETA block each."),
+        gains,
+        ntheta,
+        real,
+    ));
+    tables.push(real_table(
+        "law_offset",
+        "Offsets of the laws for law_output, NVARYING each.",
+        law_offsets,
+        laws.varying.len().max(1),
+        real,
+    ));
+    if !laws.shared.is_empty() {
         tables.push(index_table(
             "shared_output",
             "Outputs that every law computes alike, with one gain row and offset each.",

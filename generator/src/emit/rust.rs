@@ -324,63 +324,26 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     let law_offsets = reals(&laws.offsets, p);
     let gains_len = laws.gains.len();
     let law_offsets_len = laws.offsets.len();
-    // Outputs that every law shares are written once (`SHARED_*`); without any, the law tables
-    // hold every output and `evaluate` needs no map.
-    let (law_table_items, shared_tables, apply_law) = if laws.shared.is_empty() {
-        (
-            quote! {
-                /// Gains of the laws, row-major, one `NU × NTHETA` block each.
-                static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
-                /// Offsets of the laws, `NU` each.
-                static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
-            },
-            quote!(),
-            quote! {
-                let gain = &LAW_GAIN[law * NU * NTHETA..(law + 1) * NU * NTHETA];
-                let offset = &LAW_OFFSET[law * NU..(law + 1) * NU];
-                let mut u: [Real; NU] = [0.0; NU];
-                for (i, ui) in u.iter_mut().enumerate() {
-                    *ui = dot(&gain[i * NTHETA..(i + 1) * NTHETA], theta) + offset[i];
-                }
-            },
-        )
-    } else {
-        let (nvarying, nshared) = (laws.varying.len(), laws.shared.len());
-        let out_ty = index_type(nu);
-        let (varying, shared) = (index_lits(&laws.varying), index_lits(&laws.shared));
-        let shared_gains = reals(&laws.shared_gains, p);
-        let shared_offsets = reals(&laws.shared_offsets, p);
-        let shared_gains_len = laws.shared_gains.len();
-        (
-            quote! {
-                /// Outputs that differ between the laws, in the order of `LAW_GAIN` and
-                /// `LAW_OFFSET`.
-                static VARYING_OUTPUTS: [#out_ty; #nvarying] = [#(#varying),*];
-                const NVARYING: usize = #nvarying;
-                /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.
-                static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
-                /// Offsets of the laws for `VARYING_OUTPUTS`, `NVARYING` each.
-                static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
-            },
-            quote! {
-                /// Outputs that every law computes alike, with their one gain row and offset.
-                static SHARED_OUTPUTS: [#out_ty; #nshared] = [#(#shared),*];
-                static SHARED_GAIN: [Real; #shared_gains_len] = [#(#shared_gains),*];
-                static SHARED_OFFSET: [Real; #nshared] = [#(#shared_offsets),*];
-            },
-            quote! {
-                let gain = &LAW_GAIN[law * NVARYING * NTHETA..(law + 1) * NVARYING * NTHETA];
-                let offset = &LAW_OFFSET[law * NVARYING..(law + 1) * NVARYING];
-                let mut u: [Real; NU] = [0.0; NU];
-                for (k, &i) in VARYING_OUTPUTS.iter().enumerate() {
-                    u[i as usize] = dot(&gain[k * NTHETA..(k + 1) * NTHETA], theta) + offset[k];
-                }
-                for (k, &i) in SHARED_OUTPUTS.iter().enumerate() {
-                    u[i as usize] =
-                        dot(&SHARED_GAIN[k * NTHETA..(k + 1) * NTHETA], theta) + SHARED_OFFSET[k];
-                }
-            },
-        )
+    // Outputs that every law shares are written once (`SHARED_*`, empty when none is); the law
+    // tables hold the others, in the order of `VARYING_OUTPUTS`.
+    let (nvarying, nshared) = (laws.varying.len(), laws.shared.len());
+    let out_ty = index_type(nu);
+    let (varying, shared) = (index_lits(&laws.varying), index_lits(&laws.shared));
+    let shared_gains = reals(&laws.shared_gains, p);
+    let shared_offsets = reals(&laws.shared_offsets, p);
+    let shared_gains_len = laws.shared_gains.len();
+    let law_table_items = quote! {
+        /// Outputs that differ between the laws, in the order of `LAW_GAIN` and `LAW_OFFSET`.
+        static VARYING_OUTPUTS: [#out_ty; #nvarying] = [#(#varying),*];
+        const NVARYING: usize = #nvarying;
+        /// Gains of the laws for `VARYING_OUTPUTS`, one `NVARYING × NTHETA` block each.
+        static LAW_GAIN: [Real; #gains_len] = [#(#gains),*];
+        /// Offsets of the laws for `VARYING_OUTPUTS`, `NVARYING` each.
+        static LAW_OFFSET: [Real; #law_offsets_len] = [#(#law_offsets),*];
+        /// Outputs that every law computes alike, with their one gain row and offset.
+        static SHARED_OUTPUTS: [#out_ty; #nshared] = [#(#shared),*];
+        static SHARED_GAIN: [Real; #shared_gains_len] = [#(#shared_gains),*];
+        static SHARED_OFFSET: [Real; #nshared] = [#(#shared_offsets),*];
     };
 
     let tolerance = real(tree.tolerance, p);
@@ -619,7 +582,6 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             #checks_list
             #value_tables
             #law_table_items
-            #shared_tables
 
             #dot_fn
 
@@ -686,7 +648,16 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
             /// feasible set, `EvalError::NonFinite` for a NaN or infinite entry).
             pub fn evaluate(theta: &[Real; NTHETA]) -> Result<[Real; NU], EvalError> {
                 let law = locate(theta)?;
-                #apply_law
+                let gain = &LAW_GAIN[law * NVARYING * NTHETA..(law + 1) * NVARYING * NTHETA];
+                let offset = &LAW_OFFSET[law * NVARYING..(law + 1) * NVARYING];
+                let mut u: [Real; NU] = [0.0; NU];
+                for (k, &i) in VARYING_OUTPUTS.iter().enumerate() {
+                    u[i as usize] = dot(&gain[k * NTHETA..(k + 1) * NTHETA], theta) + offset[k];
+                }
+                for (k, &i) in SHARED_OUTPUTS.iter().enumerate() {
+                    u[i as usize] =
+                        dot(&SHARED_GAIN[k * NTHETA..(k + 1) * NTHETA], theta) + SHARED_OFFSET[k];
+                }
                 Ok(u)
             }
         }

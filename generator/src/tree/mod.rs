@@ -39,20 +39,45 @@ pub fn evaluate_tree(
     theta: &[f64],
 ) -> Result<Evaluation, TreeEvalError> {
     let ntheta = domain.min.len();
-    if theta.len() != ntheta {
-        return Err(DimensionMismatch {
-            found: theta.len(),
-            expected: ntheta,
-            names: String::new(),
-        }
-        .into());
-    }
+    same_length(theta, ntheta)?;
     if theta.iter().any(|t| !t.is_finite()) {
         return Ok(Evaluation::NonFinite);
     }
     if !in_widened_box(theta, domain, tree.tolerance) {
         return Ok(Evaluation::Outside);
     }
+    let (best, _) = walk(tree, theta)?;
+    match best {
+        None => Ok(Evaluation::Outside),
+        Some(law) => match tree.laws.get(law as usize) {
+            Some(l) => Ok(Evaluation::Ok {
+                region: law as usize,
+                output: l.apply(theta),
+            }),
+            None => Err(TreeEvalError::Corrupt(format!("law {law} missing"))),
+        },
+    }
+}
+
+/// θ has the parameter's length.
+fn same_length(theta: &[f64], ntheta: usize) -> Result<(), TreeEvalError> {
+    if theta.len() == ntheta {
+        return Ok(());
+    }
+    Err(DimensionMismatch {
+        found: theta.len(),
+        expected: ntheta,
+        names: String::new(),
+    }
+    .into())
+}
+
+/// Steps 3–4 of the evaluation (after the box check): every tree whose root box holds θ is
+/// descended and its leaf's candidates tried; returns the winning candidate's law, if any,
+/// and what it cost ([`EvaluationCost`], without the law itself). The one walk behind
+/// [`evaluate_tree`] and [`evaluation_cost`], so that the cost counted is the path taken.
+fn walk(tree: &SearchTree, theta: &[f64]) -> Result<(Option<u32>, EvaluationCost), TreeEvalError> {
+    let ntheta = theta.len();
     let corrupt = |s: String| Err(TreeEvalError::Corrupt(s));
     let side = |h: u32| -> Result<f64, TreeEvalError> {
         match tree.hyperplanes.get(h as usize) {
@@ -61,6 +86,7 @@ pub fn evaluate_tree(
         }
     };
     let tol = tree.tolerance;
+    let mut cost = EvaluationCost::default();
     let mut best: Option<(u32, f64)> = None;
     'roots: for (r, root) in tree.root_nodes().into_iter().enumerate() {
         // (the boxes' lengths were checked with the artifact, by check_tree)
@@ -71,6 +97,7 @@ pub fn evaluate_tree(
         {
             continue;
         }
+        cost.trees += 1;
         let mut node = root;
         // A path longer than the node count means a cycle.
         let mut steps = 0usize;
@@ -85,6 +112,7 @@ pub fn evaluate_tree(
                     left,
                     right,
                 }) => {
+                    cost.multiply_adds += ntheta;
                     node = if side(*hyperplane)? <= 0.0 {
                         *left
                     } else {
@@ -100,20 +128,24 @@ pub fn evaluate_tree(
         };
         'candidates: for c in &leaf.candidates {
             for &h in &c.checks {
+                cost.multiply_adds += ntheta;
                 if side(h)? > tol {
                     continue 'candidates;
                 }
             }
             for &h in &c.checks_reversed {
+                cost.multiply_adds += ntheta;
                 if side(h)? < -tol {
                     continue 'candidates;
                 }
             }
+            cost.matches += 1;
             if !tree.values.is_empty() {
                 if let Some(v) = c.value {
                     let Some(value) = tree.values.get(v as usize) else {
                         return corrupt(format!("value {v} missing"));
                     };
+                    cost.multiply_adds += value_multiply_adds(ntheta);
                     let value = value.at(theta);
                     if best.is_none_or(|(_, b)| value < b) {
                         best = Some((c.law, value));
@@ -125,16 +157,7 @@ pub fn evaluate_tree(
             break 'roots;
         }
     }
-    match best {
-        None => Ok(Evaluation::Outside),
-        Some((law, _)) => match tree.laws.get(law as usize) {
-            Some(l) => Ok(Evaluation::Ok {
-                region: law as usize,
-                output: l.apply(theta),
-            }),
-            None => corrupt(format!("law {law} missing")),
-        },
-    }
+    Ok((best.map(|(law, _)| law), cost))
 }
 
 /// What one evaluation at θ spends, counted step by step as the generated code takes it (the
@@ -149,73 +172,24 @@ pub struct EvaluationCost {
     pub multiply_adds: usize,
 }
 
-/// The [`EvaluationCost`] of [`evaluate_tree`] at θ. Assumes a tree that passed
-/// [`check_tree`] (as every loaded artifact's has); θ of the wrong length or outside the box
-/// costs nothing beyond the box check.
-pub fn evaluation_cost(tree: &SearchTree, domain: &BoxDomain, theta: &[f64]) -> EvaluationCost {
-    let p = domain.min.len();
-    let mut cost = EvaluationCost::default();
-    if theta.len() != p
-        || theta.iter().any(|t| !t.is_finite())
-        || !in_widened_box(theta, domain, tree.tolerance)
-    {
-        return cost;
+/// The [`EvaluationCost`] of [`evaluate_tree`] at θ (the same walk, counted): nothing beyond
+/// the box check for θ that is non-finite or outside the box, the law's multiply-adds when a
+/// candidate matches.
+pub fn evaluation_cost(
+    tree: &SearchTree,
+    domain: &BoxDomain,
+    theta: &[f64],
+) -> Result<EvaluationCost, TreeEvalError> {
+    let ntheta = domain.min.len();
+    same_length(theta, ntheta)?;
+    if theta.iter().any(|t| !t.is_finite()) || !in_widened_box(theta, domain, tree.tolerance) {
+        return Ok(EvaluationCost::default());
     }
-    let side = |h: u32| {
-        let hp = &tree.hyperplanes[h as usize];
-        lane_dot(&hp.normal, theta) - hp.offset
-    };
-    let overlapping = !tree.values.is_empty();
-    'roots: for (r, root) in tree.root_nodes().into_iter().enumerate() {
-        if tree
-            .root_boxes
-            .get(r)
-            .is_some_and(|b| !in_widened_box(theta, b, tree.tolerance))
-        {
-            continue;
-        }
-        cost.trees += 1;
-        let mut node = root;
-        let leaf = loop {
-            match tree.nodes[node] {
-                TreeNode::Split {
-                    hyperplane,
-                    left,
-                    right,
-                } => {
-                    cost.multiply_adds += p;
-                    node = if side(hyperplane) <= 0.0 { left } else { right } as usize;
-                }
-                TreeNode::Leaf { leaf } => break leaf as usize,
-            }
-        };
-        for c in &tree.leaves[leaf].candidates {
-            let forward = c.checks.iter().map(|&h| side(h) <= tree.tolerance);
-            let reversed = c
-                .checks_reversed
-                .iter()
-                .map(|&h| side(h) >= -tree.tolerance);
-            let mut holds = true;
-            for ok in forward.chain(reversed) {
-                cost.multiply_adds += p;
-                if !ok {
-                    holds = false;
-                    break;
-                }
-            }
-            if holds {
-                cost.matches += 1;
-                if !overlapping {
-                    break 'roots;
-                }
-                cost.multiply_adds += value_multiply_adds(p);
-            }
-        }
+    let (best, mut cost) = walk(tree, theta)?;
+    if let Some(law) = best.and_then(|l| tree.laws.get(l as usize)) {
+        cost.multiply_adds += law.offset.len() * ntheta;
     }
-    if cost.matches > 0 {
-        cost.multiply_adds += tree.laws.first().map_or(0, |l| l.offset.len()) * p;
-    }
-    cost
+    Ok(cost)
 }
 
 /// The limits of the box check that precedes the descent: `domain.min − tolerance` and
@@ -301,13 +275,13 @@ pub fn packed_quadratic(v: &QuadraticValue) -> Vec<f64> {
 /// quadrotor's first input (the collective thrust) is zero in every attitude law. Never every
 /// output (distinct laws differ somewhere), and none for fewer than two laws.
 pub fn shared_outputs(laws: &[AffineLaw], nout: usize) -> Vec<bool> {
-    let bits = |xs: &[f64]| xs.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
     let shared: Vec<bool> = (0..nout)
         .map(|i| {
             laws.len() >= 2
                 && laws.iter().all(|l| {
                     l.offset[i].to_bits() == laws[0].offset[i].to_bits()
-                        && bits(&l.gain[i]) == bits(&laws[0].gain[i])
+                        && same(&l.gain[i], &laws[0].gain[i])
                 })
         })
         .collect();
@@ -344,7 +318,7 @@ pub fn index_bytes(max_value: usize) -> usize {
 /// | `cand_forward` (checks of each candidate that hold as ≤; the reversed ones follow) | `candidates` | index fitting the most of one candidate |
 /// | `checks` (hyperplane of each check) | `checks` | index fitting nh |
 /// | `law_gain`, `law_offset` (the outputs that differ between laws, [`shared_outputs`]) | `laws·varying·(nθ+1)` | real |
-/// | `law_output`, `shared_output` (only when an output is shared) | `nout` | index fitting nout |
+/// | `law_output`, `shared_output` (the varying and the shared outputs) | `nout` | index fitting nout |
 /// | `shared_gain`, `shared_offset` (one row per shared output) | `shared·(nθ+1)` | real |
 /// | `value_*` (overlapping only; the quadratic part packed, [`packed_quadratic`]) | `values·(nθ(nθ+1)/2+nθ+1)` | real |
 /// | `roots` (forests only) | `roots` | index fitting nodes |
@@ -391,9 +365,8 @@ impl TableLayout {
         if !tree.roots.is_empty() {
             indices.push((tree.roots.len(), index_bytes(nodes)));
         }
-        if shared > 0 {
-            indices.push((nout, index_bytes(nout)));
-        }
+        // `law_output`, and `shared_output` where outputs are shared: nout entries together.
+        indices.push((nout, index_bytes(nout)));
         Self {
             reals: 2 * ntheta
                 + 2 * tree.root_boxes.len() * ntheta

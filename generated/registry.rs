@@ -4,16 +4,20 @@
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/double_integrator_n10.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts01.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts01_gust.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts01_wind.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_gust.rs"));
 include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_paper_ts05_wind.rs"));
+include!(concat!(env!("CARGO_MANIFEST_DIR"), "/../generated/quadrotor_m1_torques_ts05.rs"));
 
 /// (artifact name, evaluator) of every shipped controller.
 pub const SHIPPED: &[Shipped] = &[
     shipped_controller!(double_integrator_n10),
     shipped_controller!(quadrotor_m1_paper_ts01),
     shipped_controller!(quadrotor_m1_paper_ts01_gust),
+    shipped_controller!(quadrotor_m1_paper_ts01_wind),
     shipped_controller!(quadrotor_m1_paper_ts05),
     shipped_controller!(quadrotor_m1_paper_ts05_gust),
     shipped_controller!(quadrotor_m1_paper_ts05_wind),
+    shipped_controller!(quadrotor_m1_torques_ts05),
 ];

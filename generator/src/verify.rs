@@ -35,7 +35,10 @@
 //!   apart. This is what certifies a forest too large for the differential tests' generated code.
 //!   On an overlapping artifact a *tie* is not a mismatch: the tree's law is that of another
 //!   region that contains θ (within the containment tolerance) and whose value at θ is within
-//!   `max_value_gap` of the sequential search's winner (counted as `tree_ties`).
+//!   `max_value_gap` of the sequential search's winner, or a region on the far side of a jump
+//!   that θ lies on within the containment tolerance: every region of lower value holds θ only
+//!   within the tolerance, not strictly (the tree's splits are exact and can see one side
+//!   only). Both kinds are counted as `tree_ties`.
 //! * **input error**: max over samples where both answer of ‖u_explicit − u_online‖∞ (absolute,
 //!   in the output's units).
 //! * **value gap**: max over the same samples of (V_explicit(θ) − J_online(θ)) / max(1, |J_online|),
@@ -235,8 +238,9 @@ pub struct VerifyReport {
     /// status, or inputs more than [`TREE_AGREEMENT`] apart (0 without a tree).
     pub tree_mismatches: usize,
     pub tree_mismatch_examples: Vec<SampleReport>,
-    /// States where the tree took another candidate than the sequential search, of equal
-    /// value to `max_value_gap` and containing θ too (overlapping artifacts; not mismatches).
+    /// States where the tree took another candidate than the sequential search that is correct
+    /// too: of equal value to `max_value_gap` and containing θ, or beyond a jump that θ lies on
+    /// within the containment tolerance (overlapping artifacts; not mismatches; module docs).
     pub tree_ties: usize,
     pub tree_tie_examples: Vec<SampleReport>,
     pub oracle_failures: usize,
@@ -923,6 +927,46 @@ fn region_carrying(
     })
 }
 
+/// Whether the tree's answer `output` at θ is the sequential search's answer on the far side of
+/// a boundary that θ lies on within the containment tolerance: the region of lowest value that
+/// contains θ (within `containment`) and carries `output` (to [`TREE_AGREEMENT`]), when every
+/// region of lower value (by more than `max_value_gap`) that contains θ does so only within the
+/// tolerance (θ strictly outside it). Returns that region and how far θ lies outside the regions
+/// passed over. The tree's splits are exact, so at such a θ it may see only one side of a jump
+/// of an overlapping law (the edge of one sequence's feasible set); the region list sees both.
+fn boundary_tie(
+    artifact: &Artifact,
+    theta: &[f64],
+    output: &[f64],
+    containment: f64,
+    options: &VerifyOptions,
+) -> Option<(usize, f64)> {
+    let carrier = artifact
+        .regions
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| {
+            r.contains(theta, containment)
+                && max_abs_diff(&r.law.apply(theta), output) <= TREE_AGREEMENT
+        })
+        .map(|(i, r)| (i, r.value.at(theta)))
+        .min_by(|x, y| x.1.total_cmp(&y.1))?;
+    let mut outside = 0.0_f64;
+    for r in &artifact.regions {
+        if !r.contains(theta, containment)
+            || relative_to(r.value.at(theta), carrier.1) >= -options.max_value_gap
+        {
+            continue;
+        }
+        let violation = r.violation(theta);
+        if !(violation > 0.0) {
+            return None;
+        }
+        outside = outside.max(violation);
+    }
+    Some((carrier.0, outside))
+}
+
 /// Why a wrong answer at θ is excused near a region (see the module docs), if it is:
 /// * *at a jump*: θ lies within `reach` of the boundary of the region used (largest half-space
 ///   violation ≥ −`reach`) and a region within `reach` of θ carries the online optimum (its
@@ -1023,10 +1067,19 @@ fn tree_disagreement(
                     options,
                 )
             });
-            match tie.flatten() {
-                Some(t) => TreeCheck::Tie(format!(
+            if let Some(t) = tie.flatten() {
+                return TreeCheck::Tie(format!(
                     "tree and sequential search inputs differ by {diff:e}: the tree took region {t}'s law, the sequential search region {region}'s; both contain θ, their values differ by {:e} relative",
                     relative_to(artifact.regions[t].value.at(theta), best).abs()
+                ));
+            }
+            let boundary = artifact
+                .overlapping
+                .then(|| boundary_tie(artifact, theta, a, containment, options))
+                .flatten();
+            match boundary {
+                Some((t, outside)) => TreeCheck::Tie(format!(
+                    "tree and sequential search inputs differ by {diff:e}: the tree took region {t}'s law; every region of lower value that the sequential search could take (region {region}'s law) holds θ only within the containment tolerance, up to {outside:e} outside it: the law jumps at that boundary and either side is correct to the tolerance"
                 )),
                 None => TreeCheck::Differs(format!(
                     "tree and sequential search inputs differ by {diff:e}"
@@ -1300,6 +1353,39 @@ pub(crate) mod tests {
         b = a.clone();
         b.tree.as_mut().unwrap().laws[k].offset[0] = 5e-7;
         assert!(matches!(check(&b), TreeCheck::Differs(_)));
+    }
+
+    #[test]
+    fn tree_seeing_one_side_of_a_jump_at_a_boundary_is_a_tie() {
+        // Overlapping: region 3, of another sequence, ends 1e-10 below θ = 0.25 (within the
+        // containment tolerance) with a much lower value and another law, so the sequential
+        // search takes it at 0.25. A tree whose exact split leaves it out answers with
+        // region 1's law there: a tie at the jump, but a mismatch where region 3 holds θ.
+        let mut a = tiny_artifact();
+        a.overlapping = true;
+        let mut low = a.regions[1].clone();
+        low.b[0] = 0.25 - 1e-10;
+        low.law.offset[0] = 1e-3;
+        low.value.constant -= 1.0;
+        low.mode_sequence = vec![1];
+        a.regions.push(low);
+        a.tree = Some(crate::tree::build_tree(&a, &Default::default()).unwrap());
+        let options = quick();
+        let tol = evaluate::containment_tolerance(&a);
+        assert!(1e-10 < tol);
+        let tree = a.tree.as_mut().unwrap();
+        let k = tree.laws.iter().position(|l| l.offset[0] == 1e-3).unwrap();
+        tree.laws[k].offset[0] = 0.0;
+        for (theta, tie) in [([0.25], true), ([0.2], false)] {
+            let explicit = evaluate::evaluate(&a, &theta).unwrap();
+            assert!(matches!(explicit, Evaluation::Ok { region: 3, .. }));
+            let check = tree_disagreement(&a, &theta, &explicit, tol, &options);
+            match check {
+                TreeCheck::Tie(why) => assert!(tie && why.contains("within the containment")),
+                TreeCheck::Differs(_) => assert!(!tie),
+                TreeCheck::Agrees => panic!("the tree's law was changed"),
+            }
+        }
     }
 
     #[test]

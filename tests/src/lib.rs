@@ -375,6 +375,29 @@ pub fn evaluate_tree_reference(artifact: &Artifact, theta: &[f64]) -> Result<Vec
     }
 }
 
+/// A float evaluation may say ok where the reference says outside (or the reverse) only within
+/// this · the largest |bound| of the domain of a region's boundary: the float code keeps the
+/// double tolerance, far below float resolution, and rounding a unit-normal check over θ ∈ R⁸
+/// costs a few float epsilons (1.2e-7) times that size.
+pub const FLOAT_BOUNDARY_BAND_REL: f64 = 1e-6;
+
+/// Whether a float status that differs from the reference's at θ is excused: one says ok and the
+/// other outside (`ok_vs_outside`), and θ lies within [`FLOAT_BOUNDARY_BAND_REL`] · `scale` of
+/// some region's boundary (inside or out). Returns that distance when excused.
+pub fn float_status_flip(
+    artifact: &Artifact,
+    theta: &[f64],
+    ok_vs_outside: bool,
+    scale: f64,
+) -> Option<f64> {
+    let distance = artifact
+        .regions
+        .iter()
+        .map(|r| r.violation(theta).abs())
+        .fold(f64::INFINITY, f64::min);
+    (ok_vs_outside && distance <= FLOAT_BOUNDARY_BAND_REL * scale).then_some(distance)
+}
+
 /// Uniform states in the domain box widened by 10 % on each side (so that some are outside).
 pub fn random_states(artifact: &Artifact, count: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = Rng::new(seed);

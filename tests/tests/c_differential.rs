@@ -34,7 +34,7 @@ use tessera::emit::c::{emit_c, write_c, COptions, CReal};
 use tessera::evaluate::{evaluate, Evaluation};
 use tessera::tree::evaluate_tree;
 use tessera_tests::evalbench::{CController, Source, C_CONTROLLERS};
-use tessera_tests::{facet_states, fixtures_dir, random_states};
+use tessera_tests::{facet_states, fixtures_dir, float_status_flip, random_states};
 
 /// |u_C − u_tree| ≤ this·(1 + max(1, |u|)) in double: same leaf and law; the tree evaluator
 /// sums the law's terms in the same order, but the compiler may still order them differently.
@@ -59,8 +59,8 @@ enum Status {
     NonFinite,
 }
 
-/// Controllers under test: 5 fixtures and 6 in `generated/`. Adding one means raising this.
-const CONTROLLERS: usize = 11;
+/// Controllers under test: 5 fixtures and 8 in `generated/`. Adding one means raising this.
+const CONTROLLERS: usize = 13;
 
 /// The fixture that is the synthesis of `problems/pwa_two_mode_n3.toml` as it stands (with its
 /// search forest and stored statistics, not a stand-in tree).
@@ -269,26 +269,41 @@ fn generated_c_agrees_with_the_reference_evaluators() {
                 Status::NonFinite => 2,
             }] += 1;
         }
+        let mut float_boundary = 0;
+        let float_states = random.len() + facets_f32.len() + special.len();
         for theta in random.iter().chain(&facets_f32).chain(&special) {
             let theta32: Vec<f32> = theta.iter().map(|x| *x as f32).collect();
             let rounded: Vec<f64> = theta32.iter().map(|x| f64::from(*x)).collect();
             let want = from_evaluation(evaluate(artifact, &rounded).unwrap());
             let got = call_f32(c, &theta32);
+            if close(&got, &want, 0.0, FLOAT_VS_REFERENCE_REL) {
+                continue;
+            }
+            // Within float rounding of a boundary either status is right (CReal::Float).
+            let ok_vs_outside = matches!(
+                (&got, &want),
+                (Status::Ok(_), Status::Outside) | (Status::Outside, Status::Ok(_))
+            );
             assert!(
-                close(&got, &want, 0.0, FLOAT_VS_REFERENCE_REL),
+                float_status_flip(artifact, &rounded, ok_vs_outside, scale).is_some(),
                 "{label}: C float {got:?} vs reference {want:?} at {rounded:?}"
             );
+            float_boundary += 1;
         }
+        assert!(
+            float_boundary * 1000 <= float_states,
+            "{label}: {float_boundary} of {float_states} float states at a boundary"
+        );
         // The comparison means something only if every status occurs.
         assert!(
             counts.iter().all(|k| *k > 0),
             "{label}: statuses {counts:?}"
         );
         eprintln!(
-            "{label}: {} double states (ok, outside, non-finite = {counts:?}, {} at facets), {} float states",
+            "{label}: {} double states (ok, outside, non-finite = {counts:?}, {} at facets), \
+             {float_states} float states ({float_boundary} within float rounding of a boundary)",
             counts.iter().sum::<usize>(),
             facets.len(),
-            random.len() + facets_f32.len() + special.len()
         );
         tested += 1;
     }

@@ -9,7 +9,7 @@
 
 use tessera::artifact::Artifact;
 use tessera::evaluate::{evaluate, Evaluation};
-use tessera_tests::{evaluate_tree_reference, facet_states, random_states};
+use tessera_tests::{evaluate_tree_reference, facet_states, float_status_flip, random_states};
 
 #[derive(Debug, PartialEq)]
 enum Status {
@@ -60,6 +60,8 @@ controllers! {
     di10_64, di10_32: "../generated/double_integrator_n10.json";
     quad_m1_64, quad_m1_32: "../generated/quadrotor_m1_paper_ts05_gust.json";
     quad_wind_64, quad_wind_32: "../generated/quadrotor_m1_paper_ts05_wind.json";
+    quad_ts01_wind_64, quad_ts01_wind_32: "../generated/quadrotor_m1_paper_ts01_wind.json";
+    quad_torques_64, quad_torques_32: "../generated/quadrotor_m1_torques_ts05.json";
 }
 
 fn load(file: &str) -> Artifact {
@@ -144,17 +146,33 @@ fn generated_rust_agrees_with_the_reference_evaluators() {
                 Status::NonFinite => 2,
             }] += 1;
         }
+        let mut float_boundary = 0;
+        let float_states = random.len() + facets_f32.len() + special.len();
         for theta in random.iter().chain(&facets_f32).chain(&special) {
             let theta32: Vec<f32> = theta.iter().map(|x| *x as f32).collect();
             let rounded: Vec<f64> = theta32.iter().map(|x| f64::from(*x)).collect();
             let want = reference(&artifact, &rounded);
             let got = (c.f32)(&theta32);
+            if close(&got, &want, 0.0, 1e-4) {
+                continue;
+            }
+            // Within float rounding of a boundary either status is right.
+            let ok_vs_outside = matches!(
+                (&got, &want),
+                (Status::Ok(_), Status::Outside) | (Status::Outside, Status::Ok(_))
+            );
             assert!(
-                close(&got, &want, 0.0, 1e-4),
+                float_status_flip(&artifact, &rounded, ok_vs_outside, scale).is_some(),
                 "{}: f32 at {rounded:?}: generated {got:?}, reference {want:?}",
                 c.file
             );
+            float_boundary += 1;
         }
+        assert!(
+            float_boundary * 1000 <= float_states,
+            "{}: {float_boundary} of {float_states} float states at a boundary",
+            c.file
+        );
         // The test means something only if every status occurs.
         assert!(
             counts.iter().all(|k| *k > 0),

@@ -33,6 +33,8 @@ pub mod mpqp;
 #[cfg(feature = "synthesis")]
 pub mod oracle;
 #[cfg(feature = "synthesis")]
+pub mod partition_plot;
+#[cfg(feature = "synthesis")]
 pub mod polytope;
 #[cfg(feature = "synthesis")]
 pub mod problem;

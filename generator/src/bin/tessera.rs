@@ -148,6 +148,22 @@ enum Command {
         #[arg(long)]
         name: Option<String>,
     },
+    /// Draw a 2-D slice of the artifact's partition as SVG or PNG (exact polygons).
+    Plot {
+        artifact: PathBuf,
+        /// Output file, `.svg` or `.png`.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// The two entries of θ that vary, by name (default: the first two).
+        #[arg(long, value_name = "NAME,NAME")]
+        slice: Option<String>,
+        /// Values of the other entries (default: the domain's centre).
+        #[arg(long, value_name = "NAME=VALUE,...")]
+        at: Option<String>,
+        /// Fill: region, law, sequence, cost (the tree's multiply-adds), or an output's name.
+        #[arg(long, default_value = "law")]
+        color: String,
+    },
     /// Export the condensed mpQP as JSON (for PPOPT and other peers).
     Mpqp {
         problem: PathBuf,
@@ -266,6 +282,13 @@ fn main() -> ExitCode {
             json,
         ),
         Command::Mpqp { problem, output } => mpqp(&problem, &output),
+        Command::Plot {
+            artifact,
+            output,
+            slice,
+            at,
+            color,
+        } => plot(&artifact, &output, slice.as_deref(), at.as_deref(), &color),
         #[cfg(feature = "emit-c")]
         Command::EmitC {
             artifact,
@@ -685,6 +708,33 @@ fn load_artifact(path: &Path) -> Result<Artifact, Failure> {
     let bytes = std::fs::read(path)
         .map_err(|e| input(format!("cannot read artifact `{}`: {e}", path.display())))?;
     Artifact::from_bytes(&bytes).map_err(|e| input(format!("{}: {e}", path.display())))
+}
+
+/// `tessera plot`: one slice, and a line saying what was drawn.
+fn plot(
+    path: &Path,
+    output: &Path,
+    slice: Option<&str>,
+    at: Option<&str>,
+    color: &str,
+) -> Result<(), Failure> {
+    use tessera::partition_plot::{plot_slice, Colouring, Slice};
+    let a = load_artifact(path)?;
+    let slice = Slice::parse(&a, slice, at).map_err(input)?;
+    let colouring = Colouring::parse(&a, color).map_err(input)?;
+    let summary = plot_slice(&a, &slice, colouring, output).map_err(input)?;
+    println!(
+        "{}: {} polygons{} -> {}",
+        summary.title,
+        summary.polygons,
+        if summary.classes > 0 {
+            format!(", {} colours", summary.classes)
+        } else {
+            String::new()
+        },
+        output.display()
+    );
+    Ok(())
 }
 
 fn load_problem(path: &Path) -> Result<tessera::problem::Problem, Failure> {

@@ -31,7 +31,8 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
-fn register() -> Result<(), String> {
+/// Registers the embedded font with plotters (once per process); every picture calls it first.
+pub(crate) fn register_embedded_font() -> Result<(), String> {
     static ONCE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     ONCE.get_or_init(|| {
         register_font("sans-serif", FontStyle::Normal, FONT)
@@ -42,7 +43,7 @@ fn register() -> Result<(), String> {
 
 /// Writes the figure to `svg` and `png`.
 pub fn plot(scenario: &Scenario, runs: &[Run], svg: &Path, png: &Path) -> Result<(), String> {
-    register()?;
+    register_embedded_font()?;
     {
         let root = SVGBackend::new(svg, SIZE).into_drawing_area();
         draw(&root, scenario, runs).map_err(|e| format!("{}: {e}", svg.display()))?;

@@ -14,6 +14,7 @@ pub mod emit;
 pub mod evaluate;
 pub mod hash;
 pub mod law_index;
+pub mod review;
 pub mod rng;
 /// The search tree: evaluator always, builder with `synthesis`.
 pub mod tree;

@@ -555,7 +555,7 @@ impl Picture<'_> {
             let steps = 20;
             for s in 0..steps {
                 let t = s as f64 / (steps - 1) as f64;
-                let y = 700 - (s as i32) * 25;
+                let y = 700 - s * 25;
                 side.draw(&Rectangle::new(
                     [(30, y - 25), (70, y)],
                     scale_colour(t).filled(),

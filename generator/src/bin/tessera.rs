@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 use serde::Serialize;
 use tessera::artifact::{Artifact, ArtifactFormat};
 use tessera::evaluate::{self, Evaluation};
+use tessera::review::LAW_EQUALITY_TOLERANCE;
 use tessera::verify::{self, VerifyOptions};
 
 #[derive(Parser)]
@@ -74,8 +75,11 @@ enum Command {
     /// Describe an artifact.
     Info {
         artifact: PathBuf,
-        #[arg(long)]
+        #[arg(long, conflicts_with = "review")]
         json: bool,
+        /// The review summary instead (stable lines for snapshot tests; docs: README).
+        #[arg(long)]
+        review: bool,
     },
     /// Evaluate the explicit law at one state (X...) or at every row of a CSV file.
     Eval {
@@ -256,7 +260,17 @@ fn main() -> ExitCode {
             format,
         ),
         Command::Convert { artifact, output } => convert(&artifact, &output),
-        Command::Info { artifact, json } => info(&artifact, json),
+        Command::Info {
+            artifact,
+            json,
+            review,
+        } => {
+            if review {
+                load_artifact(&artifact).map(|a| print!("{}", tessera::review::summary(&a)))
+            } else {
+                info(&artifact, json)
+            }
+        }
         Command::Eval {
             artifact,
             x,
@@ -863,9 +877,6 @@ struct Info<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     tree: Option<&'a tessera::artifact::TreeStats>,
 }
-
-/// Laws are equal when every gain and offset entry agrees to 1e-9·max(1, |entry|).
-const LAW_EQUALITY_TOLERANCE: f64 = 1e-9;
 
 fn info(path: &Path, json: bool) -> Result<(), Failure> {
     let a = load_artifact(path)?;

@@ -13,15 +13,24 @@
 //!    come first (own facet, bounding box within the cell's box, an inscribed ball cut by the
 //!    hyperplane); then the witness settles its own side, a step from it straight across the
 //!    hyperplane as far as the rows allow settles the other side when it ends beyond, and only
-//!    what remains is an LP (max or min of h·θ̃ over region ∩ cell, started from the witness).
-//!    The points found on each side are the children's witnesses. Candidates are the rows of
+//!    what remains is an LP (max or min of h·θ̃ over region ∩ cell, started from the witness,
+//!    stopped at the first point beyond the hyperplane when one is all the question needs).
+//!    The points found on each side are the children's witnesses. What a node learns about a
+//!    region is handed down, since a child's cell lies in its parent's ([`Known`]): the
+//!    hyperplanes an LP showed region ∩ cell stays on one side of (asked again in a child, no
+//!    LP), and up to [`MAX_POINTS`] further points of region ∩ cell (the LP vertices and steps
+//!    of the other candidates), each of which settles a side it lies beyond by more than
+//!    [`CERTIFICATE_MARGIN`]. Candidates are the rows of
 //!    the node's regions that cut the cell (of a sample of [`CANDIDATE_REGIONS`] regions on
 //!    large nodes), ranked by the cheap tests with undecided regions placed by their centre
 //!    (on a sample of [`ESTIMATE_SAMPLE`] regions, after a screening on [`SCREEN_SAMPLE`] when
 //!    candidates × regions exceed [`SCREEN_ABOVE`]), then classified exactly in batches
 //!    ([`SPLIT_CANDIDATES_EXACT`], [`EXACT_PAIRS_PER_BATCH`], [`SPLIT_BATCHES_EXACT`]). The
 //!    split minimises (distinct laws on the worse side, regions on the worse side, regions on
-//!    both sides, hyperplane index). A node becomes a leaf when its regions share one law, when
+//!    both sides, hyperplane index). A batch's candidates are classified one after the other,
+//!    first without LPs, then the undecided regions by LP in chunks; every part of that score
+//!    only grows as regions are added, so a candidate whose partial score already exceeds the
+//!    batch's best is dropped unfinished (the split is the one full classification gives). A node becomes a leaf when its regions share one law, when
 //!    no classified split lowers (laws, regions) of the worse side, or when the budget is spent.
 //!    Whether and how a node splits depends only on its path and regions, so a tree within its
 //!    budget is the same tree whatever the order of growth; nodes are numbered breadth-first.
@@ -42,7 +51,10 @@
 //! 3. *Leaves.* One candidate per region meeting the cell, in region order (so a shared law
 //!    merges into one `laws` entry but each region keeps its own checks: correct first). The
 //!    checks are the region's rows minus those implied by the domain box, the path's
-//!    half-spaces and the checks kept so far (sequential redundancy removal by LP). The box
+//!    half-spaces and the checks kept so far (sequential redundancy removal by LP; the rows the
+//!    path alone implies are found first for all of a leaf's candidates at once, by LPs over
+//!    the same rows each started from the last basis, and a step from the witness across a row
+//!    that ends beyond it keeps the row without an LP). The box
 //!    itself is checked before the descent, by 2·nθ comparisons without a multiplication
 //!    (`SearchTree`, step 2), instead of a dot product per box facet at every leaf that
 //!    touches it: together exactly the tests needed to say `outside` for a state outside the
@@ -74,6 +86,11 @@ pub const LAW_MERGE_TOLERANCE: f64 = 1e-10;
 /// A region row is a facet of the feasible set when no region reaches beyond it by more than
 /// this (scaled box; below the evaluator's containment tolerance, so a state of K is never cut).
 pub const OUTER_TOLERANCE: f64 = 1e-10;
+
+/// A certificate without an LP (a point, a ray) decides only when it clears the tolerance of the
+/// test by this much more, so that it answers as the LP it replaces would, LP tolerances
+/// included (scaled box).
+pub const CERTIFICATE_MARGIN: f64 = 1e-8;
 
 /// Split candidates of a node that are classified exactly (by LP) at a time; the others are
 /// ranked out by the cheap tests first (bounding boxes, own facets, region centres). Larger
@@ -189,6 +206,11 @@ struct Classified {
     right: bool,
     left_point: Option<Vec<f64>>,
     right_point: Option<Vec<f64>>,
+    /// An LP showed that region ∩ cell does not reach the side it is not on: true of every
+    /// descendant cell too (see [`Known::sides`]).
+    by_lp: bool,
+    /// Only the sides found without an LP are set (see [`Builder::classify`]'s `lp`).
+    pending: bool,
 }
 
 impl Classified {
@@ -258,6 +280,19 @@ impl Builder<'_> {
         boxed: bool,
         start: Option<&[f64]>,
     ) -> Option<(f64, Option<Vec<f64>>)> {
+        self.lp_argmax_until(c, rows, boxed, start, None)
+    }
+
+    /// [`Self::lp_argmax`] that may stop at the first point whose objective exceeds `target`
+    /// (its value and the point are returned then): for a question any such point answers.
+    fn lp_argmax_until(
+        &self,
+        c: &[f64],
+        rows: &[Side],
+        boxed: bool,
+        start: Option<&[f64]>,
+        target: Option<f64>,
+    ) -> Option<(f64, Option<Vec<f64>>)> {
         if rows.is_empty() && !boxed {
             let unbounded = c.iter().any(|v| *v != 0.0);
             return Some((if unbounded { f64::INFINITY } else { 0.0 }, None));
@@ -278,9 +313,12 @@ impl Builder<'_> {
                 }
             }
         }
-        let sol = lp::maximize_from(c, &a, &b, 0, start);
+        let sol = match target {
+            Some(t) => lp::maximize_until(c, &a, &b, 0, start, t),
+            None => lp::maximize_from(c, &a, &b, 0, start),
+        };
         match sol.status {
-            LpStatus::Optimal => Some((sol.objective, Some(sol.x))),
+            LpStatus::Optimal | LpStatus::Reached => Some((sol.objective, Some(sol.x))),
             LpStatus::Unbounded => Some((f64::INFINITY, None)),
             _ => None,
         }
@@ -299,7 +337,10 @@ impl Builder<'_> {
     /// Which sides of hyperplane `h` region `r` reaches into within the cell, with a point of
     /// region ∩ cell on each side it reaches when one is known. `witness` is a point of
     /// region ∩ cell (or `None`): its own side needs no LP, and the LP of the other side
-    /// starts from it. When the LP fails the region is kept on both sides (safe).
+    /// starts from it. When the LP fails the region is kept on both sides (safe). `known` is
+    /// what the ancestors learnt of the region; without `lp`, a region the tests without an LP
+    /// leave undecided comes back `pending`, with the sides they proved.
+    #[allow(clippy::too_many_arguments)]
     fn classify(
         &self,
         r: u32,
@@ -307,6 +348,8 @@ impl Builder<'_> {
         cell: &[Side],
         cell_box: &(Vec<f64>, Vec<f64>),
         witness: Option<&[f64]>,
+        known: &Known,
+        lp: bool,
     ) -> Classified {
         let hp = &self.hps[h as usize];
         let rows = &self.region_rows[r as usize];
@@ -320,10 +363,19 @@ impl Builder<'_> {
             right_point: (right && !left)
                 .then(|| witness.map(<[f64]>::to_vec))
                 .flatten(),
+            by_lp: false,
+            pending: false,
         };
         let (left, right) = self.classify_cheap(r, h, cell_box);
         if !(left && right) {
             return one_side(left, right);
+        }
+        // An ancestor's LP showed the region on one side (and the cell only shrank since).
+        if known.sides.contains(&(h, false)) {
+            return one_side(true, false);
+        }
+        if known.sides.contains(&(h, true)) {
+            return one_side(false, true);
         }
         if let Some(points) = self.ball_straddles(r, hp, cell) {
             return points;
@@ -344,6 +396,25 @@ impl Builder<'_> {
                 out.left = true;
                 out.left_point = witness.map(<[f64]>::to_vec);
             }
+        }
+        // The other points of region ∩ cell found so far decide the sides they lie beyond by a
+        // clear margin.
+        for x in &known.points {
+            if out.left && out.right {
+                break;
+            }
+            let d = over(x);
+            if !out.right && d > EXTENT_TOLERANCE + CERTIFICATE_MARGIN {
+                out.right = true;
+                out.right_point = Some(x.clone());
+            }
+            if !out.left && d < -(EXTENT_TOLERANCE + CERTIFICATE_MARGIN) {
+                out.left = true;
+                out.left_point = Some(x.clone());
+            }
+        }
+        if out.left && out.right {
+            return out;
         }
         // A step from the witness straight across the hyperplane, as far as the rows allow,
         // that ends beyond it proves that side without an LP (and gives its point).
@@ -369,10 +440,18 @@ impl Builder<'_> {
                 }
             }
         }
+        if !lp {
+            out.pending = true;
+            return out;
+        }
         if !out.right {
-            match self.lp_argmax(&hp.sn, &all, false, witness) {
+            let target = hp.so + EXTENT_TOLERANCE + CERTIFICATE_MARGIN;
+            match self.lp_argmax_until(&hp.sn, &all, false, witness, Some(target)) {
                 Some((v, x)) => {
                     out.right = v - hp.so > EXTENT_TOLERANCE;
+                    if !out.right {
+                        out.by_lp = true;
+                    }
                     out.right_point = x.filter(|x| out.right && over(x) > EXTENT_TOLERANCE);
                 }
                 None => return Classified::both(),
@@ -380,9 +459,13 @@ impl Builder<'_> {
         }
         if !out.left {
             let neg: Vec<f64> = hp.sn.iter().map(|v| -v).collect();
-            match self.lp_argmax(&neg, &all, false, witness) {
+            let target = -hp.so + EXTENT_TOLERANCE + CERTIFICATE_MARGIN;
+            match self.lp_argmax_until(&neg, &all, false, witness, Some(target)) {
                 Some((v, x)) => {
                     out.left = hp.so + v > EXTENT_TOLERANCE;
+                    if !out.left {
+                        out.by_lp = true;
+                    }
                     out.left_point = x.filter(|x| out.left && over(x) < -EXTENT_TOLERANCE);
                 }
                 None => return Classified::both(),
@@ -415,6 +498,43 @@ impl Builder<'_> {
         reach
     }
 
+    /// How far beyond `c·θ̃ ≤ o` the ray from `x` along `c` gets while it stays in the
+    /// half-spaces `rows` and the unit box: `c·(x + t·c) − o` at the largest such t (+∞ when
+    /// nothing stops it), or −∞ when `x` itself is outside the rows or the box (no certificate).
+    fn ray_beyond(&self, c: &[f64], o: f64, rows: &[Side], x: &[f64]) -> f64 {
+        let mut reach = f64::INFINITY;
+        for (&xi, &ci) in x.iter().zip(c) {
+            if !(xi.abs() <= 1.0) {
+                return f64::NEG_INFINITY;
+            }
+            if ci > 0.0 {
+                reach = reach.min((1.0 - xi) / ci);
+            } else if ci < 0.0 {
+                reach = reach.min((-1.0 - xi) / ci);
+            }
+        }
+        for &side in rows {
+            let (a, ob) = self.row(side);
+            let (mut ax, mut ac) = (0.0, 0.0);
+            for ((ai, xi), ci) in a.zip(x).zip(c) {
+                ax += ai * xi;
+                ac += ai * ci;
+            }
+            if ax > ob {
+                return f64::NEG_INFINITY;
+            }
+            if ac > 0.0 {
+                reach = reach.min((ob - ax) / ac);
+            }
+        }
+        let cx: f64 = c.iter().zip(x).map(|(a, b)| a * b).sum();
+        let cc: f64 = c.iter().map(|a| a * a).sum();
+        if reach == f64::INFINITY {
+            return if cc > 0.0 { f64::INFINITY } else { cx - o };
+        }
+        cx + reach * cc - o
+    }
+
     /// Exact "both sides" without an LP: the region's inscribed ball lies in the cell and the
     /// hyperplane passes through it with more than [`EXTENT_TOLERANCE`] to spare on each side.
     /// The points of the ball on the normal through the centre, halfway between the hyperplane
@@ -434,6 +554,8 @@ impl Builder<'_> {
             right: true,
             left_point: Some(along(-(rho + d) / 2.0)),
             right_point: Some(along((rho - d) / 2.0)),
+            by_lp: false,
+            pending: false,
         })
     }
 
@@ -500,6 +622,48 @@ impl Builder<'_> {
         Some((lo, hi))
     }
 
+    /// [`Self::bounding_box`] of a cell (the path's half-spaces within the unit box): the 2·nθ
+    /// LPs over the same rows, each started from the basis the previous one ended with.
+    fn cell_box(&self, path: &[Side], start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.p;
+        let mut a = Vec::with_capacity((path.len() + 2 * p) * p);
+        let mut b = Vec::with_capacity(path.len() + 2 * p);
+        for &r in path {
+            let (n, o) = self.row(r);
+            a.extend(n);
+            b.push(o);
+        }
+        for i in 0..p {
+            for s in [1.0, -1.0] {
+                a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
+                b.push(1.0);
+            }
+        }
+        let objectives: Vec<Vec<f64>> = [1.0, -1.0]
+            .iter()
+            .flat_map(|&s| {
+                (0..p).map(move |i| (0..p).map(|j| if i == j { s } else { 0.0 }).collect())
+            })
+            .collect();
+        let refs: Vec<&[f64]> = objectives.iter().map(|c| &c[..]).collect();
+        let sols = lp::maximize_each(&refs, &a, &b, start);
+        let mut lo = vec![-1.0; p];
+        let mut hi = vec![1.0; p];
+        for (k, sol) in sols.iter().enumerate() {
+            let v = match sol.status {
+                LpStatus::Optimal => sol.objective,
+                LpStatus::Unbounded => f64::INFINITY,
+                _ => return None,
+            };
+            if k < p {
+                hi[k] = v.min(1.0);
+            } else {
+                lo[k - p] = (-v).max(-1.0);
+            }
+        }
+        Some((lo, hi))
+    }
+
     /// Checks for a leaf with path half-spaces `path`: `rows` minus those that the domain box
     /// (checked before the descent), the path and the checks kept so far imply. Rows implied by
     /// the bounding box of the path within the box are dropped first without an LP, the rest
@@ -511,10 +675,11 @@ impl Builder<'_> {
         path: &[Side],
         cell_box: Option<&(Vec<f64>, Vec<f64>)>,
         start: Option<&[f64]>,
+        implied: &[Side],
     ) -> (Vec<u32>, Vec<u32>) {
         let mut kept: Vec<Side> = Vec::new();
         for &s in rows {
-            if kept.contains(&s) {
+            if kept.contains(&s) || implied.binary_search(&s).is_ok() {
                 continue;
             }
             if let Some((lo, hi)) = cell_box {
@@ -541,6 +706,15 @@ impl Builder<'_> {
             );
             let (c, o) = self.row(target);
             let c: Vec<f64> = c.collect();
+            // A step from the start straight across the row, as far as the others and the box
+            // allow, that ends beyond it by a clear margin shows the row is needed: the LP's
+            // maximum is at least as far, so it would keep the row too.
+            if start.is_some_and(|w| {
+                self.ray_beyond(&c, o, &others, w) > IMPLIED_TOLERANCE + CERTIFICATE_MARGIN
+            }) {
+                i += 1;
+                continue;
+            }
             match self.lp_max_from(&c, &others, true, start) {
                 Some(v) if v <= o + IMPLIED_TOLERANCE => {
                     kept.remove(i);
@@ -552,6 +726,41 @@ impl Builder<'_> {
         let checks = kept.iter().filter(|s| !s.1).map(|s| s.0).collect();
         let reversed = kept.iter().filter(|s| s.1).map(|s| s.0).collect();
         (checks, reversed)
+    }
+
+    /// The sides among `sides` (sorted, distinct) that the path within the unit box implies
+    /// (within [`IMPLIED_TOLERANCE`]), sorted: one LP per side over the same rows, each started
+    /// from the last one's basis. A row the path implies is implied by the path and any other
+    /// rows, so [`Self::checks`] drops it without its own LP.
+    fn implied_by_path(&self, sides: &[Side], path: &[Side], start: Option<&[f64]>) -> Vec<Side> {
+        if sides.is_empty() {
+            return Vec::new();
+        }
+        let p = self.p;
+        let mut a = Vec::with_capacity((path.len() + 2 * p) * p);
+        let mut b = Vec::with_capacity(path.len() + 2 * p);
+        for &r in path {
+            let (n, o) = self.row(r);
+            a.extend(n);
+            b.push(o);
+        }
+        for i in 0..p {
+            for s in [1.0, -1.0] {
+                a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
+                b.push(1.0);
+            }
+        }
+        let objectives: Vec<Vec<f64>> = sides.iter().map(|&s| self.row(s).0.collect()).collect();
+        let refs: Vec<&[f64]> = objectives.iter().map(|c| &c[..]).collect();
+        lp::maximize_each(&refs, &a, &b, start)
+            .into_iter()
+            .zip(sides)
+            .filter(|(sol, &s)| {
+                sol.status == LpStatus::Optimal
+                    && sol.objective <= self.row(s).1 + IMPLIED_TOLERANCE
+            })
+            .map(|(_, &s)| s)
+            .collect()
     }
 
     /// The region rows that hold on every region (within [`OUTER_TOLERANCE`]): the facets of
@@ -635,6 +844,8 @@ struct Pending {
     regions: Vec<u32>,
     /// A point of region ∩ cell per region, where known.
     witnesses: Vec<Option<Vec<f64>>>,
+    /// What is known of each region within the cell besides its witness.
+    known: Vec<Known>,
     laws: usize,
 }
 
@@ -687,6 +898,7 @@ fn grow_tree(
     let root = Pending {
         path: Vec::new(),
         laws: b.count_laws(&regions),
+        known: vec![Known::default(); regions.len()],
         regions,
         witnesses,
     };
@@ -705,7 +917,14 @@ fn grow_tree(
         let split = if node.laws <= 1 || small_forest_leaf || grown.len() + 2 > budget {
             None
         } else {
-            choose_split(b, &node.path, &node.regions, &node.witnesses, node.laws)
+            choose_split(
+                b,
+                &node.path,
+                &node.regions,
+                &node.witnesses,
+                &node.known,
+                node.laws,
+            )
         };
         match split {
             Some((h, left, right)) => {
@@ -728,6 +947,7 @@ fn grow_tree(
                         laws: b.count_laws(&members.regions),
                         regions: members.regions,
                         witnesses: members.witnesses,
+                        known: members.known,
                     };
                     heap.push((child.priority(child_id), child_id));
                     grown.push(Grown::Waiting(child));
@@ -1107,11 +1327,33 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             let (path, regions) = (&spec.path, &spec.regions);
             let any_witness = spec.witnesses.iter().flatten().next().map(|w| &w[..]);
             // The path's box in the unit box: once per leaf, for every candidate's checks.
-            let cell_box = b.bounding_box(path, any_witness);
+            let cell_box = b.cell_box(path, any_witness);
             let cell_box = cell_box.as_ref();
+            // The rows the path alone implies, found for all candidates at once (they share
+            // most of their rows): the rows left after the cell's box.
+            let implied_for = |rows: &mut dyn Iterator<Item = Side>| {
+                let mut sides: Vec<Side> = rows
+                    .filter(|&s| {
+                        let Some((lo, hi)) = cell_box else {
+                            return true;
+                        };
+                        let (n, o) = b.row(s);
+                        let top: f64 = n
+                            .zip(lo.iter().zip(hi))
+                            .map(|(a, (l, h))| (a * l).max(a * h))
+                            .sum();
+                        top > o + IMPLIED_TOLERANCE
+                    })
+                    .collect();
+                sides.sort_unstable();
+                sides.dedup();
+                b.implied_by_path(&sides, path, any_witness)
+            };
             if !artifact.overlapping && !regions.is_empty() && b.count_laws(regions) == 1 {
                 // Every region lies in K, so a point of one of them is a point of K's facets.
-                let (checks, checks_reversed) = b.checks(&outer, path, cell_box, any_witness);
+                let implied = implied_for(&mut outer.iter().copied());
+                let (checks, checks_reversed) =
+                    b.checks(&outer, path, cell_box, any_witness, &implied);
                 return Leaf {
                     candidates: vec![LeafCandidate {
                         law: b.region_law[regions[0] as usize],
@@ -1121,6 +1363,11 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                     }],
                 };
             }
+            let implied = implied_for(
+                &mut regions
+                    .iter()
+                    .flat_map(|&r| b.region_rows[r as usize].iter().copied()),
+            );
             Leaf {
                 candidates: regions
                     .iter()
@@ -1128,7 +1375,7 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                     .map(|(&r, w)| {
                         let rows = &b.region_rows[r as usize];
                         let (checks, checks_reversed) =
-                            b.checks(rows, path, cell_box, w.as_deref());
+                            b.checks(rows, path, cell_box, w.as_deref(), &implied);
                         LeafCandidate {
                             law: b.region_law[r as usize],
                             checks,
@@ -1238,9 +1485,10 @@ fn choose_split(
     path: &[Side],
     regions: &[u32],
     witnesses: &[Option<Vec<f64>>],
+    known: &[Known],
     nlaws: usize,
 ) -> Option<(u32, Members, Members)> {
-    let cell_box = b.bounding_box(path, None)?;
+    let cell_box = b.cell_box(path, None)?;
     // Candidate hyperplanes: every row of the node's regions (of every k-th region on large
     // nodes, about CANDIDATE_REGIONS of them) that cuts the cell's bounding box.
     let step = regions.len().div_ceil(CANDIDATE_REGIONS).max(1);
@@ -1300,54 +1548,163 @@ fn choose_split(
         estimated.sort_unstable();
         cands = estimated.into_iter().map(|(_, h)| h).collect();
     }
-    // (score, regions on the left, regions on the right) of a split candidate.
-    type Scored = ((usize, usize, usize, u32), Members, Members);
+    // Score and the classification of every region of a split candidate.
+    type Scored = ((usize, usize, usize, u32), Vec<Classified>);
     let progress = |s: &Scored| {
-        let ((laws, worst, _, _), left, right) = s;
-        (*laws, *worst) < (nlaws, regions.len())
-            && !left.regions.is_empty()
-            && !right.regions.is_empty()
+        let ((laws, worst, total, _), _) = s;
+        // Both sides non-empty: the worse side holds fewer than all.
+        (*laws, *worst) < (nlaws, regions.len()) && *total > *worst
     };
-    let mut best: Option<Scored> = None;
+    let mut best: Option<usize> = None;
+    let mut tried: Vec<Scored> = Vec::new();
+    // The score of the regions classified so far: each part only grows as more regions are
+    // classified, so a candidate whose partial score already exceeds the best one's cannot
+    // win and is dropped (the split chosen is the one classifying every candidate would give).
+    let partial = |sides: &[Classified], h: u32| {
+        let (mut left, mut right) = (Vec::new(), Vec::new());
+        for (&r, c) in regions.iter().zip(sides) {
+            if c.left {
+                left.push(r);
+            }
+            if c.right {
+                right.push(r);
+            }
+        }
+        let laws = b.count_laws(&left).max(b.count_laws(&right));
+        let worst = left.len().max(right.len());
+        (laws, worst, left.len() + right.len(), h)
+    };
     // Wide batches on small nodes, one candidate at a time on large ones: the exact
     // classification costs (candidates × regions) LPs at worst.
     let width = (EXACT_PAIRS_PER_BATCH / regions.len()).clamp(1, SPLIT_CANDIDATES_EXACT);
+    let chunk = regions.len().div_ceil(PRUNE_CHECKS).max(PRUNE_CHUNK_MIN);
     for batch in cands.chunks(width).take(SPLIT_BATCHES_EXACT) {
-        let scored: Vec<Scored> = batch
-            .par_iter()
-            .map(|&h| {
-                let sides: Vec<Classified> = regions
+        let base = tried.len();
+        let mut batch_best: Option<usize> = None;
+        for &h in batch {
+            // Without LPs first (what the cheap tests, known sides and points decide), then the
+            // LPs chunk by chunk, each time checked against the batch's best.
+            let mut sides: Vec<Classified> = regions
+                .par_iter()
+                .zip(witnesses.par_iter().zip(known))
+                .map(|(&r, (w, k))| b.classify(r, h, path, &cell_box, w.as_deref(), k, false))
+                .collect();
+            let beaten = |sides: &[Classified]| {
+                batch_best.is_some_and(|k: usize| partial(sides, h) > tried[k].0)
+            };
+            let pending: Vec<usize> = (0..regions.len()).filter(|&i| sides[i].pending).collect();
+            let mut pruned = beaten(&sides);
+            for part in pending.chunks(chunk) {
+                if pruned {
+                    break;
+                }
+                let done: Vec<Classified> = part
                     .par_iter()
-                    .zip(witnesses)
-                    .map(|(&r, w)| b.classify(r, h, path, &cell_box, w.as_deref()))
+                    .map(|&i| {
+                        let (w, k) = (&witnesses[i], &known[i]);
+                        b.classify(regions[i], h, path, &cell_box, w.as_deref(), k, true)
+                    })
                     .collect();
-                let (mut left, mut right) = (Members::default(), Members::default());
-                for (&r, c) in regions.iter().zip(sides) {
-                    if c.left {
-                        left.regions.push(r);
-                        left.witnesses.push(c.left_point);
-                    }
-                    if c.right {
-                        right.regions.push(r);
-                        right.witnesses.push(c.right_point);
+                for (&i, c) in part.iter().zip(done) {
+                    sides[i] = c;
+                }
+                pruned = beaten(&sides);
+            }
+            if pruned {
+                // What was classified still holds (the rest only keeps its LP-free sides).
+                for c in &mut sides {
+                    if c.pending {
+                        *c = Classified::default();
                     }
                 }
-                let laws = b
-                    .count_laws(&left.regions)
-                    .max(b.count_laws(&right.regions));
-                let worst = left.regions.len().max(right.regions.len());
-                let total = left.regions.len() + right.regions.len();
-                ((laws, worst, total, h), left, right)
-            })
-            .collect();
-        let batch_best = scored.into_iter().filter(progress).min_by_key(|s| s.0);
+                tried.push(((usize::MAX, 0, 0, h), sides));
+                continue;
+            }
+            let score = partial(&sides, h);
+            tried.push((score, sides));
+            let k = tried.len() - 1;
+            if progress(&tried[k]) && batch_best.is_none_or(|kb| tried[k].0 < tried[kb].0) {
+                batch_best = Some(k);
+            }
+        }
+        debug_assert!(batch_best.is_none_or(|k| k >= base));
         if batch_best.is_some() {
             best = batch_best;
             break;
         }
     }
     // Only splits that make progress are kept in `best`.
-    best.map(|((_, _, _, h), left, right)| (h, left, right))
+    let k = best?;
+    let h = tried[k].0 .3;
+    let hp = &b.hps[h as usize];
+    let over = |x: &[f64]| hp.sn.iter().zip(x).map(|(a, v)| a * v).sum::<f64>() - hp.so;
+    let mut children = [Members::default(), Members::default()];
+    for (i, &r) in regions.iter().enumerate() {
+        let c = &tried[k].1[i];
+        for (side, child) in children.iter_mut().enumerate() {
+            let right = side == 1;
+            if !(if right { c.right } else { c.left }) {
+                continue;
+            }
+            let witness = if right {
+                c.right_point.clone()
+            } else {
+                c.left_point.clone()
+            };
+            let in_child = |x: &[f64]| {
+                let d = over(x);
+                if right {
+                    d >= 0.0
+                } else {
+                    d <= 0.0
+                }
+            };
+            let mut sides: Vec<Side> = Vec::new();
+            let mut points: Vec<Vec<f64>> = Vec::new();
+            let add_point = |x: &Vec<f64>, points: &mut Vec<Vec<f64>>| {
+                if points.len() < MAX_POINTS
+                    && in_child(x)
+                    && witness.as_ref() != Some(x)
+                    && !points.contains(x)
+                {
+                    points.push(x.clone());
+                }
+            };
+            // Newest first: the points of the other candidates' LPs (vertices of region ∩ this
+            // cell), then the parent's witness and points.
+            for (t, (score, other)) in tried.iter().enumerate() {
+                if t == k {
+                    continue;
+                }
+                let o = &other[i];
+                if o.by_lp {
+                    sides.push((score.3, o.right));
+                }
+                for x in o.left_point.iter().chain(&o.right_point) {
+                    add_point(x, &mut points);
+                }
+            }
+            if let Some(w) = &witnesses[i] {
+                add_point(w, &mut points);
+            }
+            for x in &known[i].points {
+                add_point(x, &mut points);
+            }
+            for &sd in &known[i].sides {
+                if sides.len() >= MAX_KNOWN_SIDES {
+                    break;
+                }
+                if !sides.contains(&sd) {
+                    sides.push(sd);
+                }
+            }
+            child.regions.push(r);
+            child.witnesses.push(witness);
+            child.known.push(Known { points, sides });
+        }
+    }
+    let [left, right] = children;
+    Some((h, left, right))
 }
 
 /// The regions of a node, each with a point of region ∩ cell when one is known.
@@ -1355,4 +1712,28 @@ fn choose_split(
 struct Members {
     regions: Vec<u32>,
     witnesses: Vec<Option<Vec<f64>>>,
+    known: Vec<Known>,
 }
+
+/// What a node knows of one of its regions besides the witness, handed down to its children
+/// (what holds in a cell holds in every cell within it).
+#[derive(Clone, Default)]
+struct Known {
+    /// Further points of region ∩ cell: the points that the classification of the parent's
+    /// other split candidates found (LP vertices, steps across), at most [`MAX_POINTS`].
+    points: Vec<Vec<f64>>,
+    /// Hyperplanes that an LP showed region ∩ cell does not cross, with the side it stays on
+    /// (`(h, false)`: left only), at most [`MAX_KNOWN_SIDES`].
+    sides: Vec<Side>,
+}
+
+/// Times a split candidate's partial score is checked against the best one's while its regions
+/// are classified by LP (chunks of at least [`PRUNE_CHUNK_MIN`] regions).
+const PRUNE_CHECKS: usize = 8;
+/// Smallest chunk of regions classified by LP between two checks of the partial score.
+const PRUNE_CHUNK_MIN: usize = 16;
+
+/// Points kept per region and node besides the witness ([`Known::points`]).
+const MAX_POINTS: usize = 8;
+/// One-sided hyperplanes kept per region and node ([`Known::sides`]).
+const MAX_KNOWN_SIDES: usize = 64;

@@ -186,21 +186,25 @@ pub fn run(
         files.extend(render(root, &entry.problem)?);
     }
     files.push(render_registry(generated_dir, &files));
+    // Every stale file staged, then all renamed into place: a failure changes none of them.
+    let mut staged = crate::output::Staged::new();
+    let io = |e: crate::output::WriteError| GenerateError::Io {
+        path: e.path,
+        message: e.source.to_string(),
+    };
     for file in files {
         let current = std::fs::read_to_string(&file.path).ok();
         if current.as_deref() == Some(file.contents.as_str()) {
             report.fresh.push(file.path.clone());
         } else {
             if mode == Mode::Write {
-                std::fs::write(&file.path, &file.contents).map_err(|e| GenerateError::Io {
-                    path: file.path.clone(),
-                    message: e.to_string(),
-                })?;
+                staged.add(&file.path, &file.contents).map_err(io)?;
             }
             report.stale.push(file.path.clone());
         }
         produced.push(file.path);
     }
+    staged.commit().map_err(io)?;
     let listing = std::fs::read_dir(generated_dir).map_err(|e| GenerateError::Io {
         path: generated_dir.to_path_buf(),
         message: e.to_string(),

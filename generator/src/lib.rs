@@ -14,6 +14,8 @@ pub mod emit;
 pub mod evaluate;
 pub mod hash;
 pub mod law_index;
+pub mod output;
+pub mod points;
 pub mod rng;
 /// The search tree: evaluator always, builder with `synthesis`.
 pub mod tree;

@@ -115,7 +115,7 @@ fn eval_csv_rows() {
     let csv = dir.join("points.csv");
     std::fs::write(
         &csv,
-        "t1\n0.25\n-1.5\n1.9\nnan\n\n0.1000000000000000055511151231257827\n",
+        "t1\n0.25\n-1.5\n1.9\nnan\n0.1000000000000000055511151231257827\n\n",
     )
     .unwrap();
     let o = run(&[
@@ -127,7 +127,8 @@ fn eval_csv_rows() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         stdout(&o),
-        "ok,-0.25\nok,1.0\noutside,\nnonfinite,\nok,-0.1\n"
+        "status,z1\nok,-0.25\nok,1.0\noutside,\nnonfinite,\nok,-0.1\n",
+        "one output row per input row, the header's included"
     );
     // Without a header line the first row is data.
     std::fs::write(&csv, "0.5\n").unwrap();
@@ -164,7 +165,7 @@ fn eval_wrong_dimension_names_row_expected_and_found() {
     let o = run(&["eval", art, "--points", csv.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("row 3: `abc` is not a number"),
+        stderr(&o).contains("row 3, column 1: `abc` is not a number"),
         "{}",
         stderr(&o)
     );

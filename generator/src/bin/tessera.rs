@@ -83,9 +83,13 @@ enum Command {
         /// The state, one number per entry of θ (commas also separate).
         #[arg(allow_negative_numbers = true, conflicts_with = "points")]
         x: Vec<String>,
-        /// CSV file, one state per row; a first line that is not numbers is a header.
+        /// CSV file, one state per row, separated by `,`, `;` or white space; a first row
+        /// with no number in it is a header (then the output starts with one too).
         #[arg(long)]
         points: Option<PathBuf>,
+        /// The first row of the points file is a header, whatever it holds.
+        #[arg(long)]
+        header: bool,
         #[arg(long)]
         json: bool,
     },
@@ -245,8 +249,9 @@ fn main() -> ExitCode {
             artifact,
             x,
             points,
+            header,
             json,
-        } => eval(&artifact, &x, points.as_deref(), json),
+        } => eval(&artifact, &x, points.as_deref(), header, json),
         Command::Verify {
             artifact,
             problem,
@@ -409,8 +414,15 @@ fn demo(output: &Path) -> Result<(), Failure> {
                 DEMO_CONTROLLERS.len()
             )
         })?;
+        let synth_seconds = t0.elapsed().as_secs_f64();
         let json = output.join(format!("{}.json", artifact.name));
-        write_file(&json, artifact.to_json())?;
+        // The artifact and its sources: every file staged, then all renamed into place.
+        let mut staged = tessera::output::Staged::new();
+        staged
+            .add(&json, artifact.to_json())
+            .map_err(|e| input(e.to_string()))?;
+        let emitted = emit_sources(&artifact, output, &mut staged)?;
+        staged.commit().map_err(|e| input(e.to_string()))?;
         let tree = artifact.tree.as_ref().map(|t| &t.stats);
         println!(
             "      {} regions, search tree depth {}, worst case {} comparisons, {} B (f32) in {:.2} s -> {}",
@@ -418,10 +430,9 @@ fn demo(output: &Path) -> Result<(), Failure> {
             tree.map_or(0, |t| t.depth),
             tree.map_or(0, |t| t.worst_case_comparisons),
             tree.map_or(0, |t| t.bytes_f32),
-            t0.elapsed().as_secs_f64(),
+            synth_seconds,
             json.display()
         );
-        let emitted = emit_sources(&artifact, output)?;
         let same = emitted.rust == *shipped_rust;
         println!(
             "      C -> {}/c/{}.{{h,c}}, Rust -> {}: {}",
@@ -498,8 +509,12 @@ struct DemoSources {
     rs: PathBuf,
 }
 
-/// Writes the artifact's C (`OUT/c/<name>.{h,c}`) and Rust (`OUT/<name>.rs`).
-fn emit_sources(artifact: &Artifact, output: &Path) -> Result<DemoSources, Failure> {
+/// Stages the artifact's C (`OUT/c/<name>.{h,c}`) and Rust (`OUT/<name>.rs`) in `staged`.
+fn emit_sources(
+    artifact: &Artifact,
+    output: &Path,
+    staged: &mut tessera::output::Staged,
+) -> Result<DemoSources, Failure> {
     // Independent renderings of the same tables: one per core.
     let (c, rust) = rayon::join(
         || tessera::emit::c::emit_c(artifact, &Default::default()),
@@ -507,10 +522,14 @@ fn emit_sources(artifact: &Artifact, output: &Path) -> Result<DemoSources, Failu
     );
     let c = c.map_err(|e| input(e.to_string()))?;
     let rust = rust.map_err(|e| input(e.to_string()))?;
-    write_file(&output.join("c").join(format!("{}.h", c.name)), &c.header)?;
-    write_file(&output.join("c").join(format!("{}.c", c.name)), &c.source)?;
     let rs = output.join(format!("{}.rs", artifact.name));
-    write_file(&rs, &rust)?;
+    for (path, text) in [
+        (output.join("c").join(format!("{}.h", c.name)), &c.header),
+        (output.join("c").join(format!("{}.c", c.name)), &c.source),
+        (rs.clone(), &rust),
+    ] {
+        staged.add(&path, text).map_err(|e| input(e.to_string()))?;
+    }
     Ok(DemoSources {
         c_name: c.name,
         c_bytes: c.source.len(),
@@ -593,10 +612,15 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
     let (emitted, verified) = rayon::join(
         || {
             let t = Instant::now();
-            emit_sources(&artifact, output).map(|e| (e, t.elapsed().as_secs_f64()))
+            let mut staged = tessera::output::Staged::new();
+            emit_sources(&artifact, output, &mut staged)
+                .map(|e| (e, staged, t.elapsed().as_secs_f64()))
         },
         || {
-            write_file(&cached, artifact.to_cbor())?;
+            let mut staged = tessera::output::Staged::new();
+            staged
+                .add(&cached, artifact.to_cbor())
+                .map_err(|e| input(e.to_string()))?;
             let t = Instant::now();
             let report = verify::verify(
                 &artifact,
@@ -608,11 +632,14 @@ fn demo_pwa(output: &Path) -> Result<(), Failure> {
                     ..Default::default()
                 },
             );
-            Ok::<_, Failure>((report, t.elapsed().as_secs_f64()))
+            Ok::<_, Failure>((report, staged, t.elapsed().as_secs_f64()))
         },
     );
-    let (emitted, emit_secs) = emitted?;
-    let (report, verify_secs) = verified?;
+    let (emitted, mut staged, emit_secs) = emitted?;
+    let (report, cached_staged, verify_secs) = verified?;
+    // The artifact and its sources renamed into place together.
+    staged.append(cached_staged);
+    staged.commit().map_err(|e| input(e.to_string()))?;
     println!(
         "      C -> {}/c/{}.{{h,c}} ({:.0} MB), Rust -> {} ({:.0} MB) in {:.1} s; too large to compile into this binary, so the simulation flies the same tables through the library's tree evaluator",
         output.display(),
@@ -697,9 +724,23 @@ fn load_problem(path: &Path) -> Result<tessera::problem::Problem, Failure> {
     tessera::problem::load(path).map_err(|e| input(format!("{}: {e}", path.display())))
 }
 
-fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), Failure> {
-    std::fs::write(path, contents)
-        .map_err(|e| input(format!("cannot write `{}`: {e}", path.display())))
+/// Writes a file through a temporary file and a rename (`tessera::output`): a failure leaves
+/// the previous file as it was.
+fn write_file(
+    path: &Path,
+    contents: impl AsRef<[u8]>,
+) -> Result<tessera::output::Written, Failure> {
+    tessera::output::write_file(path, contents).map_err(|e| input(e.to_string()))
+}
+
+/// The note printed when a command replaced a file whose content differed.
+fn note_replaced(written: &tessera::output::Written) {
+    if written.replaced == tessera::output::Replaced::Different {
+        eprintln!(
+            "note: replaced `{}` (its previous content differed)",
+            written.path.display()
+        );
+    }
 }
 
 fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
@@ -760,8 +801,9 @@ fn synth(
     let artifact = tessera::synth::synthesize(&problem, &options)
         .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
     let seconds = start.elapsed().as_secs_f64();
+    tessera::output::check_name("name", &artifact.name).map_err(|e| input(e.to_string()))?;
     let path = output.join(format!("{}.{}", artifact.name, format.extension()));
-    write_file(&path, artifact.encode(format))?;
+    note_replaced(&write_file(&path, artifact.encode(format))?);
     if !quiet {
         println!(
             "{}: {} regions in {:.2} s -> {}",
@@ -782,7 +824,8 @@ fn convert(artifact: &Path, output: &Path) -> Result<(), Failure> {
         )));
     };
     let artifact = load_artifact(artifact)?;
-    write_file(output, artifact.encode(format))
+    note_replaced(&write_file(output, artifact.encode(format))?);
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -963,47 +1006,35 @@ fn parse_row(fields: &[&str]) -> Option<Vec<f64>> {
         .collect()
 }
 
-fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<(), Failure> {
+fn eval(
+    path: &Path,
+    x: &[String],
+    points: Option<&Path>,
+    header: bool,
+    json: bool,
+) -> Result<(), Failure> {
+    if header && points.is_none() {
+        return Err(input(
+            "--header describes the points file: pass it with --points FILE.csv",
+        ));
+    }
     let a = load_artifact(path)?;
     let ntheta = a.dimensions.ntheta;
     let names = a.dimensions.theta_names.join(", ");
     let mut states: Vec<Vec<f64>> = Vec::new();
+    let mut has_header = false;
     match points {
         Some(file) => {
             let text = read(file, "points file")?;
-            let mut first = true;
-            for (i, line) in text.lines().enumerate() {
-                let row = i + 1;
-                if line.trim().is_empty() {
-                    continue;
-                }
-                let fields: Vec<&str> = line.split(',').collect();
-                let parsed = parse_row(&fields);
-                let was_first = std::mem::replace(&mut first, false);
-                let values = match parsed {
-                    Some(v) => v,
-                    None if was_first => continue, // a header line
-                    None => {
-                        let bad = fields
-                            .iter()
-                            .find(|f| f.trim().parse::<f64>().is_err())
-                            .map(|f| f.trim())
-                            .unwrap_or("");
-                        return Err(input(format!(
-                            "{} row {row}: `{bad}` is not a number (each row holds {ntheta} comma-separated numbers: {names})",
-                            file.display()
-                        )));
-                    }
-                };
-                if values.len() != ntheta {
-                    return Err(input(format!(
-                        "{} row {row}: {} entries, expected {ntheta} ({names})",
-                        file.display(),
-                        values.len()
-                    )));
-                }
-                states.push(values);
-            }
+            let mode = if header {
+                tessera::points::Header::Present
+            } else {
+                tessera::points::Header::Auto
+            };
+            let parsed = tessera::points::parse_points(&text, &a.dimensions.theta_names, mode)
+                .map_err(|e| input(format!("{} {e}", file.display())))?;
+            has_header = parsed.header.is_some();
+            states = parsed.states;
         }
         None => {
             if x.is_empty() {
@@ -1071,6 +1102,11 @@ fn eval(path: &Path, x: &[String], points: Option<&Path>, json: bool) -> Result<
     let nout = a.dimensions.nout;
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
+    if has_header {
+        // One output row per input row: the input's header gets one too.
+        writeln!(out, "status,{}", a.dimensions.output_names.join(","))
+            .map_err(|e| input(format!("cannot write output: {e}")))?;
+    }
     for p in &results {
         let mut line = String::from(p.status);
         match &p.output {
@@ -1219,7 +1255,7 @@ fn run_verify(
 fn mpqp(problem: &Path, output: &Path) -> Result<(), Failure> {
     let problem = load_problem(problem)?;
     let m = tessera::condense::condense_problem(&problem);
-    write_file(output, tessera::problem::validate::mpqp_to_json(&m))
+    write_file(output, tessera::problem::validate::mpqp_to_json(&m)).map(|_| ())
 }
 
 #[cfg(feature = "emit-c")]

@@ -239,13 +239,10 @@ pub enum CEmitError {
     Empty { name: String, what: &'static str },
     #[error("`{name}` is not a usable C identifier prefix (letters, digits and `_`, not starting with a digit or `_`, not a keyword); pass a name such as `{suggestion}`")]
     InvalidName { name: String, suggestion: String },
-    #[error("artifact `{name}`: {what} = {value:e} does not fit in a float (|x| > {max:e}); emit double instead (drop `--float`)")]
-    FloatRange {
-        name: String,
-        what: String,
-        value: f64,
-        max: f64,
-    },
+    #[error(transparent)]
+    Unrepresentable(#[from] super::Unrepresentable),
+    #[error(transparent)]
+    FileName(#[from] crate::output::NameError),
     #[error("cannot write `{}`: {source}", path.display())]
     Write {
         path: PathBuf,
@@ -461,7 +458,11 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         }
     }
     let name = match &options.name {
-        Some(n) if valid_name(n) => n.clone(),
+        Some(n) if valid_name(n) => {
+            // A C identifier has only safe characters; this bounds its length.
+            crate::output::check_name("--name", n)?;
+            n.clone()
+        }
         Some(n) => {
             return Err(CEmitError::InvalidName {
                 name: n.clone(),
@@ -533,30 +534,11 @@ pub fn emit_c(artifact: &Artifact, options: &COptions) -> Result<CFiles, CEmitEr
         (vec![], vec![], vec![])
     };
 
-    if real == CReal::Float {
-        let max = f64::from(f32::MAX);
-        let all = [
-            ("a hyperplane normal", &normals),
-            ("a hyperplane offset", &offsets),
-            ("a law gain", gains),
-            ("a law offset", law_offsets),
-            ("a law gain", &laws.shared_gains),
-            ("a law offset", &laws.shared_offsets),
-            ("a value function coefficient", &vq),
-            ("a value function coefficient", &vl),
-            ("a value function constant", &vc),
-        ];
-        for (what, xs) in all {
-            if let Some(x) = xs.iter().find(|x| x.abs() > max) {
-                return Err(CEmitError::FloatRange {
-                    name: aname,
-                    what: what.into(),
-                    value: *x,
-                    max,
-                });
-            }
-        }
-    }
+    let width = match real {
+        CReal::Double => super::Width::F64,
+        CReal::Float => super::Width::F32,
+    };
+    super::check_representable(artifact, tree, width)?;
 
     let (box_low, box_high) = crate::tree::box_limits(&artifact.domain, tree.tolerance);
     let mut tables = vec![
@@ -835,12 +817,15 @@ pub fn write_c(
         path: dir.to_path_buf(),
         source,
     })?;
-    for (path, text) in [(&h, &files.header), (&c, &files.source)] {
-        std::fs::write(path, text).map_err(|source| CEmitError::Write {
-            path: path.clone(),
-            source,
-        })?;
-    }
+    // Both files to temporary files first, then renamed: a failure leaves the old pair.
+    let write = |e: crate::output::WriteError| CEmitError::Write {
+        path: e.path,
+        source: e.source,
+    };
+    let mut staged = crate::output::Staged::new();
+    staged.add(&h, &files.header).map_err(write)?;
+    staged.add(&c, &files.source).map_err(write)?;
+    staged.commit().map_err(write)?;
     Ok((h, c))
 }
 

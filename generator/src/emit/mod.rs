@@ -11,7 +11,110 @@ pub mod rust;
 #[cfg(feature = "emit-c")]
 pub mod c;
 
-use crate::artifact::SearchTree;
+use crate::artifact::{Artifact, SearchTree};
+
+/// The precision of an emitter's tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Width {
+    /// `f64` / `double`.
+    F64,
+    /// `f32` / `float`.
+    F32,
+}
+
+/// A number that an emitter cannot write in the chosen precision. Both emitters check their
+/// tables with [`check_representable`] and give this message.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Unrepresentable {
+    #[error("artifact `{artifact}`: {what} = {value:e} does not fit in a float (f32, |x| ≤ {max:e}); fix: emit double precision instead (`tessera emit-c` without `--float`; `precision = f64` for Rust)", max = f32::MAX)]
+    F32Overflow {
+        artifact: String,
+        what: &'static str,
+        value: f64,
+    },
+    #[error("artifact `{artifact}`: {what} = {value} is not a finite number, which no generated code can hold; fix: regenerate the artifact with `tessera synth`")]
+    NonFinite {
+        artifact: String,
+        what: &'static str,
+        value: f64,
+    },
+}
+
+/// Checks every number that the emitters write for `tree` (hyperplanes, laws, value functions,
+/// the domain, the widened domain and root boxes, the tolerance) against `width`: finite, and
+/// at most `f32::MAX` in magnitude for [`Width::F32`] (a larger one would become `inf`).
+pub fn check_representable(
+    artifact: &Artifact,
+    tree: &SearchTree,
+    width: Width,
+) -> Result<(), Unrepresentable> {
+    let max = match width {
+        Width::F64 => f64::MAX,
+        Width::F32 => f64::from(f32::MAX),
+    };
+    let check = |what: &'static str, xs: &mut dyn Iterator<Item = f64>| {
+        for value in xs {
+            let artifact = artifact.name.clone();
+            if !value.is_finite() {
+                return Err(Unrepresentable::NonFinite {
+                    artifact,
+                    what,
+                    value,
+                });
+            }
+            if value.abs() > max {
+                return Err(Unrepresentable::F32Overflow {
+                    artifact,
+                    what,
+                    value,
+                });
+            }
+        }
+        Ok(())
+    };
+    let hp = &tree.hyperplanes;
+    check(
+        "a hyperplane normal",
+        &mut hp.iter().flat_map(|h| h.normal.iter().copied()),
+    )?;
+    check("a hyperplane offset", &mut hp.iter().map(|h| h.offset))?;
+    let laws = &tree.laws;
+    check(
+        "a law gain",
+        &mut laws.iter().flat_map(|l| l.gain.iter().flatten().copied()),
+    )?;
+    check(
+        "a law offset",
+        &mut laws.iter().flat_map(|l| l.offset.iter().copied()),
+    )?;
+    if artifact.overlapping {
+        let v = &tree.values;
+        check(
+            "a value function coefficient",
+            &mut v.iter().flat_map(crate::tree::packed_quadratic),
+        )?;
+        check(
+            "a value function coefficient",
+            &mut v.iter().flat_map(|v| v.linear.iter().copied()),
+        )?;
+        check(
+            "a value function constant",
+            &mut v.iter().map(|v| v.constant),
+        )?;
+    }
+    let d = &artifact.domain;
+    check("a domain bound", &mut d.min.iter().chain(&d.max).copied())?;
+    let (low, high) = crate::tree::box_limits(d, tree.tolerance);
+    check(
+        "a domain bound widened by the tolerance",
+        &mut low.into_iter().chain(high),
+    )?;
+    if !tree.root_boxes.is_empty() {
+        let (low, high) = crate::tree::root_box_limits(tree);
+        check("a root box bound", &mut low.into_iter().chain(high))?;
+    }
+    check("the tolerance", &mut std::iter::once(tree.tolerance))
+}
 
 /// An artifact name folded to identifier characters: ASCII letters lower-cased and digits kept,
 /// everything else an underscore. Each emitter adds its language's rules on top.

@@ -85,6 +85,10 @@ pub enum EmitError {
     InvalidTree { name: String, problem: String },
     #[error("`{name}` is not a Rust identifier, so it cannot name the controller module; pass a name such as `{suggestion}`")]
     InvalidName { name: String, suggestion: String },
+    #[error(transparent)]
+    Unrepresentable(#[from] super::Unrepresentable),
+    #[error(transparent)]
+    FileName(#[from] crate::output::NameError),
     #[error("`{visibility}` is not a Rust visibility; use `pub`, `pub(crate)`, `pub(super)` or nothing (private)")]
     InvalidVisibility { visibility: String },
     #[error("cannot read artifact `{}`: {source} (check the path; it is relative to the package's manifest directory)", path.display())]
@@ -279,6 +283,11 @@ pub fn emit_rust(artifact: &Artifact, options: &RustOptions) -> Result<TokenStre
     };
     let vis = parse_visibility(&options.visibility)?;
     let p = options.precision;
+    let width = match p {
+        Precision::F64 => super::Width::F64,
+        Precision::F32 => super::Width::F32,
+    };
+    super::check_representable(artifact, tree, width)?;
     let real_ty = p.ty();
     let d = &artifact.dimensions;
     let (ntheta, nu) = (d.ntheta, d.nout);
@@ -761,17 +770,22 @@ impl Builder {
         })?;
         let source = emit_rust_file(&artifact, &self.options)?;
         let name = match &self.options.name {
-            Some(name) => name.clone(),
+            Some(name) => {
+                crate::output::check_name("name", name)?;
+                name.clone()
+            }
             None => module_name(&artifact.name),
         };
         let file = out_dir.join(format!("{name}.rs"));
         if std::fs::read_to_string(&file).ok().as_deref() != Some(source.as_str()) {
-            std::fs::create_dir_all(&out_dir)
-                .and_then(|_| std::fs::write(&file, &source))
-                .map_err(|source| EmitError::Write {
-                    path: file.clone(),
-                    source,
-                })?;
+            std::fs::create_dir_all(&out_dir).map_err(|source| EmitError::Write {
+                path: out_dir.clone(),
+                source,
+            })?;
+            crate::output::write_file(&file, &source).map_err(|e| EmitError::Write {
+                path: e.path,
+                source: e.source,
+            })?;
         }
         Ok(file)
     }

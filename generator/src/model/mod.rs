@@ -7,7 +7,7 @@
 
 pub mod quadrotor;
 
-use std::path::PathBuf;
+use std::path::Path;
 
 use crate::problem::ProblemSpec;
 
@@ -76,7 +76,7 @@ pub fn run(command: &ModelCommand) -> Result<String, ModelError> {
     }
 }
 
-fn write(built: &BuiltModel, output: &PathBuf) -> Result<String, ModelError> {
+fn write(built: &BuiltModel, output: &Path) -> Result<String, ModelError> {
     let text = built.to_toml()?;
     // Round trip: the file must load as a normal problem file.
     crate::problem::parse_toml(&text).map_err(|e| {
@@ -95,15 +95,8 @@ fn write(built: &BuiltModel, output: &PathBuf) -> Result<String, ModelError> {
             )
         })?;
     }
-    std::fs::write(output, text).map_err(|e| {
-        ModelError::new(
-            "-o",
-            format!(
-                "cannot write `{}`: {e}; fix: check the path",
-                output.display()
-            ),
-        )
-    })?;
+    crate::output::write_file(output, text)
+        .map_err(|e| ModelError::new("-o", format!("{e}; fix: check the path")))?;
     Ok(format!(
         "{}: {} mode(s), horizon {} -> {}",
         built.spec.name.as_deref().unwrap_or("?"),

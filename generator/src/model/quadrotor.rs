@@ -495,12 +495,9 @@ fn check(o: &QuadrotorOptions) -> Result<(), ModelError> {
             ),
         ));
     }
-    if o.name.is_empty() {
-        return Err(ModelError::new(
-            "--name",
-            "expected a non-empty problem name; fix: pass --name NAME",
-        ));
-    }
+    // The problem name becomes the artifact's file name (`tessera synth` writes <name>.json).
+    crate::output::check_name("--name", &o.name)
+        .map_err(|e| ModelError::new("--name", e.detail()))?;
     if o.gust.iter().any(|v| !v.is_finite() || v.abs() > 100.0) {
         return Err(ModelError::new(
             "--gust",
@@ -820,6 +817,12 @@ impl QuadrotorArgs {
                     )
                 })?,
         };
+        let field = if self.name.is_some() {
+            "--name"
+        } else {
+            "-o (the problem name is the file's stem unless --name is given)"
+        };
+        crate::output::check_name(field, &name).map_err(|e| ModelError::new(field, e.detail()))?;
         let gust: [f64; 3] = self.gust.clone().try_into().map_err(|g: Vec<f64>| {
             ModelError::new(
                 "--gust",

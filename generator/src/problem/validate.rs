@@ -517,6 +517,10 @@ pub fn validate(spec: ProblemSpec) -> Result<Problem, ProblemError> {
         }
         Some(n) => n.clone(),
     };
+    // The name becomes the artifact's file name (`tessera synth -o DIR` writes DIR/<name>.json).
+    if let Err(e) = crate::output::check_name("name", &name) {
+        return fail("name", e.detail());
+    }
     match spec.kind.unwrap_or_default() {
         KindSpec::Cftoc => validate_cftoc(spec, name),
         KindSpec::Mpqp => validate_mpqp(spec, name),

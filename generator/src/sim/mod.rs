@@ -410,8 +410,8 @@ fn artifact_for(
         );
     }
     std::fs::create_dir_all(cache_dir)
-        .and_then(|_| std::fs::write(&file, a.to_cbor()))
-        .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        .map_err(|e| format!("cannot create {}: {e}", cache_dir.display()))?;
+    crate::output::write_file(&file, a.to_cbor()).map_err(|e| e.to_string())?;
     memo.insert(hash, a.clone());
     Ok(a)
 }
@@ -690,14 +690,18 @@ pub fn run_scenario(
             metrics,
         });
     }
+    // Every output staged (written to a temporary file and synced), then all renamed into
+    // place: a failure leaves the previous run's files (crate::output).
     let mut files = Vec::new();
-    let write = |name: String, text: String, files: &mut Vec<PathBuf>| -> Result<(), SimError> {
-        let path = out_dir.join(name);
-        std::fs::write(&path, text)
-            .map_err(|e| SimError::Io(format!("cannot write {}: {e}", path.display())))?;
-        files.push(path);
-        Ok(())
-    };
+    let mut staged = crate::output::Staged::new();
+    let io = |e: crate::output::WriteError| SimError::Io(e.to_string());
+    let mut write =
+        |name: String, text: String, files: &mut Vec<PathBuf>| -> Result<(), SimError> {
+            let path = out_dir.join(name);
+            staged.add(&path, text).map_err(io)?;
+            files.push(path);
+            Ok(())
+        };
     write(
         format!("{}_trajectory.csv", scenario.name),
         metrics::trajectory_csv(&runs),
@@ -717,10 +721,11 @@ pub fn run_scenario(
     if options.plots {
         let svg = out_dir.join(format!("{}.svg", scenario.name));
         let png = out_dir.join(format!("{}.png", scenario.name));
-        plot::plot(scenario, &runs, &svg, &png).map_err(SimError::Io)?;
+        plot::plot(scenario, &runs, &svg, &png, &mut staged).map_err(io)?;
         files.push(svg);
         files.push(png);
     }
+    staged.commit().map_err(io)?;
     Ok(Report {
         runs,
         files,

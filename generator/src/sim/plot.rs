@@ -40,22 +40,26 @@ fn register() -> Result<(), String> {
     .clone()
 }
 
-/// Writes the figure to `svg` and `png`.
-pub fn plot(scenario: &Scenario, runs: &[Run], svg: &Path, png: &Path) -> Result<(), String> {
-    register()?;
-    {
-        let root = SVGBackend::new(svg, SIZE).into_drawing_area();
-        draw(&root, scenario, runs).map_err(|e| format!("{}: {e}", svg.display()))?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", svg.display()))?;
-    }
-    {
-        let root = BitMapBackend::new(png, SIZE).into_drawing_area();
-        draw(&root, scenario, runs).map_err(|e| format!("{}: {e}", png.display()))?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", png.display()))?;
-    }
-    Ok(())
+/// Stages the figure as `svg` and `png` in `staged` (each drawn to a temporary file beside
+/// its target; [`crate::output::Staged::commit`] renames them into place).
+pub fn plot(
+    scenario: &Scenario,
+    runs: &[Run],
+    svg: &Path,
+    png: &Path,
+    staged: &mut crate::output::Staged,
+) -> Result<(), crate::output::WriteError> {
+    staged.add_file(svg, |temp| {
+        register()?;
+        let root = SVGBackend::new(temp, SIZE).into_drawing_area();
+        draw(&root, scenario, runs).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())
+    })?;
+    staged.add_file(png, |temp| {
+        let root = BitMapBackend::new(temp, SIZE).into_drawing_area();
+        draw(&root, scenario, runs).map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())
+    })
 }
 
 struct Panel {

@@ -1,7 +1,7 @@
 //! Scenario files (`scenarios/*.toml`): what to simulate and which controllers to overlay.
 //!
 //! ```toml
-//! name = "fig6_gust"                    # output file prefix (letters, digits, _ and -)
+//! name = "fig6_gust"                    # output file prefix (crate::output::check_name)
 //! title = "Figure 6: ..."               # plot title (optional)
 //! duration = 150.0                      # s
 //! initial_state = [0.3, 0, -0.2, 0, 0.5, 0]   # [φ, φ̇, θ, θ̇, ψ, ψ̇] in rad, rad/s
@@ -248,17 +248,8 @@ impl Scenario {
     }
 
     fn check(&self) -> Result<(), String> {
-        let ok_name = !self.name.is_empty()
-            && self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-        if !ok_name {
-            return Err(format!(
-                "name = {:?}: use letters, digits, '_' and '-' only (it prefixes the output files)",
-                self.name
-            ));
-        }
+        // It prefixes the output files.
+        crate::output::check_name("name", &self.name).map_err(|e| e.to_string())?;
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= MAX_DURATION) {
             return Err(format!(
                 "duration = {}: must be a number of seconds in (0, {MAX_DURATION}]",

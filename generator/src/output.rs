@@ -3,19 +3,21 @@
 //! Every command that turns a name into a file name (`synth` writing `DIR/<name>.json`,
 //! `simulate`, `emit-c --name`, `generate`, `tessera model quadrotor --name`, the build-script
 //! [`Builder`](crate::emit::rust::Builder)) checks it with [`check_name`]: letters, digits, `_`,
-//! `-` and `.`, starting with a letter, a digit or `_`, at most [`MAX_NAME_LEN`] characters. A name that
-//! passes cannot name a path outside its directory (`/`, `..`), a hidden file or a control
-//! character.
+//! `-` and `.`, starting with a letter, a digit or `_`, at most [`MAX_NAME_LEN`] characters. A
+//! name that passes cannot name a path outside its directory (`/`, `..`), a hidden file or a
+//! control character.
 //!
-//! Every file a command writes goes through [`Staged`] (or [`write_file`], one staged file): the
-//! bytes go to a temporary file in the target's directory (`.<file>.tessera-tmp-<pid>-<n>`),
-//! which is flushed to disk (`fsync`) before it is renamed over the target, and the directory is
-//! synced after the rename. A write that fails (disk full, file size limit, permissions, a
-//! directory in the way) leaves the previous file as it was and removes the temporary file. A
-//! multi-file output (`.h` + `.c`, an artifact and its sources) writes every temporary file
-//! before the first rename and checks that no target is a directory, so a failed write leaves
-//! all the old files; only a crash between two renames (microseconds) can leave some new and some
-//! old. Concurrent writers of the same file each rename a complete file: the last one wins.
+//! Every file a command writes goes through [`Staged`] (or [`write_file`], one staged file):
+//! the bytes go to a temporary file in the target's directory
+//! (`.<stem>.tessera-tmp-<pid>-<n>.<ext>`), which is flushed to disk (`fsync`) before it is
+//! renamed over the target, and the directory is synced after the rename (a replaced file keeps
+//! its permissions; a symbolic link at the target is replaced, not written through). A write
+//! that fails (disk full, file size limit, permissions, a directory in the way) leaves the
+//! previous file as it was and removes the temporary file. A multi-file output (`.h` + `.c`, an
+//! artifact and its sources) writes every temporary file before the first rename and checks
+//! that no target is a directory, so a failed write leaves all the old files; only a crash
+//! between two renames (microseconds) can leave some new and some old. Concurrent writers of
+//! the same file each rename a complete file: the last one wins.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -233,7 +235,13 @@ impl Staged {
             return Err(fail(std::io::Error::other("the path names no file")));
         }
         let temp = temp_path(path);
-        let result = write(&temp).and_then(|()| std::fs::File::open(&temp)?.sync_all());
+        let result = write(&temp).and_then(|()| {
+            // A replaced file keeps its permissions.
+            if let Ok(meta) = std::fs::metadata(path) {
+                std::fs::set_permissions(&temp, meta.permissions())?;
+            }
+            std::fs::File::open(&temp)?.sync_all()
+        });
         if let Err(e) = result {
             let _ = std::fs::remove_file(&temp);
             return Err(fail(e));
@@ -394,6 +402,14 @@ mod tests {
             write_file(&h, "other").unwrap().replaced,
             Replaced::Different
         );
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            std::fs::set_permissions(&h, std::fs::Permissions::from_mode(0o600)).unwrap();
+            write_file(&h, "again").unwrap();
+            let mode = std::fs::metadata(&h).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o600, "a replaced file keeps its permissions");
+        }
         assert_eq!(listing(&dir), ["x.c", "x.h"], "no temporary file left");
     }
 

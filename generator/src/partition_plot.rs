@@ -374,26 +374,28 @@ pub fn plot_slice(
     };
     crate::sim::plot::register_embedded_font()?;
     let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    match extension {
-        "svg" => {
-            let root = SVGBackend::new(path, SIZE).into_drawing_area();
+    // Drawn to a temporary file beside the target and renamed into place (crate::output).
+    let mut staged = crate::output::Staged::new();
+    let added = match extension {
+        "svg" => staged.add_file(path, |temp| {
+            let root = SVGBackend::new(temp, SIZE).into_drawing_area();
             picture.draw(&root)?;
-            root.present()
-                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        }
-        "png" => {
-            let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+            root.present().map_err(|e| e.to_string())
+        }),
+        "png" => staged.add_file(path, |temp| {
+            let root = BitMapBackend::new(temp, SIZE).into_drawing_area();
             picture.draw(&root)?;
-            root.present()
-                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        }
+            root.present().map_err(|e| e.to_string())
+        }),
         _ => {
             return Err(format!(
                 "-o {}: the picture is written as .svg or .png",
                 path.display()
             ))
         }
-    }
+    };
+    added.map_err(|e| e.to_string())?;
+    staged.commit().map_err(|e| e.to_string())?;
     Ok(PlotSummary {
         polygons: polygons.len(),
         classes: class_count,

@@ -622,9 +622,8 @@ impl Builder<'_> {
         Some((lo, hi))
     }
 
-    /// [`Self::bounding_box`] of a cell (the path's half-spaces within the unit box): the 2·nθ
-    /// LPs over the same rows, each started from the basis the previous one ended with.
-    fn cell_box(&self, path: &[Side], start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
+    /// The rows of a cell, row-major: the path's half-spaces, then the unit box's 2·nθ.
+    fn cell_rows(&self, path: &[Side]) -> (Vec<f64>, Vec<f64>) {
         let p = self.p;
         let mut a = Vec::with_capacity((path.len() + 2 * p) * p);
         let mut b = Vec::with_capacity(path.len() + 2 * p);
@@ -639,6 +638,14 @@ impl Builder<'_> {
                 b.push(1.0);
             }
         }
+        (a, b)
+    }
+
+    /// [`Self::bounding_box`] of a cell (the path's half-spaces within the unit box): the 2·nθ
+    /// LPs over the same rows, each started from the basis the previous one ended with.
+    fn cell_box(&self, path: &[Side], start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.p;
+        let (a, b) = self.cell_rows(path);
         let objectives: Vec<Vec<f64>> = [1.0, -1.0]
             .iter()
             .flat_map(|&s| {
@@ -736,20 +743,7 @@ impl Builder<'_> {
         if sides.is_empty() {
             return Vec::new();
         }
-        let p = self.p;
-        let mut a = Vec::with_capacity((path.len() + 2 * p) * p);
-        let mut b = Vec::with_capacity(path.len() + 2 * p);
-        for &r in path {
-            let (n, o) = self.row(r);
-            a.extend(n);
-            b.push(o);
-        }
-        for i in 0..p {
-            for s in [1.0, -1.0] {
-                a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
-                b.push(1.0);
-            }
-        }
+        let (a, b) = self.cell_rows(path);
         let objectives: Vec<Vec<f64>> = sides.iter().map(|&s| self.row(s).0.collect()).collect();
         let refs: Vec<&[f64]> = objectives.iter().map(|c| &c[..]).collect();
         lp::maximize_each(&refs, &a, &b, start)

@@ -20,6 +20,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::artifact::Artifact;
+use crate::sim::plot::short_number;
 
 /// What fills a polygon.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -285,18 +286,21 @@ pub fn plot_slice(
     }
     let mut polygons = slice_polygons(artifact, slice);
     // Overlapping artifacts: the lowest value at the centroid is drawn last, on top.
-    let value_at = |p: &SlicePolygon| {
-        let c = p.centroid();
-        artifact.regions[p.region]
-            .value
-            .at(&slice.theta(c[0], c[1]))
-    };
     if artifact.overlapping {
-        polygons.sort_by(|p, q| {
-            value_at(q)
-                .total_cmp(&value_at(p))
-                .then(p.region.cmp(&q.region))
-        });
+        let mut keyed: Vec<(f64, SlicePolygon)> = polygons
+            .into_iter()
+            .map(|p| {
+                let c = p.centroid();
+                (
+                    artifact.regions[p.region]
+                        .value
+                        .at(&slice.theta(c[0], c[1])),
+                    p,
+                )
+            })
+            .collect();
+        keyed.sort_by(|(v, p), (w, q)| w.total_cmp(v).then(p.region.cmp(&q.region)));
+        polygons = keyed.into_iter().map(|(_, p)| p).collect();
     }
     let mut classes: BTreeMap<Vec<u64>, usize> = BTreeMap::new();
     let mut class_of = |key: Vec<u64>| {
@@ -344,7 +348,7 @@ pub fn plot_slice(
     let names = &artifact.dimensions.theta_names;
     let fixed: Vec<String> = (0..names.len())
         .filter(|k| !slice.axes.contains(k))
-        .map(|k| format!("{} = {}", names[k], short(slice.at[k])))
+        .map(|k| format!("{} = {}", names[k], short_number(slice.at[k])))
         .collect();
     let what = match colouring {
         Colouring::Region => "region".to_string(),
@@ -426,19 +430,6 @@ fn legend(
             .map(|p| (format!("region {}", p.region), p.region))
             .collect(),
         _ => Vec::new(),
-    }
-}
-
-/// A number in a few significant digits.
-fn short(v: f64) -> String {
-    // Axis ticks computed as sums land on ±1e-16 instead of 0.
-    if v.abs() < 1e-12 {
-        "0".into()
-    } else if v.abs() >= 1e-3 && v.abs() < 1e4 {
-        let s = format!("{v:.4}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        format!("{v:.3e}")
     }
 }
 
@@ -529,8 +520,8 @@ impl Picture<'_> {
             .label_style(("sans-serif", 15).into_font())
             .axis_desc_style(("sans-serif", 18).into_font())
             .light_line_style(RGBColor(238, 238, 238))
-            .x_label_formatter(&|v| short(*v))
-            .y_label_formatter(&|v| short(*v))
+            .x_label_formatter(&|v| short_number(*v))
+            .y_label_formatter(&|v| short_number(*v))
             .draw()
             .map_err(e)?;
         for (p, fill) in self.polygons.iter().zip(self.fills) {
@@ -564,9 +555,9 @@ impl Picture<'_> {
                 ))
                 .map_err(e)?;
             }
-            side.draw(&Text::new(short(hi), (80, 200), font.clone()))
+            side.draw(&Text::new(short_number(hi), (80, 200), font.clone()))
                 .map_err(e)?;
-            side.draw(&Text::new(short(lo), (80, 690), font.clone()))
+            side.draw(&Text::new(short_number(lo), (80, 690), font.clone()))
                 .map_err(e)?;
         } else {
             for (row, (label, class)) in self.legend.iter().enumerate() {

@@ -31,6 +31,21 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
+/// A number for an axis tick or a caption, in a few significant digits.
+pub(crate) fn short_number(v: f64) -> String {
+    // Ticks computed as sums land on ±1e-16 instead of 0.
+    if v.abs() < 1e-12 {
+        "0".into()
+    } else if v.abs() >= 1e-3 && v.abs() < 1000.0 {
+        format!("{v:.4}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
 /// Registers the embedded font with plotters (once per process); every picture calls it first.
 pub(crate) fn register_embedded_font() -> Result<(), String> {
     static ONCE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
@@ -318,18 +333,7 @@ where
                 }
             })
             .y_labels(7)
-            .y_label_formatter(&|v| {
-                if v.abs() < 1e-12 {
-                    "0".into()
-                } else if v.abs() >= 1e-3 && v.abs() < 1000.0 {
-                    format!("{v:.4}")
-                        .trim_end_matches('0')
-                        .trim_end_matches('.')
-                        .to_string()
-                } else {
-                    format!("{v:.1e}")
-                }
-            })
+            .y_label_formatter(&|v| short_number(*v))
             .draw()
             .map_err(e)?;
         if let Some(g) = &scenario.gust {

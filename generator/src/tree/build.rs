@@ -297,22 +297,7 @@ impl Builder<'_> {
             let unbounded = c.iter().any(|v| *v != 0.0);
             return Some((if unbounded { f64::INFINITY } else { 0.0 }, None));
         }
-        let p = self.p;
-        let mut a = Vec::with_capacity((rows.len() + 2 * p) * p);
-        let mut b = Vec::with_capacity(rows.len() + 2 * p);
-        for &r in rows {
-            let (n, o) = self.row(r);
-            a.extend(n);
-            b.push(o);
-        }
-        if boxed {
-            for i in 0..p {
-                for s in [1.0, -1.0] {
-                    a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
-                    b.push(1.0);
-                }
-            }
-        }
+        let (a, b) = self.stacked_rows(rows, boxed);
         let sol = match target {
             Some(t) => lp::maximize_until(c, &a, &b, 0, start, t),
             None => lp::maximize_from(c, &a, &b, 0, start),
@@ -622,20 +607,23 @@ impl Builder<'_> {
         Some((lo, hi))
     }
 
-    /// The rows of a cell, row-major: the path's half-spaces, then the unit box's 2·nθ.
-    fn cell_rows(&self, path: &[Side]) -> (Vec<f64>, Vec<f64>) {
+    /// `rows` as an LP's constraint matrix (row-major) and right-hand side, followed by the unit
+    /// box's 2·nθ rows when `boxed`.
+    fn stacked_rows(&self, rows: &[Side], boxed: bool) -> (Vec<f64>, Vec<f64>) {
         let p = self.p;
-        let mut a = Vec::with_capacity((path.len() + 2 * p) * p);
-        let mut b = Vec::with_capacity(path.len() + 2 * p);
-        for &r in path {
+        let mut a = Vec::with_capacity((rows.len() + 2 * p) * p);
+        let mut b = Vec::with_capacity(rows.len() + 2 * p);
+        for &r in rows {
             let (n, o) = self.row(r);
             a.extend(n);
             b.push(o);
         }
-        for i in 0..p {
-            for s in [1.0, -1.0] {
-                a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
-                b.push(1.0);
+        if boxed {
+            for i in 0..p {
+                for s in [1.0, -1.0] {
+                    a.extend((0..p).map(|j| if i == j { s } else { 0.0 }));
+                    b.push(1.0);
+                }
             }
         }
         (a, b)
@@ -645,7 +633,7 @@ impl Builder<'_> {
     /// LPs over the same rows, each started from the basis the previous one ended with.
     fn cell_box(&self, path: &[Side], start: Option<&[f64]>) -> Option<(Vec<f64>, Vec<f64>)> {
         let p = self.p;
-        let (a, b) = self.cell_rows(path);
+        let (a, b) = self.stacked_rows(path, true);
         let objectives: Vec<Vec<f64>> = [1.0, -1.0]
             .iter()
             .flat_map(|&s| {
@@ -743,7 +731,7 @@ impl Builder<'_> {
         if sides.is_empty() {
             return Vec::new();
         }
-        let (a, b) = self.cell_rows(path);
+        let (a, b) = self.stacked_rows(path, true);
         let objectives: Vec<Vec<f64>> = sides.iter().map(|&s| self.row(s).0.collect()).collect();
         let refs: Vec<&[f64]> = objectives.iter().map(|c| &c[..]).collect();
         lp::maximize_each(&refs, &a, &b, start)

@@ -18,9 +18,6 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* Nodes of the tree: the bound of the descent loop. */
-#define DOUBLE_INTEGRATOR_N10_NNODES 35u
-
 /* Absolute tolerance of the boundary checks. */
 static const double double_integrator_n10_tol = 1e-8;
 
@@ -204,7 +201,7 @@ static int double_integrator_n10_in_box(const double *theta, const double *low, 
 /* The leaf reached from node: at a split on hyperplane h go left if normal_h . theta <=
  * offset_h; a leaf has node_left == 0 (node 0 is nobody's child). Children come after their
  * parent (checked when these tables were generated): node grows at every split, so a path
- * has fewer than DOUBLE_INTEGRATOR_N10_NNODES of them. */
+ * has fewer than the tree's 35 nodes of them. */
 static size_t double_integrator_n10_descend(size_t node, const double *theta)
 {
     while (double_integrator_n10_node_left[node] != 0) {

@@ -3,7 +3,7 @@
  * from its artifact. Do not edit; regenerate with
  *     tessera emit-c ARTIFACT.json -o DIR --name double_integrator_n10
  *
- * Artifact:      double_integrator_n10 (CFTOC, schema 1, written by tessera 0.1.0)
+ * Artifact:      double_integrator_n10 (CFTOC, schema 2, written by tessera 0.1.0)
  * Problem hash:  fnv1a64:b54a55a1a7f30893
  * Precision:     double (tables, theta and u)
  * Dimensions:    NTHETA = 2 (theta), NU = 1 (u)

@@ -21,9 +21,6 @@
 #include <emmintrin.h>
 #endif
 
-/* Nodes of the tree: the bound of the descent loop. */
-#define QUADROTOR_M1_PAPER_TS01_GUST_NNODES 125u
-
 /* Absolute tolerance of the boundary checks. */
 static const double quadrotor_m1_paper_ts01_gust_tol = 3.141592653589793e-9;
 
@@ -461,7 +458,7 @@ static int quadrotor_m1_paper_ts01_gust_in_box(const double *theta, const double
 /* The leaf reached from node: at a split on hyperplane h go left if normal_h . theta <=
  * offset_h; a leaf has node_left == 0 (node 0 is nobody's child). Children come after their
  * parent (checked when these tables were generated): node grows at every split, so a path
- * has fewer than QUADROTOR_M1_PAPER_TS01_GUST_NNODES of them. */
+ * has fewer than the tree's 125 nodes of them. */
 static size_t quadrotor_m1_paper_ts01_gust_descend(size_t node, const double *theta)
 {
     while (quadrotor_m1_paper_ts01_gust_node_left[node] != 0) {

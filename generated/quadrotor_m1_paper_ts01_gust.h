@@ -3,7 +3,7 @@
  * from its artifact. Do not edit; regenerate with
  *     tessera emit-c ARTIFACT.json -o DIR --name quadrotor_m1_paper_ts01_gust
  *
- * Artifact:      quadrotor_m1_paper_ts01_gust (CFTOC, schema 1, written by tessera 0.1.0)
+ * Artifact:      quadrotor_m1_paper_ts01_gust (CFTOC, schema 2, written by tessera 0.1.0)
  * Problem hash:  fnv1a64:1cca312ea7ab652e
  * Precision:     double (tables, theta and u)
  * Dimensions:    NTHETA = 6 (theta), NU = 5 (u)

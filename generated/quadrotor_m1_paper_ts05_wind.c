@@ -21,9 +21,6 @@
 #include <emmintrin.h>
 #endif
 
-/* Nodes of the tree: the bound of the descent loop. */
-#define QUADROTOR_M1_PAPER_TS05_WIND_NNODES 53u
-
 /* Absolute tolerance of the boundary checks. */
 static const double quadrotor_m1_paper_ts05_wind_tol = 3.141592653589793e-9;
 
@@ -344,7 +341,7 @@ static int quadrotor_m1_paper_ts05_wind_in_box(const double *theta, const double
 /* The leaf reached from node: at a split on hyperplane h go left if normal_h . theta <=
  * offset_h; a leaf has node_left == 0 (node 0 is nobody's child). Children come after their
  * parent (checked when these tables were generated): node grows at every split, so a path
- * has fewer than QUADROTOR_M1_PAPER_TS05_WIND_NNODES of them. */
+ * has fewer than the tree's 53 nodes of them. */
 static size_t quadrotor_m1_paper_ts05_wind_descend(size_t node, const double *theta)
 {
     while (quadrotor_m1_paper_ts05_wind_node_left[node] != 0) {

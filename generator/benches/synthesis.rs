@@ -53,9 +53,9 @@ const RANDOM: &[(u64, usize, usize, usize)] = &[
 
 /// The one place that wraps a raw mpQP into a `Problem`.
 ///
-/// Assumes `ProblemSpec: Default` is an acceptable spec for a raw mpQP built in memory. When the
-/// problem-format work item provides `Problem::from_mpqp(name, mpqp)` (or a spec constructor that
-/// records the matrices), call it here instead.
+/// The library has no constructor for a raw mpQP built in memory, so the spec is
+/// `ProblemSpec::default()`: the bench times the solver and never reads the spec (or the problem
+/// hash derived from it) back. A constructor that records the matrices would replace this.
 fn problem_from_mpqp(name: &str, mpqp: MpQp) -> Problem {
     Problem {
         name: name.to_string(),

@@ -12,8 +12,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Bumped whenever a field changes meaning or is removed; readers refuse other versions.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Bumped whenever a field changes meaning, is removed or becomes required; readers refuse
+/// other versions. 2: `content_hash` (an artifact proves its own content).
+pub const SCHEMA_VERSION: u32 = 2;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -21,8 +22,11 @@ pub struct Artifact {
     pub schema_version: u32,
     /// `tessera` version that wrote the file.
     pub tool_version: String,
-    /// Hash of the canonical JSON of `problem` (see [`crate::hash::fnv1a64`]).
+    /// Hash of the canonical JSON of `problem` ([`crate::hash::problem_hash`]).
     pub problem_hash: String,
+    /// Hashes of every other part of the file, written by [`Artifact::seal`] and checked on
+    /// every load ([`ContentHash`]).
+    pub content_hash: ContentHash,
     pub name: String,
     pub kind: ArtifactKind,
     /// The problem specification as solved (defaults filled in).
@@ -40,6 +44,53 @@ pub struct Artifact {
     /// `include_controller!` compile). Absent in artifacts written before it was built.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tree: Option<SearchTree>,
+}
+
+/// What an artifact proves about itself: one FNV-1a 64 hash ([`crate::hash::Fnv1a64`]) per part
+/// of the file, so that a load names the part that changed. Together the parts cover every
+/// field but `content_hash` itself (test `the_content_hash_covers_every_field`).
+///
+/// A part's hash is over its CBOR encoding ([`Artifact::to_cbor`]'s encoder), not over the file's
+/// text: the same numbers give the same hash whether the file is JSON or CBOR, however the JSON
+/// is indented. It catches a file edited or damaged after synthesis; it does not authenticate
+/// (whoever edits a file can recompute it).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContentHash {
+    /// `schema_version`, `tool_version`, `name`, `kind`, `overlapping`.
+    pub header: String,
+    /// `problem` and `problem_hash`.
+    pub problem: String,
+    pub dimensions: String,
+    pub domain: String,
+    /// Every region: half-spaces, centre, laws, value function, active set, mode sequence.
+    pub regions: String,
+    /// Counters, tolerances, conditioning, PWA report.
+    pub solver: String,
+    /// The search tree (or its absence): nodes, hyperplanes, leaves, laws, values, tolerance.
+    pub tree: String,
+}
+
+impl ContentHash {
+    /// (part, stored hash) in field order.
+    fn parts(&self) -> [(&'static str, &str); 7] {
+        [
+            ("header", &self.header),
+            ("problem", &self.problem),
+            ("dimensions", &self.dimensions),
+            ("domain", &self.domain),
+            ("regions", &self.regions),
+            ("solver", &self.solver),
+            ("tree", &self.tree),
+        ]
+    }
+}
+
+/// FNV-1a 64 of `value`'s CBOR encoding, streamed into the hasher (no copy of the bytes).
+fn hash_part<T: Serialize + ?Sized>(value: &T) -> String {
+    let mut hasher = crate::hash::Fnv1a64::default();
+    ciborium::into_writer(value, &mut hasher).expect("hashing writes to memory and cannot fail");
+    hasher.finish()
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -296,7 +347,7 @@ pub struct SearchTree {
     pub roots: Vec<u32>,
     /// Per root of a forest, the bounding box of its tree's regions: θ outside it (by more than
     /// `tolerance`) skips that tree. Empty: no tree is skipped (also in artifacts written
-    /// before 2026-12-17).
+    /// before the field existed, which therefore still load).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub root_boxes: Vec<BoxDomain>,
     pub leaves: Vec<Leaf>,
@@ -451,6 +502,14 @@ pub enum ArtifactError {
     SchemaVersion { found: u64 },
     #[error("artifact field `{field}`: {problem} (the file is corrupt; regenerate it with `tessera synth`)")]
     Invalid { field: String, problem: String },
+    #[error("artifact content hash mismatch: the file was edited after synthesis ({changes}); re-run `tessera synth`")]
+    ContentHash {
+        /// The parts whose content no longer matches their hash (`problem` first when it no
+        /// longer matches `problem_hash`, then in field order).
+        parts: Vec<String>,
+        /// Per part, what was stored and what the content hashes to.
+        changes: String,
+    },
 }
 
 impl Artifact {
@@ -469,20 +528,102 @@ impl Artifact {
             }
         }
         let artifact: Artifact = serde_json::from_value(raw)?;
+        artifact.check_content_hash()?;
         artifact.check()?;
         Ok(artifact)
     }
 
+    /// The artifact as pretty JSON, sealed: the `content_hash` written is that of the content
+    /// written ([`Artifact::sealed`]).
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).expect("artifact serialises");
+        let sealed = self.sealed();
+        let mut s = serde_json::to_string_pretty(&*sealed).expect("artifact serialises");
         s.push('\n');
         s
+    }
+
+    /// The hashes of the content as it is now (see [`ContentHash`]).
+    pub fn compute_content_hash(&self) -> ContentHash {
+        ContentHash {
+            header: hash_part(&(
+                self.schema_version,
+                &self.tool_version,
+                &self.name,
+                self.kind,
+                self.overlapping,
+            )),
+            problem: hash_part(&(&self.problem, &self.problem_hash)),
+            dimensions: hash_part(&self.dimensions),
+            domain: hash_part(&self.domain),
+            regions: hash_part(&self.regions),
+            solver: hash_part(&self.solver),
+            tree: hash_part(&self.tree),
+        }
+    }
+
+    /// Stores the hashes of the current content in `content_hash`. `tessera synth` seals what it
+    /// writes; the encoders seal on the way out anyway ([`Artifact::sealed`]).
+    pub fn seal(&mut self) {
+        self.content_hash = self.compute_content_hash();
+    }
+
+    /// `self` when its `content_hash` matches its content (a loaded or sealed artifact: no
+    /// copy), else a sealed copy. Every encoder writes this, so a file an encoder wrote always
+    /// proves its content, also for an artifact built or changed in memory; only an edit of
+    /// the file itself breaks the hash.
+    pub fn sealed(&self) -> std::borrow::Cow<'_, Artifact> {
+        let hash = self.compute_content_hash();
+        if hash == self.content_hash {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            let mut copy = self.clone();
+            copy.content_hash = hash;
+            std::borrow::Cow::Owned(copy)
+        }
+    }
+
+    /// Checks, before anything else reads the content, that the file is what synthesis wrote:
+    /// the embedded problem matches `problem_hash`, and every part matches its `content_hash`.
+    /// The error names each part that changed.
+    pub fn check_content_hash(&self) -> Result<(), ArtifactError> {
+        let mut parts = Vec::new();
+        let mut changes = Vec::new();
+        let problem = crate::hash::problem_hash(&self.problem);
+        if problem != self.problem_hash {
+            parts.push("problem".to_string());
+            changes.push(format!(
+                "`problem` changed: `problem_hash` is {}, the embedded problem hashes to {problem}",
+                self.problem_hash
+            ));
+        }
+        let problem_reported = !parts.is_empty();
+        let found = self.compute_content_hash();
+        for ((part, stored), (_, content)) in
+            self.content_hash.parts().into_iter().zip(found.parts())
+        {
+            // A changed problem is reported once, by the problem_hash check above.
+            if stored != content && !(part == "problem" && problem_reported) {
+                parts.push(part.to_string());
+                changes.push(format!(
+                    "`{part}` changed{}: `content_hash.{part}` is {stored}, the content hashes to {content}",
+                    part_fields(part)
+                ));
+            }
+        }
+        if parts.is_empty() {
+            return Ok(());
+        }
+        Err(ArtifactError::ContentHash {
+            parts,
+            changes: changes.join("; "),
+        })
     }
 
     /// Parses and checks a CBOR artifact, with the same checks as [`Artifact::from_json`].
     pub fn from_cbor(bytes: &[u8]) -> Result<Self, ArtifactError> {
         match ciborium::from_reader::<Artifact, _>(bytes) {
             Ok(artifact) if artifact.schema_version == SCHEMA_VERSION => {
+                artifact.check_content_hash()?;
                 artifact.check()?;
                 Ok(artifact)
             }
@@ -508,11 +649,12 @@ impl Artifact {
         }
     }
 
-    /// The artifact as CBOR; deterministic (fields in declaration order, maps of the embedded
-    /// problem sorted, each number in the shortest exact width).
+    /// The artifact as CBOR, sealed like [`Artifact::to_json`]; deterministic (fields in
+    /// declaration order, maps of the embedded problem sorted, each number in the shortest exact
+    /// width).
     pub fn to_cbor(&self) -> Vec<u8> {
         let mut bytes = Vec::new();
-        ciborium::into_writer(self, &mut bytes).expect("artifact serialises");
+        ciborium::into_writer(&*self.sealed(), &mut bytes).expect("artifact serialises");
         bytes
     }
 
@@ -616,6 +758,124 @@ impl Artifact {
     }
 }
 
+/// The fields a part of [`ContentHash`] covers when they are not just the part's name, for
+/// messages.
+fn part_fields(part: &str) -> &'static str {
+    match part {
+        "header" => " (schema_version, tool_version, name, kind or overlapping)",
+        "problem" => " (problem or problem_hash)",
+        _ => "",
+    }
+}
+
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FIXTURE: &str = include_str!("../../tests/fixtures/pwa_two_mode_n3.json");
+
+    /// Every field of the file but `content_hash` is in some part of it: a field added to
+    /// `Artifact` without a part fails here, and changing any field's content changes its part.
+    #[test]
+    fn the_content_hash_covers_every_field() {
+        let a = Artifact::from_json(FIXTURE).unwrap();
+        let doc = serde_json::to_value(&a).unwrap();
+        let fields: Vec<&str> = doc
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let covered = [
+            "schema_version",
+            "tool_version",
+            "name",
+            "kind",
+            "overlapping",
+            "problem",
+            "problem_hash",
+            "dimensions",
+            "domain",
+            "regions",
+            "solver",
+            "tree",
+        ];
+        for f in &fields {
+            assert!(
+                *f == "content_hash" || covered.contains(f),
+                "`{f}` is in no part"
+            );
+        }
+        // One change per field, each caught by exactly its part.
+        type Change = fn(&mut Artifact);
+        let changes: [(&str, Change); 12] = [
+            ("header", |a| a.schema_version += 1),
+            ("header", |a| a.tool_version.push('x')),
+            ("header", |a| a.name.push('x')),
+            ("header", |a| a.kind = ArtifactKind::Mpqp),
+            ("header", |a| a.overlapping = !a.overlapping),
+            ("problem", |a| a.problem["horizon"] = 9.into()),
+            ("problem", |a| a.problem_hash.push('x')),
+            ("dimensions", |a| a.dimensions.nz += 1),
+            ("domain", |a| {
+                a.domain.max[0] = f64::from_bits(a.domain.max[0].to_bits() + 1)
+            }),
+            ("regions", |a| a.regions[3].active_set.push(0)),
+            ("solver", |a| a.solver.stats.lp_solves += 1),
+            ("tree", |a| a.tree.as_mut().unwrap().tolerance *= 2.0),
+        ];
+        let parts = |h: &ContentHash| h.parts().map(|(p, s)| (p, s.to_string()));
+        for (part, change) in changes {
+            let mut b = a.clone();
+            change(&mut b);
+            let (before, after) = (parts(&a.content_hash), parts(&b.compute_content_hash()));
+            for ((p, x), (_, y)) in before.iter().zip(&after) {
+                assert_eq!(x != y, p == &part, "{part}: part {p}");
+            }
+        }
+        // A sealed artifact is written as is; an unsealed one is sealed on the way out.
+        assert!(matches!(a.sealed(), std::borrow::Cow::Borrowed(_)));
+        let mut c = a.clone();
+        c.content_hash = ContentHash::default();
+        assert_eq!(Artifact::from_json(&c.to_json()).unwrap(), a);
+        assert_eq!(Artifact::from_cbor(&c.to_cbor()).unwrap(), a);
+    }
+
+    /// The content hash is over the numbers as read, so a JSON artifact must read back the
+    /// exact f64s synthesis wrote: serde_json's `float_roundtrip` (without it, 17-digit numbers
+    /// could come back one ulp off, and the hash would call a good file edited).
+    #[test]
+    fn json_numbers_read_back_exactly() {
+        // Numbers of the double-integrator fixture that a best-effort parser reads one ulp off.
+        for text in [
+            "0.9469705582094425",
+            "-1.2439288539037145",
+            "0.24558996769412278",
+        ] {
+            let exact: f64 = text.parse().unwrap();
+            let direct: f64 = serde_json::from_str(text).unwrap();
+            let value: serde_json::Value = serde_json::from_str(text).unwrap();
+            assert_eq!(direct.to_bits(), exact.to_bits(), "{text}");
+            assert_eq!(value.as_f64().unwrap().to_bits(), exact.to_bits(), "{text}");
+        }
+        let mut rng = crate::rng::SplitMix64::new(27);
+        for k in 0..400_000 {
+            // Half with any exponent, half of the magnitudes artifacts hold.
+            let x = if k % 2 == 0 {
+                f64::from_bits(rng.next_u64())
+            } else {
+                rng.range(-1.0, 1.0) * 10f64.powi(rng.below(13) as i32 - 6)
+            };
+            if !x.is_finite() {
+                continue;
+            }
+            let text = serde_json::to_string(&x).unwrap();
+            let back: f64 = serde_json::from_str(&text).unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{text}");
+        }
+    }
 }

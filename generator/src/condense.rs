@@ -1,4 +1,4 @@
-//! Condensing a CFTOC into an mpQP with θ = [x(0); w]. Owned by the problem-format work item.
+//! Condensing a CFTOC into an mpQP with θ = [x(0); w].
 //!
 //! Decision variables z = [u(0); …; u(N−1)] (nu·N), parameter θ = [x(0); w] (nx + nw; w are the
 //! measured parameters, absent for most problems). Along a mode sequence σ,

@@ -10,8 +10,9 @@
 //! ```
 //!
 //! For each controller named `<name>` (the problem's `name`) the files are
-//! `generated/<name>.json` (artifact), `generated/<name>.rs` (Rust, f64) and, with the C
-//! emitter, `generated/<name>.h` and `generated/<name>.c` (double); plus `generated/registry.rs`,
+//! `generated/<name>.json` (artifact), `generated/<name>.rs` (Rust, f64), with the C
+//! emitter `generated/<name>.h` and `generated/<name>.c` (double), and `generated/<name>.slice.svg`
+//! (the default slice of its partition, [`crate::partition_plot`]); plus `generated/registry.rs`,
 //! which lists every Rust module for the `tessera` binary. The workspace root is the
 //! parent of the manifest's directory. Synthesis is deterministic, so regenerating an unchanged
 //! problem rewrites identical bytes.
@@ -102,7 +103,32 @@ pub fn render(root: &Path, problem: &Path) -> Result<Vec<GeneratedFile>, Generat
         },
     ];
     files.extend(render_c(&artifact, &dir).map_err(err)?);
+    files.push(render_slice(&artifact, &dir).map_err(err)?);
     Ok(files)
+}
+
+/// The default slice of a controller, `generated/<name>.slice.svg`: θ's first two entries at
+/// the domain's centre, coloured by distinct law (and by mode sequence for a PWA artifact), so
+/// that a review of a regenerated controller shows what moved, not only that counts changed.
+/// A controller whose θ has one entry gets the cut along it instead.
+fn render_slice(artifact: &crate::artifact::Artifact, dir: &Path) -> Result<GeneratedFile, String> {
+    use crate::partition_plot::{line_svg, slice_svg, Colouring, Line, Slice};
+    let svg = if artifact.dimensions.ntheta >= 2 {
+        let slice = Slice::parse(artifact, None, None)?;
+        let colouring = if artifact.overlapping {
+            Colouring::Sequence
+        } else {
+            Colouring::Law
+        };
+        slice_svg(artifact, &slice, colouring, &[])?.0
+    } else {
+        let line = Line::parse(artifact, &artifact.dimensions.theta_names[0], None)?;
+        line_svg(artifact, &line)?.0
+    };
+    Ok(GeneratedFile {
+        path: dir.join(format!("{}.slice.svg", artifact.name)),
+        contents: svg,
+    })
 }
 
 /// The C files of a controller (double precision; `tessera emit-c --float` for firmware without

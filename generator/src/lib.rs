@@ -48,6 +48,10 @@ pub mod qp;
 #[cfg(feature = "synthesis")]
 pub mod random_mpqp;
 #[cfg(feature = "synthesis")]
+pub mod report;
+#[cfg(feature = "synthesis")]
+pub mod shard;
+#[cfg(feature = "synthesis")]
 pub mod sim;
 #[cfg(feature = "synthesis")]
 pub mod solver;

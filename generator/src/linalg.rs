@@ -1,5 +1,5 @@
 //! Small dense linear-algebra helpers: DARE, zero-order-hold discretisation, symmetry and
-//! definiteness checks, condition numbers. Owned by the problem-format work item.
+//! definiteness checks, condition numbers.
 //!
 //! Every function here checks its input (square, finite) and returns an error or a NaN instead of
 //! panicking; nalgebra's iterative eigen-solvers are always called with an iteration limit.
@@ -447,7 +447,7 @@ mod tests {
 
     #[test]
     fn zoh_quadrotor_check_values() {
-        // Hover mode of quadrotor-model.md, inputs [δU2, δU3, δU4].
+        // Hover mode of docs/quadrotor-model.md, inputs [δU2, δU3, δU4].
         let mut a = DMatrix::zeros(6, 6);
         a[(0, 1)] = 1.0;
         a[(2, 3)] = 1.0;

@@ -1,6 +1,5 @@
 //! The online oracle: solves the CFTOC (or raw mpQP) at one parameter with clarabel, straight from
-//! the validated problem, independent of condensing and of the artifact. Owned by the
-//! oracle/verify/CLI work item.
+//! the validated problem, independent of condensing and of the artifact.
 //!
 //! A CFTOC is posed in sparse (non-condensed) form over v = (u(0), …, u(N−1), x(1), …, x(N)):
 //!

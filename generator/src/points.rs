@@ -63,7 +63,7 @@ pub struct PointsError {
 
 /// Splits a row at `sep` outside double quotes and unquotes each entry (trimmed). Errors name
 /// the 1-based column.
-fn split_row(line: &str, sep: Separator) -> Result<Vec<String>, (usize, String)> {
+pub(crate) fn split_row(line: &str, sep: Separator) -> Result<Vec<String>, (usize, String)> {
     let mut fields = Vec::new();
     let mut field = String::new();
     let mut quoted = false;
@@ -148,7 +148,7 @@ fn split_row(line: &str, sep: Separator) -> Result<Vec<String>, (usize, String)>
 
 /// The separator of the first row: `,` if it has one outside quotes, else `;`, else white
 /// space between entries, else `,` (one entry).
-fn detect_separator(line: &str) -> Separator {
+pub(crate) fn detect_separator(line: &str) -> Separator {
     let mut in_quotes = false;
     let (mut semicolon, mut space) = (false, false);
     for c in line.trim().chars() {

@@ -165,7 +165,7 @@ pub fn enumerate_sequences(c: &Cftoc) -> Enumeration {
     out
 }
 
-fn with_sequence(e: SolverError, s: &[usize]) -> SolverError {
+pub(crate) fn with_sequence(e: SolverError, s: &[usize]) -> SolverError {
     let tag = |m: String| format!("mode sequence {s:?}: {m}");
     match e {
         SolverError::Input(m) => SolverError::Input(tag(m)),
@@ -179,21 +179,48 @@ fn with_sequence(e: SolverError, s: &[usize]) -> SolverError {
 /// the regions proven never optimal. `options.region_limit` bounds the total before pruning;
 /// `options.time_limit_seconds` applies to each sequence's mpQP.
 pub fn solve_pwa(c: &Cftoc, options: &SolverOptions) -> Result<PwaSolution, SolverError> {
+    check_pwa(c)?;
+    let en = enumerate_sequences(c);
+    let results = solve_sequences(c, options, &en.complete);
+    assemble(c, options, &en, results)
+}
+
+/// A PWA problem needs modes and a horizon.
+pub fn check_pwa(c: &Cftoc) -> Result<(), SolverError> {
     if c.modes.is_empty() || c.horizon == 0 {
         return Err(SolverError::Input(
             "a PWA problem needs at least one mode and a horizon ≥ 1".into(),
         ));
     }
-    let en = enumerate_sequences(c);
+    Ok(())
+}
+
+/// Each sequence's mpQP, solved independently (in parallel): the part of the synthesis that
+/// shards split ([`crate::shard`]).
+pub fn solve_sequences(
+    c: &Cftoc,
+    options: &SolverOptions,
+    sequences: &[Vec<usize>],
+) -> Vec<Result<solver::Solution, SolverError>> {
     let opts = SolverOptions {
         progress: false,
         ..options.clone()
     };
-    let results: Vec<Result<solver::Solution, SolverError>> = en
-        .complete
+    sequences
         .par_iter()
         .map(|s| solver::solve(&condense(c, s), &opts))
-        .collect();
+        .collect()
+}
+
+/// The solution from every enumerated sequence's result, in `en.complete`'s order: the
+/// counts, the region limit, and the cross-sequence dominance pruning. A result other than
+/// infeasible that failed stops it with that sequence named.
+pub fn assemble(
+    c: &Cftoc,
+    options: &SolverOptions,
+    en: &Enumeration,
+    results: impl IntoIterator<Item = Result<solver::Solution, SolverError>>,
+) -> Result<PwaSolution, SolverError> {
     let mut report = PwaReport {
         modes: c.modes.len(),
         horizon: c.horizon,

@@ -1,5 +1,4 @@
 //! Random mpQPs for benchmarks and tests (H = MMᵀ + εI, feasible by construction, fixed seeds).
-//! Owned by the benchmark work item.
 //!
 //! Construction, with every entry drawn from [`SplitMix64`] so that a seed gives the same problem
 //! on every machine:

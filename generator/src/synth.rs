@@ -4,8 +4,8 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 use crate::artifact::{
-    AffineLaw, Artifact, ArtifactKind, BoxDomain, Dimensions, QuadraticValue, Region, SolverReport,
-    SolverStats, SCHEMA_VERSION,
+    AffineLaw, Artifact, ArtifactKind, BoxDomain, ContentHash, Dimensions, QuadraticValue, Region,
+    SolverReport, SolverStats, SCHEMA_VERSION,
 };
 use crate::law_index::{spread_point, LawIndex};
 use crate::problem::{Problem, ProblemKind};
@@ -42,20 +42,26 @@ pub enum SynthError {
     Tree(#[from] TreeError),
 }
 
-/// Canonical JSON of the problem specification and its hash.
+/// The problem specification as JSON and its hash ([`crate::hash::problem_hash`], the one
+/// definition that every load and `tessera verify` check).
 pub fn problem_identity(problem: &Problem) -> (serde_json::Value, String) {
     let value = serde_json::to_value(&problem.spec).unwrap_or(serde_json::Value::Null);
-    let text = serde_json::to_string(&value).unwrap_or_default();
-    (value, crate::hash::fnv1a64(text.as_bytes()))
+    let hash = crate::hash::problem_hash(&value);
+    (value, hash)
 }
 
-pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    let solver_options = SolverOptions {
+/// The solver's options of a synthesis run.
+pub(crate) fn solver_options(options: &SynthOptions) -> SolverOptions {
+    SolverOptions {
         tolerances: options.tolerances.clone().unwrap_or_default(),
         time_limit_seconds: options.time_limit_seconds,
         region_limit: options.region_limit,
         progress: options.progress,
-    };
+    }
+}
+
+pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact, SynthError> {
+    let solver_options = solver_options(options);
     if let ProblemKind::Cftoc(c) = &problem.kind {
         if !c.is_linear() {
             return synthesize_pwa(problem, c, options, &solver_options);
@@ -78,16 +84,17 @@ pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact,
     with_tree(artifact, options)
 }
 
-/// Adds the search tree (within the budget of `options.tree`).
+/// Adds the search tree (within the budget of `options.tree`), then seals the artifact
+/// ([`Artifact::seal`]): from here on, a change of any part is detected on load.
 fn with_tree(mut artifact: Artifact, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    if options.skip_tree {
-        return Ok(artifact);
+    if !options.skip_tree {
+        let tree_options = TreeOptions {
+            progress: options.progress,
+            ..options.tree.clone().unwrap_or_default()
+        };
+        artifact.tree = Some(build_tree(&artifact, &tree_options)?);
     }
-    let tree_options = TreeOptions {
-        progress: options.progress,
-        ..options.tree.clone().unwrap_or_default()
-    };
-    artifact.tree = Some(build_tree(&artifact, &tree_options)?);
+    artifact.seal();
     Ok(artifact)
 }
 
@@ -100,6 +107,18 @@ fn synthesize_pwa(
     solver_options: &SolverOptions,
 ) -> Result<Artifact, SynthError> {
     let solution = crate::pwa::solve_pwa(c, solver_options)?;
+    package_pwa(problem, c, options, solver_options, &solution)
+}
+
+/// The artifact (and its tree) of a PWA solution: what a single run and a merge of shards
+/// share, so that both write the same bytes.
+pub(crate) fn package_pwa(
+    problem: &Problem,
+    c: &crate::problem::Cftoc,
+    options: &SynthOptions,
+    solver_options: &SolverOptions,
+    solution: &crate::pwa::PwaSolution,
+) -> Result<Artifact, SynthError> {
     // Dimensions and domain are those of any sequence's mpQP.
     let first = solution
         .regions
@@ -151,9 +170,9 @@ fn package(
             m.n(),
         ),
     };
-    // In parallel: building the rows is allocation-bound (with glibc, serially, 6.6 s of a 47 s
-    // synthesis of random_p8_n30_m60_s5's 259 665 regions, the freeing of the explorer's
-    // regions that happened there included); collected in order.
+    // In parallel: building the rows is allocation-bound, and on problems with hundreds of
+    // thousands of regions it is a noticeable part of the synthesis when done serially;
+    // collected in order, so the artifact does not depend on the number of threads.
     let regions = solved
         .par_iter()
         .map(|(sequence, r)| Region {
@@ -186,6 +205,7 @@ fn package(
         schema_version: SCHEMA_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         problem_hash,
+        content_hash: ContentHash::default(),
         name: problem.name.clone(),
         kind,
         problem: problem_json,
@@ -230,8 +250,8 @@ fn package(
 pub const LAW_SNAP_TOLERANCE: f64 = 1e-8;
 
 /// Replaces each region's law by the first earlier law within [`LAW_SNAP_TOLERANCE`]. The index
-/// borrows the representatives where they are (on random_p8_n30_m60_s5's 259 665 regions of 30
-/// outputs, cloning them took 3.1 s and 0.9 GB).
+/// borrows the representatives where they are: cloning every representative law costs seconds
+/// and a gigabyte on problems with hundreds of thousands of regions.
 fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
     let representative: Vec<usize> = {
         let mut index = LawIndex::new(&spread_point(bound));
@@ -260,7 +280,8 @@ fn snap_laws(mut regions: Vec<Region>, bound: &[f64]) -> Vec<Region> {
     regions
 }
 
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+/// A matrix row by row (the artifact's and the shard parts' form).
+pub(crate) fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows())
         .map(|i| m.row(i).iter().copied().collect())
         .collect()

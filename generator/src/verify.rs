@@ -1,5 +1,4 @@
-//! `tessera verify`: sampling the artifact against the oracle. Owned by the oracle/verify/CLI
-//! work item.
+//! `tessera verify`: sampling the artifact against the oracle.
 //!
 //! Two families of sample states, all drawn deterministically from `VerifyOptions::seed`:
 //!
@@ -96,6 +95,29 @@ pub const DEFAULT_MAX_TRIES_FACTOR: usize = 100;
 pub const NEAR_REGION_SPREAD: f64 = 5.0;
 /// Seed offset of the near-region draws, so that adding them leaves the random draws unchanged.
 const NEAR_REGION_SEED: u64 = 0x6e65_6172_7265_6769;
+/// Most feasible random samples (`--samples`) and most near-region samples (`--near-regions`)
+/// one run takes: every state is held in memory with its oracle answer (a few hundred bytes),
+/// so 1e7 is gigabytes and hours; a larger count is a typo. A longer verification runs in
+/// pieces with `--part K/N`.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// The options' counts within [`MAX_SAMPLES`], or the error naming the flag and the fix.
+pub fn check_options(options: &VerifyOptions) -> Result<(), String> {
+    for (flag, n) in [
+        ("--samples", options.samples),
+        ("--near-regions", options.near_region_samples),
+    ] {
+        if n > MAX_SAMPLES {
+            return Err(format!(
+                "{flag} {n}: more than {MAX_SAMPLES} states in one run (each is held in memory \
+                 with its online solution); fix: at most {MAX_SAMPLES}, and split a longer \
+                 verification with --part K/N"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// How many example states of each kind of failure the report keeps.
 pub const EXAMPLES_KEPT: usize = 10;
 
@@ -247,61 +269,21 @@ pub struct VerifyReport {
     pub oracle_failure_examples: Vec<SampleReport>,
 }
 
-/// The hash the artifact's `problem_hash` must equal: FNV-1a 64 ([`crate::hash::fnv1a64`]) over
-/// the canonical JSON of the problem spec — compact, object keys sorted (byte order) at every
-/// level, numbers as serde_json writes them.
-pub fn problem_hash(spec: &serde_json::Value) -> String {
-    crate::hash::fnv1a64(canonical_json(spec).as_bytes())
-}
-
-/// Compact JSON with object keys sorted at every level.
-pub fn canonical_json(value: &serde_json::Value) -> String {
-    fn write(v: &serde_json::Value, out: &mut String) {
-        match v {
-            serde_json::Value::Object(map) => {
-                let mut keys: Vec<&String> = map.keys().collect();
-                keys.sort();
-                out.push('{');
-                for (i, k) in keys.iter().enumerate() {
-                    if i > 0 {
-                        out.push(',');
-                    }
-                    out.push_str(&serde_json::Value::String((*k).clone()).to_string());
-                    out.push(':');
-                    write(&map[*k], out);
-                }
-                out.push('}');
-            }
-            serde_json::Value::Array(items) => {
-                out.push('[');
-                for (i, item) in items.iter().enumerate() {
-                    if i > 0 {
-                        out.push(',');
-                    }
-                    write(item, out);
-                }
-                out.push(']');
-            }
-            scalar => out.push_str(&scalar.to_string()),
-        }
-    }
-    let mut out = String::new();
-    write(value, &mut out);
-    out
-}
+pub use crate::hash::{canonical_json, problem_hash};
 
 /// Rebuilds the validated problem from the spec embedded in an artifact.
 pub fn problem_from_artifact(artifact: &Artifact) -> Result<Problem, String> {
-    let spec: crate::problem::ProblemSpec = serde_json::from_value(artifact.problem.clone())
-        .map_err(|e| {
-            format!(
-                "artifact field `problem` is not a valid problem specification: {e} \
-                 (pass the problem file with --problem, or regenerate the artifact)"
-            )
-        })?;
-    crate::problem::validate::validate(spec).map_err(|e| {
-        format!("the artifact's embedded problem does not validate: {e} (pass --problem)")
+    problem_from_spec(&artifact.problem).map_err(|e| {
+        format!("{e} (pass the problem file with --problem, or regenerate the artifact)")
     })
+}
+
+/// Validates a problem specification as artifacts (and shard parts) embed it.
+pub fn problem_from_spec(spec: &serde_json::Value) -> Result<Problem, String> {
+    let spec: crate::problem::ProblemSpec = serde_json::from_value(spec.clone())
+        .map_err(|e| format!("the embedded `problem` is not a valid problem specification: {e}"))?;
+    crate::problem::validate::validate(spec)
+        .map_err(|e| format!("the embedded problem does not validate: {e}"))
 }
 
 fn check_hash(artifact: &Artifact, problem: &Problem) -> HashCheck {
@@ -328,6 +310,21 @@ fn check_hash(artifact: &Artifact, problem: &Problem) -> HashCheck {
         embedded,
         given,
         message: message.join("; "),
+    }
+}
+
+/// The parameter box synthesis partitions: [x(0) domain; parameter ranges] of a CFTOC,
+/// `theta_min` / `theta_max` of a raw mpQP (what `synth` stores as the artifact's `domain`).
+pub fn problem_box(problem: &Problem) -> (Vec<f64>, Vec<f64>) {
+    match &problem.kind {
+        ProblemKind::Cftoc(c) => (
+            c.theta_min().iter().copied().collect(),
+            c.theta_max().iter().copied().collect(),
+        ),
+        ProblemKind::MpQp(m) => (
+            m.theta_min.iter().copied().collect(),
+            m.theta_max.iter().copied().collect(),
+        ),
     }
 }
 
@@ -424,6 +421,10 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
     if !report.hash.ok {
         report.failures.push(report.hash.message.clone());
     }
+    if let Err(e) = check_options(options) {
+        report.failures.push(e);
+        return report;
+    }
     if let Err(e) = artifact.check() {
         report.failures.push(e.to_string());
         return report;
@@ -446,6 +447,16 @@ pub fn verify(artifact: &Artifact, problem: &Problem, options: &VerifyOptions) -
         report.failures.push(format!(
             "artifact and problem disagree: artifact is {:?} with θ of length {} and {} outputs, the problem is {:?} with θ of length {} and {} outputs",
             artifact.kind, d.ntheta, d.nout, expected_kind, pqp.p(), pqp.nout()
+        ));
+        return report;
+    }
+    // The domain is what every evaluator tests first (outside or not), so it must be the
+    // problem's box exactly as synthesis copied it, not only self-consistent.
+    let (box_min, box_max) = problem_box(problem);
+    if artifact.domain.min != box_min || artifact.domain.max != box_max {
+        report.failures.push(format!(
+            "the artifact's domain (min {:?}, max {:?}) is not the problem's parameter box (min {box_min:?}, max {box_max:?}): the file was edited after synthesis or solved for another box; re-run `tessera synth`",
+            artifact.domain.min, artifact.domain.max
         ));
         return report;
     }
@@ -1252,6 +1263,7 @@ pub(crate) mod tests {
             schema_version: SCHEMA_VERSION,
             tool_version: "test".into(),
             problem_hash: problem_hash(&spec),
+            content_hash: Default::default(),
             name: "tiny".into(),
             kind: ArtifactKind::Mpqp,
             problem: spec,

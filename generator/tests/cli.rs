@@ -45,6 +45,7 @@ fn tiny_artifact() -> Artifact {
         schema_version: SCHEMA_VERSION,
         tool_version: "test".into(),
         problem_hash: tessera::verify::problem_hash(&spec),
+        content_hash: Default::default(),
         name: "tiny".into(),
         kind: ArtifactKind::Mpqp,
         problem: spec,

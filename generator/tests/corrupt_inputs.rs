@@ -180,7 +180,16 @@ fn mutated_artifacts_are_refused_or_safe() {
         let text =
             std::fs::read_to_string(repo(&format!("tests/fixtures/{fixture}.json"))).unwrap();
         let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let write = |m: serde_json::Value| serde_json::to_string(&m).ok();
+        // Sealed again after the mutation (as a writer with a bug would leave it), so that the
+        // mutations get past the content hash, which refuses them all, into the structural
+        // checks and the evaluators; `reliability.rs` tests the hash itself.
+        let write = |m: serde_json::Value| match serde_json::from_value::<Artifact>(m.clone()) {
+            Ok(mut a) => {
+                a.problem_hash = tessera::hash::problem_hash(&a.problem);
+                Some(a.to_json())
+            }
+            Err(_) => serde_json::to_string(&m).ok(),
+        };
         tally.run(fixture, &doc, &mut rng, write, |text| {
             let a = Artifact::from_json(text).map_err(|e| e.to_string())?;
             exercise(&a, &mut states);

@@ -1,4 +1,4 @@
-//! Check values of the quadrotor model builder (/work/shared/quadrotor-model.md) and the
+//! Check values of the quadrotor model builder (docs/quadrotor-model.md) and the
 //! options' error messages.
 
 use nalgebra::{DMatrix, DVector};
@@ -171,7 +171,7 @@ fn rotor_polytope_contains_hover_and_matches_the_mixer() {
         let lhs: f64 = hu[2 * i].iter().zip(&u).map(|(a, b)| a * b).sum();
         assert!(close(lhs, k[2 * i], 1e-12));
     }
-    // |U2| = 2.81 N is the largest roll torque at hover thrust (the model page).
+    // |U2| = 2.81 N is the largest roll torque at hover thrust (docs/quadrotor-model.md).
     let (hu, k) = rotor_rows(&p, Inputs::Torques);
     let u2 = (0..8)
         .filter(|&r| hu[r][0] > 0.0)

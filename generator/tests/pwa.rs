@@ -1,4 +1,4 @@
-//! PWA synthesis acceptance checks (issue 3): the classic two-mode benchmark and the quadrotor
+//! PWA synthesis acceptance checks: the classic two-mode benchmark and the quadrotor
 //! (M = 3) synthesised and verified against the independent PWA oracle. Sample counts are
 //! CI-sized; `tessera verify OUT.json --samples 100000` runs the full check (docs/pwa.md).
 
@@ -155,4 +155,54 @@ fn two_mode_with_measured_disturbance_verifies() {
     assert_eq!(a.dimensions.theta_names, ["x1", "x2", "w"]);
     assert_eq!((a.domain.min[2], a.domain.max[2]), (-0.5, 0.5));
     assert_verified(&a, &p, 2_000, true, 0);
+}
+
+/// Whether x satisfies the state rows (those without an input term) of `mode`'s guard.
+fn in_guard(m: &tessera::problem::Mode, x: &[f64]) -> bool {
+    let g = m
+        .guard
+        .as_ref()
+        .expect("every mode of a PWA problem has a guard");
+    (0..g.k.len()).all(|i| {
+        let state_row = (0..g.hu.ncols()).all(|j| g.hu[(i, j)] == 0.0);
+        let hx: f64 = (0..x.len()).map(|j| g.hx[(i, j)] * x[j]).sum();
+        !state_row || hx <= g.k[i]
+    })
+}
+
+#[test]
+fn the_literal_guards_leave_mixed_sign_rates_without_a_mode() {
+    // The paper-literal M = 3 schedules all three rates together: hover |rate| ≤ 0.01, or every
+    // rate in [0.01, 0.05], or every rate in [−0.05, −0.01]. A state whose roll and pitch
+    // rates have opposite signs (as a drag-at-a-lever gust gives them) lies in none, although
+    // every rate is inside ±0.05: that, not the guards' outer ends, is why the literal M = 3
+    // and M = 5 find no feasible control in the gust (docs/paper-reproduction.md).
+    for name in ["quadrotor_m3_paper_ts05", "quadrotor_m5_paper_ts05"] {
+        let p = problem(name);
+        let problem::ProblemKind::Cftoc(c) = &p.kind else {
+            panic!("{name} is a CFTOC")
+        };
+        // (φ, φ̇, θ, θ̇, ψ, ψ̇): the literal M = 3's first infeasible state in the weak gust.
+        let mixed = [0.0, 0.027, 0.0, -0.0035, 0.0, 0.0];
+        let same_sign = [0.0, 0.027, 0.0, 0.035, 0.0, 0.02];
+        assert!(
+            c.modes.iter().all(|m| !in_guard(m, &mixed)),
+            "{name}: the mixed-sign state is in a mode"
+        );
+        assert!(
+            c.modes.iter().any(|m| in_guard(m, &same_sign)),
+            "{name}: the same-sign state is in no mode"
+        );
+        let (at_mixed, _) = tessera::oracle::solve_pwa_at(&p, &mixed).unwrap();
+        assert_eq!(
+            at_mixed,
+            tessera::oracle::OracleResult::Infeasible,
+            "{name}: the online PWA optimum at the mixed-sign state"
+        );
+        let (at_same, _) = tessera::oracle::solve_pwa_at(&p, &same_sign).unwrap();
+        assert!(
+            matches!(at_same, tessera::oracle::OracleResult::Optimal { .. }),
+            "{name}: the same-sign state should be feasible: {at_same:?}"
+        );
+    }
 }

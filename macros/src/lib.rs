@@ -188,12 +188,31 @@ mod tests {
         assert!(out.contains("tessera synth"), "{out}");
     }
 
+    /// The macro is built without the solver, so nothing else turns on serde_json's exact
+    /// float parsing (clarabel does in the workspace): without `float_roundtrip` these numbers
+    /// of the double-integrator fixture read one ulp off, the controller compiled other
+    /// numbers than the file holds, and the content hash called the file edited.
+    #[test]
+    fn json_numbers_are_read_exactly_without_the_solver() {
+        for text in [
+            "-0.9469705582094425",
+            "-1.2439288539037145",
+            "0.24558996769412278",
+        ] {
+            let exact: f64 = text.parse().unwrap();
+            let read: serde_json::Value = serde_json::from_str(text).unwrap();
+            assert_eq!(read.as_f64().unwrap().to_bits(), exact.to_bits(), "{text}");
+        }
+        let out = run(quote!("../tests/fixtures/double_integrator_n2.json"));
+        assert!(!out.contains("compile_error"), "{out}");
+    }
+
     #[test]
     fn wrong_schema_version_says_regenerate() {
         let dir = std::env::temp_dir().join(format!("tessera-macros-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let good = std::fs::read_to_string(fixtures().join("scalar_clip.json")).unwrap();
-        let old = good.replacen("\"schema_version\": 1", "\"schema_version\": 0", 1);
+        let old = good.replacen("\"schema_version\": 2", "\"schema_version\": 0", 1);
         assert_ne!(good, old);
         let path = dir.join("old.json");
         std::fs::write(&path, old).unwrap();
@@ -203,21 +222,92 @@ mod tests {
         assert!(out.contains("schema_version 0"), "{out}");
         assert!(out.contains("regenerate it with `tessera synth`"), "{out}");
 
-        std::fs::write(&path, "{ \"schema_version\": 1, \"name\": ").unwrap();
+        std::fs::write(&path, "{ \"schema_version\": 2, \"name\": ").unwrap();
         let out = run(quote!(#lit));
         assert!(
             out.contains("compile_error") && out.contains("not valid JSON"),
             "{out}"
         );
 
-        let corrupt = good.replacen("\"ntheta\": 1", "\"ntheta\": 2", 1);
-        assert_ne!(good, corrupt);
-        std::fs::write(&path, corrupt).unwrap();
+        // Structurally wrong but sealed (as a buggy writer would leave it): the structural
+        // check names the field.
+        let mut corrupt: Artifact = Artifact::from_json(&good).unwrap();
+        corrupt.dimensions.ntheta = 2;
+        std::fs::write(&path, corrupt.to_json()).unwrap();
         let out = run(quote!(#lit));
         assert!(
             out.contains("compile_error") && out.contains("corrupt"),
             "{out}"
         );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A file edited after synthesis is a compile error naming the part that changed, for each
+    /// edit `tessera verify`, `eval`, `info` and `emit-c` refuse too (generator/tests/reliability.rs):
+    /// the domain, a law of the tree, a deleted region, a hash, the embedded problem; in JSON
+    /// and in CBOR.
+    #[test]
+    fn an_edited_artifact_is_a_compile_error_naming_what_changed() {
+        let dir = std::env::temp_dir().join(format!("tessera-macros-ed-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = std::fs::read_to_string(fixtures().join("double_integrator_n2.json")).unwrap();
+        let doc: serde_json::Value = serde_json::from_str(&good).unwrap();
+        type Edit = fn(&mut serde_json::Value);
+        let edits: [(&str, Edit, &str); 6] = [
+            (
+                "domain",
+                |d| d["domain"]["min"][0] = 9.0.into(),
+                "`domain` changed",
+            ),
+            (
+                "law",
+                |d| d["tree"]["laws"][0]["offset"][0] = 0.5.into(),
+                "`tree` changed",
+            ),
+            (
+                "region",
+                |d| {
+                    d["regions"].as_array_mut().unwrap().pop();
+                },
+                "`regions` changed",
+            ),
+            (
+                "hash",
+                |d| d["content_hash"]["domain"] = "fnv1a64:0000000000000000".into(),
+                "`domain` changed",
+            ),
+            (
+                "problem",
+                |d| d["problem"]["horizon"] = 3.into(),
+                "`problem` changed",
+            ),
+            (
+                "problem_hash",
+                |d| d["problem_hash"] = "fnv1a64:0000000000000000".into(),
+                "`problem` changed",
+            ),
+        ];
+        for (what, edit, says) in edits {
+            let mut edited = doc.clone();
+            edit(&mut edited);
+            let json = dir.join(format!("{what}.json"));
+            std::fs::write(&json, serde_json::to_string_pretty(&edited).unwrap()).unwrap();
+            let mut cbor_bytes = Vec::new();
+            ciborium::into_writer(&edited, &mut cbor_bytes).unwrap();
+            let cbor = dir.join(format!("{what}.cbor"));
+            std::fs::write(&cbor, cbor_bytes).unwrap();
+            for path in [json, cbor] {
+                let lit = path.to_string_lossy().into_owned();
+                let out = run(quote!(#lit));
+                assert!(
+                    out.contains("compile_error")
+                        && out.contains("content hash mismatch")
+                        && out.contains(says)
+                        && out.contains("re-run `tessera synth`"),
+                    "{what} ({lit}): {out}"
+                );
+            }
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 

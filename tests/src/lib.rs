@@ -68,6 +68,7 @@ fn scalar_artifact(name: &str, regions: Vec<Region>, overlapping: bool) -> Artif
         schema_version: SCHEMA_VERSION,
         tool_version: "hand-built".into(),
         problem_hash: tessera::hash::fnv1a64(problem.to_string().as_bytes()),
+        content_hash: Default::default(),
         name: name.into(),
         kind: ArtifactKind::Mpqp,
         problem,

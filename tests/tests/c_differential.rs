@@ -18,7 +18,7 @@
 //! (`tessera::evaluate::evaluate`, sequential search over regions) and the tree evaluator
 //! (`tessera::tree::evaluate_tree`) everywhere, and an input within the tolerances below (and
 //! leave `u` untouched unless the status is OK). Other tests emit every controller afresh and
-//! compile it with `gcc -std=c99 -Wall -Wextra -Werror -pedantic -c` (and clang where present,
+//! compile it with `gcc -std=c99 -Wall -Wextra -Wunused-macros -Werror -pedantic -c` (and clang where present,
 //! with a printed note where not; also with `-U__SSE__ -U__SSE2__`, the scalar dot product),
 //! check determinism and table sizes, the errors on bad input, and that the call site in
 //! `docs/codegen.md` compiles.
@@ -311,7 +311,17 @@ fn generated_c_agrees_with_the_reference_evaluators() {
     eprintln!("{tested} controllers tested in double and float");
 }
 
-const WARNINGS: [&str; 6] = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c"];
+/// `-Wunused-macros` too (part of clang's `-Weverything`, not of `-Wall -Wextra`): the tables'
+/// defines are all used (an unused `…_NNODES` once tripped it).
+const WARNINGS: [&str; 7] = [
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wunused-macros",
+    "-Werror",
+    "-pedantic",
+    "-c",
+];
 
 fn present(tool: &str) -> bool {
     Command::new(tool)

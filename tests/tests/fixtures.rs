@@ -1,5 +1,6 @@
 //! The checked-in fixture artifacts are what `tessera_tests` builds. Rewrite them with
-//! `TESSERA_WRITE_FIXTURES=1 cargo test -p tessera-tests --release --test fixtures`.
+//! `TESSERA_WRITE_FIXTURES=1 cargo test -p tessera-tests --release --test fixtures` (which fails
+//! for every file it rewrote; the rerun without the variable passes once they are accepted).
 
 use tessera::artifact::Artifact;
 use tessera_tests::{fixtures_dir, scalar_clip, scalar_overlap, with_flat_tree};
@@ -7,11 +8,16 @@ use tessera_tests::{fixtures_dir, scalar_clip, scalar_overlap, with_flat_tree};
 fn check(file: &str, expected: &Artifact) {
     let path = fixtures_dir().join(file);
     let text = expected.to_json();
-    if std::env::var_os("TESSERA_WRITE_FIXTURES").is_some() {
-        std::fs::write(&path, &text).unwrap();
-        return;
-    }
     let found = std::fs::read_to_string(&path).unwrap_or_default();
+    if std::env::var_os("TESSERA_WRITE_FIXTURES").is_some() && found != text {
+        // Rewritten, and still a failure: a run that changes a golden file never passes, so
+        // the new file is looked at (`git diff`) before a rerun without the variable accepts it.
+        std::fs::write(&path, &text).unwrap();
+        panic!(
+            "{} rewritten; review it with `git diff` and rerun without TESSERA_WRITE_FIXTURES",
+            path.display()
+        );
+    }
     assert!(
         found == text,
         "{} is stale; rewrite it with `TESSERA_WRITE_FIXTURES=1 cargo test -p tessera-tests --release --test fixtures`",

@@ -1,4 +1,4 @@
-//! The `tessera` command line. Owned by the oracle/verify/CLI work item.
+//! The `tessera` command line.
 //!
 //! Exit codes: 0 success, 1 verification failed, 2 usage or input error (clap's own usage errors
 //! also exit with 2). Errors are printed to stderr as `error: …`.
@@ -27,6 +27,33 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// What `synth` and `merge` write, and how: the artifact's contents, tree and encoding.
+#[derive(clap::Args, Clone, Debug)]
+struct ArtifactArgs {
+    /// Keep the full optimiser z(θ) per region, not only the first input.
+    #[arg(long)]
+    full_sequence: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Do not build the search tree (evaluators use the region list).
+    #[arg(long)]
+    no_tree: bool,
+    /// Search-tree budget: largest f64 table size in bytes (default 64 MiB,
+    /// `TreeOptions::max_bytes`).
+    #[arg(long)]
+    tree_max_bytes: Option<usize>,
+    /// Search-tree node budget per region (default 8, `TreeOptions::nodes_per_region`): the
+    /// tree stops splitting there, and its last leaves hold several candidates. More
+    /// nodes, fewer checks per evaluation.
+    #[arg(long)]
+    tree_nodes_per_region: Option<usize>,
+    /// Encoding of the artifact: `json` (readable, diffable) or `cbor` (compact and fast
+    /// to load, for large PWA controllers; `tessera convert` turns one into the other).
+    #[arg(long, default_value = "json", value_parser = parse_format)]
+    format: ArtifactFormat,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Solve a problem file and write DIR/<name>.json (or .cbor with `--format cbor`).
@@ -42,28 +69,25 @@ enum Command {
         /// Stop with an error after this many regions.
         #[arg(long)]
         region_limit: Option<usize>,
-        /// Keep the full optimiser z(θ) per region, not only the first input.
-        #[arg(long)]
-        full_sequence: bool,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-        /// Do not build the search tree (evaluators use the region list).
-        #[arg(long)]
-        no_tree: bool,
-        /// Search-tree budget: largest f64 table size in bytes (default 64 MiB,
-        /// `TreeOptions::max_bytes`).
-        #[arg(long)]
-        tree_max_bytes: Option<usize>,
-        /// Search-tree node budget per region (default 8, `TreeOptions::nodes_per_region`): the
-        /// tree stops splitting there, and its last leaves hold several candidates. More
-        /// nodes, fewer checks per evaluation.
-        #[arg(long)]
-        tree_nodes_per_region: Option<usize>,
-        /// Encoding of the artifact: `json` (readable, diffable) or `cbor` (compact and fast
-        /// to load, for large PWA controllers; `tessera convert` turns one into the other).
-        #[arg(long, default_value = "json", value_parser = parse_format)]
-        format: ArtifactFormat,
+        #[command(flatten)]
+        artifact: ArtifactArgs,
+        /// Solve only shard K of N (0-based) of a PWA problem's mode sequences and write
+        /// DIR/<name>.shard-K-of-N.cbor for `tessera merge`; skipped when that part is there
+        /// already (docs/scale.md).
+        #[arg(long, value_name = "K/N")]
+        shard: Option<tessera::shard::ShardSpec>,
+    },
+    /// Merge the parts of a sharded synthesis into the artifact one process would have
+    /// written, byte for byte (with its search tree unless --no-tree).
+    Merge {
+        /// Every part file, DIR/<name>.shard-K-of-N.cbor for K = 0 … N−1.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output directory (created if missing).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        #[command(flatten)]
+        artifact: ArtifactArgs,
     },
     /// Rewrite an artifact in another encoding: OUTPUT's extension (`.json` or `.cbor`) says
     /// which. The artifact is checked on the way; its contents are unchanged.
@@ -171,6 +195,27 @@ enum Command {
         /// Fill: region, law, sequence, cost (the tree's multiply-adds), or an output's name.
         #[arg(long, default_value = "law")]
         color: String,
+        /// Draw a 1-D cut instead of a slice: every output and the value along θ's entry NAME
+        /// (over the domain, or FROM to TO), the other entries from --at.
+        #[arg(long, value_name = "NAME[=FROM:TO]", conflicts_with_all = ["slice", "trajectory"])]
+        line: Option<String>,
+        /// Overlay the closed-loop trajectories of a `tessera simulate` CSV on the slice.
+        #[arg(long, value_name = "FILE.csv")]
+        trajectory: Option<PathBuf>,
+        /// The CSV's columns for the slice's two axes (default: the axes' own names).
+        #[arg(long, value_name = "X,Y", requires = "trajectory")]
+        trajectory_columns: Option<String>,
+    },
+    /// Write DIR/<name>.html: one self-contained page with the artifact's summary, tree,
+    /// slices, a cut, its regions and (with --verify-json) its last verification.
+    Report {
+        artifact: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// The JSON that `tessera verify --json` wrote for this artifact.
+        #[arg(long, value_name = "FILE.json")]
+        verify_json: Option<PathBuf>,
     },
     /// Export the condensed mpQP as JSON (for PPOPT and other peers).
     Mpqp {
@@ -204,19 +249,20 @@ fn parse_format(text: &str) -> Result<ArtifactFormat, String> {
     ArtifactFormat::of_extension(text).ok_or_else(|| format!("`{text}`: expected `json` or `cbor`"))
 }
 
-/// `--part K/N` with 0 ≤ K < N.
+/// `--part K/N` with 0 ≤ K < N (the same form as `--shard`).
 fn parse_part(text: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("`{text}`: expected K/N with 0 ≤ K < N, e.g. 0/4");
-    let (k, n) = text.split_once('/').ok_or_else(bad)?;
-    let (k, n): (usize, usize) = (
-        k.trim().parse().map_err(|_| bad())?,
-        n.trim().parse().map_err(|_| bad())?,
-    );
-    if k < n {
-        Ok((k, n))
-    } else {
-        Err(bad())
-    }
+    let part: tessera::shard::ShardSpec = text.parse()?;
+    Ok((part.index, part.count))
+}
+
+/// Creates an output directory (and its parents), or says which one could not be made.
+fn create_output_dir(dir: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        input(format!(
+            "cannot create output directory `{}`: {e}",
+            dir.display()
+        ))
+    })
 }
 
 /// An error with its exit code.
@@ -248,21 +294,20 @@ fn main() -> ExitCode {
             output,
             time_limit,
             region_limit,
-            full_sequence,
-            quiet,
-            no_tree,
-            tree_max_bytes,
-            tree_nodes_per_region,
-            format,
+            artifact,
+            shard,
         } => synth(
             &problem,
             &output,
             (time_limit, region_limit),
-            full_sequence,
-            quiet,
-            (no_tree, tree_max_bytes, tree_nodes_per_region),
-            format,
+            &artifact,
+            shard,
         ),
+        Command::Merge {
+            parts,
+            output,
+            artifact,
+        } => merge(&parts, &output, &artifact),
         Command::Convert { artifact, output } => convert(&artifact, &output),
         Command::Info {
             artifact,
@@ -307,7 +352,26 @@ fn main() -> ExitCode {
             slice,
             at,
             color,
-        } => plot(&artifact, &output, slice.as_deref(), at.as_deref(), &color),
+            line,
+            trajectory,
+            trajectory_columns,
+        } => plot(
+            &artifact,
+            &output,
+            PlotRequest {
+                slice: slice.as_deref(),
+                at: at.as_deref(),
+                color: &color,
+                line: line.as_deref(),
+                trajectory: trajectory.as_deref(),
+                trajectory_columns: trajectory_columns.as_deref(),
+            },
+        ),
+        Command::Report {
+            artifact,
+            output,
+            verify_json,
+        } => report(&artifact, &output, verify_json.as_deref()),
         #[cfg(feature = "emit-c")]
         Command::EmitC {
             artifact,
@@ -433,12 +497,7 @@ const DEMO_PWA_NEAR_REGIONS: usize = 200;
 /// gust scenario with the compiled generated code.
 fn demo(output: &Path) -> Result<(), Failure> {
     let started = Instant::now();
-    std::fs::create_dir_all(output.join("c")).map_err(|e| {
-        input(format!(
-            "cannot create output directory `{}`: {e}",
-            output.display()
-        ))
-    })?;
+    create_output_dir(&output.join("c"))?;
     println!("Tessera demo: the paper's quadrotor (Ts = 0.5 s, five inputs) in the figure-6 wind gust: M = 1 (gust fixed, gust measured) and the PWA M = 3 (gust measured)");
     println!("output: {}\n", output.display());
     let mut shipped_ok = Vec::new();
@@ -751,27 +810,74 @@ fn load_artifact(path: &Path) -> Result<Artifact, Failure> {
     Artifact::from_bytes(&bytes).map_err(|e| input(format!("{}: {e}", path.display())))
 }
 
-/// `tessera plot`: one slice, and a line saying what was drawn.
-fn plot(
-    path: &Path,
-    output: &Path,
-    slice: Option<&str>,
-    at: Option<&str>,
-    color: &str,
-) -> Result<(), Failure> {
-    use tessera::partition_plot::{plot_slice, Colouring, Slice};
+/// `tessera report`: the page, and where it went.
+fn report(path: &Path, output: &Path, verify_json: Option<&Path>) -> Result<(), Failure> {
     let a = load_artifact(path)?;
-    let slice = Slice::parse(&a, slice, at).map_err(input)?;
-    let colouring = Colouring::parse(&a, color).map_err(input)?;
-    let summary = plot_slice(&a, &slice, colouring, output).map_err(input)?;
+    let page = tessera::report::write_report(&a, output, verify_json).map_err(input)?;
+    println!("{}: report -> {}", a.name, page.display());
+    Ok(())
+}
+
+/// What `tessera plot` was asked for.
+struct PlotRequest<'a> {
+    slice: Option<&'a str>,
+    at: Option<&'a str>,
+    color: &'a str,
+    line: Option<&'a str>,
+    trajectory: Option<&'a Path>,
+    trajectory_columns: Option<&'a str>,
+}
+
+/// `tessera plot`: one slice (or one cut), and a line saying what was drawn.
+fn plot(path: &Path, output: &Path, request: PlotRequest) -> Result<(), Failure> {
+    use tessera::partition_plot::{
+        plot_line, plot_slice, read_trajectories, Colouring, Line, Slice,
+    };
+    let a = load_artifact(path)?;
+    if let Some(line) = request.line {
+        let line = Line::parse(&a, line, request.at).map_err(input)?;
+        let summary = plot_line(&a, &line, output).map_err(input)?;
+        println!(
+            "{}: {} region pieces, {} of {} samples outside -> {}",
+            summary.title,
+            summary.pieces,
+            summary.outside,
+            summary.samples,
+            output.display()
+        );
+        return Ok(());
+    }
+    let slice = Slice::parse(&a, request.slice, request.at).map_err(input)?;
+    let colouring = Colouring::parse(&a, request.color).map_err(input)?;
+    let overlays = match request.trajectory {
+        None => Vec::new(),
+        Some(csv) => {
+            let names = &a.dimensions.theta_names;
+            let (x, y) = match request.trajectory_columns {
+                Some(c) => c.split_once(',').ok_or_else(|| {
+                    input(format!(
+                        "--trajectory-columns {c:?}: expected two names, X,Y"
+                    ))
+                })?,
+                None => (&names[slice.axes[0]][..], &names[slice.axes[1]][..]),
+            };
+            read_trajectories(csv, x.trim(), y.trim()).map_err(input)?
+        }
+    };
+    let summary = plot_slice(&a, &slice, colouring, &overlays, output).map_err(input)?;
     println!(
-        "{}: {} polygons{} -> {}",
+        "{}: {} polygons{}{} -> {}",
         summary.title,
         summary.polygons,
         if summary.classes > 0 {
             format!(", {} colours", summary.classes)
         } else {
             String::new()
+        },
+        if overlays.is_empty() {
+            String::new()
+        } else {
+            format!(", {} trajectories", overlays.len())
         },
         output.display()
     );
@@ -820,17 +926,11 @@ fn synth(
     problem: &Path,
     output: &Path,
     (time_limit, region_limit): (Option<f64>, Option<usize>),
-    full_sequence: bool,
-    quiet: bool,
-    (no_tree, tree_max_bytes, tree_nodes_per_region): (bool, Option<usize>, Option<usize>),
-    format: ArtifactFormat,
+    args: &ArtifactArgs,
+    shard: Option<tessera::shard::ShardSpec>,
 ) -> Result<(), Failure> {
-    if tree_nodes_per_region == Some(0) {
-        return Err(input(format!(
-            "--tree-nodes-per-region 0: must be at least 1 (the default is {})",
-            tessera::tree::DEFAULT_NODES_PER_REGION
-        )));
-    }
+    let (quiet, format) = (args.quiet, args.format);
+    let tree_options = tree_options(args)?;
     if let Some(t) = time_limit {
         if !(t.is_finite() && t > 0.0) {
             return Err(input(format!(
@@ -839,31 +939,26 @@ fn synth(
         }
     }
     let problem = load_problem(problem)?;
-    std::fs::create_dir_all(output).map_err(|e| {
-        input(format!(
-            "cannot create output directory `{}`: {e}",
-            output.display()
-        ))
-    })?;
+    create_output_dir(output)?;
     let options = tessera::synth::SynthOptions {
-        progress: !quiet && std::io::stdout().is_terminal(),
+        // On stderr, a spinner or plain lines (solver::Progress): also into a log.
+        progress: !quiet,
         time_limit_seconds: time_limit,
         region_limit,
-        keep_full_sequence: full_sequence,
-        skip_tree: no_tree,
-        tree: (tree_max_bytes.is_some() || tree_nodes_per_region.is_some()).then(|| {
-            let default = tessera::tree::TreeOptions::default();
-            tessera::tree::TreeOptions {
-                max_bytes: tree_max_bytes.unwrap_or(default.max_bytes),
-                nodes_per_region: tree_nodes_per_region.unwrap_or(default.nodes_per_region),
-                ..default
-            }
-        }),
+        keep_full_sequence: args.full_sequence,
+        skip_tree: args.no_tree,
+        tree: tree_options,
         ..tessera::synth::SynthOptions::default()
     };
+    if let Some(spec) = shard {
+        return synth_shard(&problem, &options, spec, output, quiet);
+    }
     let start = Instant::now();
+    let watchdog = time_limit.map(|limit| time_limit_watchdog(&problem.name, limit));
     let artifact = tessera::synth::synthesize(&problem, &options)
         .map_err(|e| input(format!("synthesis of `{}` failed: {e}", problem.name)))?;
+    // Synthesis is over (the watchdog's channel closes): the write below is never cut short.
+    drop(watchdog);
     let seconds = start.elapsed().as_secs_f64();
     tessera::output::check_name("name", &artifact.name).map_err(|e| input(e.to_string()))?;
     let path = output.join(format!("{}.{}", artifact.name, format.extension()));
@@ -878,6 +973,142 @@ fn synth(
         );
     }
     Ok(())
+}
+
+/// The search-tree options of `--no-tree`, `--tree-max-bytes` and `--tree-nodes-per-region`
+/// (`None`: the defaults).
+fn tree_options(args: &ArtifactArgs) -> Result<Option<tessera::tree::TreeOptions>, Failure> {
+    let (tree_max_bytes, tree_nodes_per_region) = (args.tree_max_bytes, args.tree_nodes_per_region);
+    if tree_nodes_per_region == Some(0) {
+        return Err(input(format!(
+            "--tree-nodes-per-region 0: must be at least 1 (the default is {})",
+            tessera::tree::DEFAULT_NODES_PER_REGION
+        )));
+    }
+    Ok(
+        (tree_max_bytes.is_some() || tree_nodes_per_region.is_some()).then(|| {
+            let default = tessera::tree::TreeOptions::default();
+            tessera::tree::TreeOptions {
+                max_bytes: tree_max_bytes.unwrap_or(default.max_bytes),
+                nodes_per_region: tree_nodes_per_region.unwrap_or(default.nodes_per_region),
+                ..default
+            }
+        }),
+    )
+}
+
+/// `tessera synth --shard K/N`: one part file, or nothing when it is there already.
+fn synth_shard(
+    problem: &tessera::problem::Problem,
+    options: &tessera::synth::SynthOptions,
+    spec: tessera::shard::ShardSpec,
+    output: &Path,
+    quiet: bool,
+) -> Result<(), Failure> {
+    use tessera::shard::{run_shard, Part};
+    tessera::output::check_name("name", &problem.name).map_err(|e| input(e.to_string()))?;
+    let path = output.join(spec.file_name(&problem.name));
+    if let Ok(bytes) = std::fs::read(&path) {
+        if Part::from_bytes(&bytes, "").is_ok_and(|p| p.is_shard_of(problem, options, spec)) {
+            if !quiet {
+                println!("{}: done already, skipped", path.display());
+            }
+            return Ok(());
+        }
+    }
+    let part = run_shard(problem, options, spec).map_err(|e| {
+        input(format!(
+            "shard {}/{} of `{}` failed: {e}",
+            spec.index, spec.count, problem.name
+        ))
+    })?;
+    note_replaced(&write_file(&path, part.to_bytes())?);
+    if !quiet {
+        println!(
+            "{}: shard {}/{} in {:.2} s -> {}",
+            problem.name,
+            spec.index,
+            spec.count,
+            part.seconds,
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// `tessera merge`: the artifact of a sharded run.
+fn merge(parts: &[PathBuf], output: &Path, args: &ArtifactArgs) -> Result<(), Failure> {
+    let (quiet, format) = (args.quiet, args.format);
+    let tree_options = tree_options(args)?;
+    let start = Instant::now();
+    let paths: Vec<&Path> = parts.iter().map(PathBuf::as_path).collect();
+    let options = tessera::synth::SynthOptions {
+        // On stderr, as synth's (solver::Progress).
+        progress: !quiet,
+        keep_full_sequence: args.full_sequence,
+        skip_tree: args.no_tree,
+        tree: tree_options,
+        ..tessera::synth::SynthOptions::default()
+    };
+    let n = paths.len();
+    let artifact =
+        tessera::shard::merge(&paths, &options).map_err(|e| input(format!("merge failed: {e}")))?;
+    create_output_dir(output)?;
+    tessera::output::check_name("name", &artifact.name).map_err(|e| input(e.to_string()))?;
+    let path = output.join(format!("{}.{}", artifact.name, format.extension()));
+    note_replaced(&write_file(&path, artifact.encode(format))?);
+    if !quiet {
+        println!(
+            "{}: {n} parts merged, {} regions in {:.2} s, peak memory {} -> {}",
+            artifact.name,
+            artifact.regions.len(),
+            start.elapsed().as_secs_f64(),
+            peak_memory(),
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The process's peak resident memory, from /proc (Linux), in words.
+fn peak_memory() -> String {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().strip_suffix("kB"))
+                .and_then(|v| v.trim().parse::<u64>().ok())
+        })
+        .map_or_else(
+            || "unknown".into(),
+            |kb| format!("{:.1} MB", kb as f64 / 1024.0),
+        )
+}
+
+/// Grace after `--time-limit` before [`time_limit_watchdog`] ends the process: the solver checks
+/// the clock at every facet and stops with its own error, which the watchdog leaves to it.
+const TIME_LIMIT_GRACE_SECONDS: f64 = 1.0;
+
+/// Ends the process with the time-limit error once `limit` (plus the grace) has passed, unless
+/// the returned sender is dropped first. The solver checks the clock between facets, but one
+/// step can run for minutes without a check (the first region of a large problem: an LP per
+/// constraint row); the limit holds all the same. Nothing is written yet while it can fire, and
+/// every write is staged and renamed (`tessera::output`), so ending the process loses no file.
+fn time_limit_watchdog(name: &str, limit: f64) -> std::sync::mpsc::Sender<()> {
+    let (send, receive) = std::sync::mpsc::channel::<()>();
+    let name = name.to_string();
+    std::thread::spawn(move || {
+        let wait = std::time::Duration::from_secs_f64(limit + TIME_LIMIT_GRACE_SECONDS);
+        if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = receive.recv_timeout(wait) {
+            eprintln!(
+                "error: synthesis of `{name}` failed: limit: time limit of {limit} s reached \
+                 (within one step of the solver); raise it with --time-limit"
+            );
+            std::process::exit(2);
+        }
+    });
+    send
 }
 
 fn convert(artifact: &Path, output: &Path) -> Result<(), Failure> {
@@ -1197,11 +1428,6 @@ fn run_verify(
             "--tolerance {tolerance}: must be a positive number"
         )));
     }
-    let a = load_artifact(path)?;
-    let problem = match problem {
-        Some(p) => load_problem(p)?,
-        None => verify::problem_from_artifact(&a).map_err(input)?,
-    };
     let options = VerifyOptions {
         samples,
         seed,
@@ -1210,6 +1436,12 @@ fn run_verify(
         near_region_samples,
         part,
         ..VerifyOptions::default()
+    };
+    verify::check_options(&options).map_err(input)?;
+    let a = load_artifact(path)?;
+    let problem = match problem {
+        Some(p) => load_problem(p)?,
+        None => verify::problem_from_artifact(&a).map_err(input)?,
     };
     let r = verify::verify(&a, &problem, &options);
     if json {

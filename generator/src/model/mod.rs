@@ -60,7 +60,7 @@ impl BuiltModel {
 /// `tessera model <MODEL>`: the models that can be built.
 #[derive(Clone, Debug, clap::Subcommand)]
 pub enum ModelCommand {
-    /// The quadrotor attitude model of the paper (/work/shared/quadrotor-model.md).
+    /// The quadrotor attitude model of the paper (docs/quadrotor-model.md).
     Quadrotor(quadrotor::QuadrotorArgs),
 }
 

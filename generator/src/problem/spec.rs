@@ -1,4 +1,4 @@
-//! serde types mirroring the problem file keys. Owned by the problem-format work item.
+//! serde types mirroring the problem file keys.
 //!
 //! Every key is optional at this level (so that a missing key is reported by validation with
 //! its field path rather than by serde); unknown keys are rejected (`deny_unknown_fields`).
@@ -156,10 +156,6 @@ impl ProblemSpec {
     /// Deterministic pretty JSON (same content as [`ProblemSpec::to_json`]).
     pub fn to_json_pretty(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default()
-    }
-    /// As a `serde_json::Value` (non-finite numbers as strings, so nothing is lost).
-    pub fn to_json_value(&self) -> serde_json::Value {
-        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
     }
 }
 

@@ -1,4 +1,4 @@
-//! From `ProblemSpec` to a validated `Problem`. Owned by the problem-format work item.
+//! From `ProblemSpec` to a validated `Problem`.
 //!
 //! Every error names the field path (`cost.Q`, `constraints.x_max[1]`, `modes[0].guard.k`),
 //! what was expected, what was found, and how to fix it. Nothing here panics on bad input.
@@ -37,6 +37,26 @@ impl ProblemError {
 
 /// Largest accepted horizon (a guard against absurd allocations).
 pub const MAX_HORIZON: i64 = 1000;
+
+/// Largest magnitude of a finite number in a problem (matrices, weights, bounds, domain). The
+/// pipeline multiplies pairs of them (condensed weights BᵀQB, the eigenvalue solver's squares,
+/// the widths and centres of boxes), and a product of two numbers up to 1e150 stays below 1e300,
+/// well inside f64 (1.8e308). Beyond it an overflow would surface later as a NaN eigenvalue or
+/// an empty box; a bound that large is a mis-typed "unbounded", which is `inf`.
+pub const MAX_MAGNITUDE: f64 = 1e150;
+
+/// The error for a finite number beyond [`MAX_MAGNITUDE`], at `field`.
+fn too_large<T>(field: String, v: f64) -> Res<T> {
+    fail(
+        field,
+        format!(
+            "{} is too large: a problem's numbers must be at most {MAX_MAGNITUDE:e} in \
+             magnitude, so that products of two cannot overflow; fix: rescale the model (other \
+             units), or write inf / -inf for an unbounded bound",
+            describe(v)
+        ),
+    )
+}
 
 type Res<T> = Result<T, ProblemError>;
 
@@ -127,8 +147,32 @@ pub fn spec_from_toml(text: &str) -> Result<ProblemSpec, ProblemError> {
     })
 }
 
-/// Parses JSON into the (unvalidated) spec; syntax and type errors carry line and column.
+/// Parses JSON into the (unvalidated) spec; syntax and type errors carry line and column and
+/// the full path of the key they are at (`system.A[0][1]`). A UTF-8 byte-order mark is skipped
+/// (RFC 8259 lets a parser ignore it; TOML files are read the same way); a top-level value that
+/// is not an object is refused as such.
 pub fn spec_from_json(text: &str) -> Result<ProblemSpec, ProblemError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    match text.trim_start().chars().next() {
+        Some('{') | None => {}
+        Some(c) => {
+            let found = match c {
+                '[' => "an array",
+                '"' => "a string",
+                c if c == '-' || c.is_ascii_digit() => "a number",
+                't' | 'f' => "a boolean",
+                'n' => "null",
+                _ => "something that is not JSON",
+            };
+            return fail(
+                "(file)",
+                format!(
+                    "a problem file is one JSON object `{{ \"name\": …, … }}`, found {found} at \
+                     the top level; fix: give the problem's keys in one object"
+                ),
+            );
+        }
+    }
     serde_json::from_str::<ProblemSpec>(text).map_err(|e| {
         let full = e.to_string();
         // serde_json appends " at line L column C"; keep only the message part.
@@ -139,7 +183,7 @@ pub fn spec_from_json(text: &str) -> Result<ProblemSpec, ProblemError> {
         let tree = serde_json::from_str::<serde_json::Value>(text).ok();
         let offset = offset_of(text, e.line(), e.column());
         let field = unknown_field_path(&msg, tree.as_ref())
-            .or_else(|| json_context_key(text, offset))
+            .or_else(|| json_path_at(text, offset))
             .unwrap_or_else(|| "(file)".into());
         ProblemError::new(
             field,
@@ -154,7 +198,9 @@ pub fn spec_from_json(text: &str) -> Result<ProblemSpec, ProblemError> {
 }
 
 fn fix_for(msg: &str) -> &'static str {
-    if msg.starts_with("unknown field") {
+    if msg.starts_with("duplicate field") {
+        "; fix: give the key once (the file gives it twice in one table)"
+    } else if msg.starts_with("unknown field") {
         "; fix: remove the key or correct its spelling (key names are case-sensitive)"
     } else if msg.starts_with("unknown variant") {
         "; fix: use one of the listed values"
@@ -276,20 +322,76 @@ fn toml_context_path(text: &str, offset: usize) -> Option<String> {
     }
 }
 
-/// The nearest `"key":` at or before `offset` of a JSON text.
-fn json_context_key(text: &str, offset: usize) -> Option<String> {
-    let before = text.get(..offset.min(text.len()))?;
-    let mut search = before;
-    while let Some(colon) = search.rfind(':') {
-        let head = search[..colon].trim_end();
-        if let Some(stripped) = head.strip_suffix('"') {
-            if let Some(open) = stripped.rfind('"') {
-                return Some(stripped[open + 1..].to_string());
-            }
-        }
-        search = &search[..colon];
+/// The full path (`system.A[0][1]`) of the value being read at byte `offset` of a JSON text: the
+/// keys and indices of the objects and arrays open there. A key whose value has not begun yet
+/// (serde reports a duplicate key right after reading it) is the path's last step, so the
+/// error lands on that key. `None` at the top level.
+fn json_path_at(text: &str, offset: usize) -> Option<String> {
+    enum Frame {
+        /// The current key (once read) of an object.
+        Object(Option<String>),
+        /// The index of the current element of an array.
+        Array(usize),
     }
-    None
+    let bytes = text.as_bytes();
+    let end = offset.min(bytes.len());
+    let mut stack: Vec<Frame> = Vec::new();
+    let mut i = 0;
+    // In an object, whether the next string is a key (after `{` or `,`).
+    let mut expect_key = false;
+    while i < end {
+        match bytes[i] {
+            b'"' => {
+                let start = i + 1;
+                i += 1;
+                while i < bytes.len() && bytes[i] != b'"' {
+                    i += if bytes[i] == b'\\' { 2 } else { 1 };
+                }
+                if expect_key {
+                    if let Some(Frame::Object(key)) = stack.last_mut() {
+                        let raw = text.get(start..i.min(text.len())).unwrap_or("");
+                        *key = Some(
+                            serde_json::from_str::<String>(&format!("\"{raw}\""))
+                                .unwrap_or_else(|_| raw.to_string()),
+                        );
+                    }
+                    expect_key = false;
+                }
+            }
+            b'{' => {
+                stack.push(Frame::Object(None));
+                expect_key = true;
+            }
+            b'[' => stack.push(Frame::Array(0)),
+            b'}' | b']' => {
+                stack.pop();
+            }
+            b',' => match stack.last_mut() {
+                Some(Frame::Array(k)) => *k += 1,
+                Some(Frame::Object(key)) => {
+                    *key = None;
+                    expect_key = true;
+                }
+                None => {}
+            },
+            _ => {}
+        }
+        i += 1;
+    }
+    let mut path = String::new();
+    for frame in &stack {
+        match frame {
+            Frame::Object(Some(key)) => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(key);
+            }
+            Frame::Object(None) => break,
+            Frame::Array(k) => path.push_str(&format!("[{k}]")),
+        }
+    }
+    (!path.is_empty()).then_some(path)
 }
 
 // ------------------------------------------------------------------------------------------
@@ -320,7 +422,11 @@ fn describe(v: f64) -> String {
         "inf".into()
     } else if v == f64::NEG_INFINITY {
         "-inf".into()
+    } else if v != 0.0 && !(1e-5..1e16).contains(&v.abs()) {
+        // Shortest digits that read back exactly, with an exponent (`1e308`, not 309 digits).
+        format!("{v:e}")
     } else {
+        // Shortest digits that read back exactly (`11`, `0.1`).
         format!("{v}")
     }
 }
@@ -353,6 +459,9 @@ fn matrix(field: &str, rows: &Matrix, cols_if_empty: usize) -> Res<DMatrix<f64>>
                         describe(v)
                     ),
                 );
+            }
+            if v.abs() > MAX_MAGNITUDE {
+                return too_large(format!("{field}[{i}][{j}]"), v);
             }
         }
     }
@@ -413,6 +522,9 @@ fn vector(field: &str, v: &Vector, len: usize, what: &str, allow: Allow) -> Res<
                 ),
             );
         }
+        if x.is_finite() && x.abs() > MAX_MAGNITUDE {
+            return too_large(format!("{field}[{i}]"), x);
+        }
     }
     Ok(DVector::from_column_slice(v))
 }
@@ -457,8 +569,8 @@ fn symmetric_check(field: &str, m: &DMatrix<f64>) -> Res<()> {
             "expected a symmetric matrix (|M[i][j] − M[j][i]| ≤ {SYMMETRY_TOL:e}·max(1, max|M|)), \
              found {field}[{wi}][{wj}] = {} but {field}[{wj}][{wi}] = {}; fix: make it symmetric, \
              e.g. use ½(M + Mᵀ)",
-            m[(wi, wj)],
-            m[(wj, wi)]
+            describe(m[(wi, wj)]),
+            describe(m[(wj, wi)])
         ),
     )
 }
@@ -473,6 +585,14 @@ fn definiteness_check(field: &str, m: &DMatrix<f64>, strict: bool) -> Res<()> {
     })?;
     if ev.is_empty() {
         return Ok(());
+    }
+    if ev.iter().any(|v| !v.is_finite()) {
+        // Entries within MAX_MAGNITUDE keep the solver finite; this is the guard behind it.
+        return fail(
+            field,
+            "its eigenvalues overflow (an entry is too large for the eigenvalue computation); \
+             fix: rescale the weights",
+        );
     }
     let lmin = ev[0];
     let scale = ev.iter().fold(1.0f64, |a, v| a.max(v.abs()));
@@ -1003,7 +1123,8 @@ fn validate_cftoc(spec: ProblemSpec, name: String) -> Res<Problem> {
                     "expected x_min[{i}] < x_max[{i}] (the box must have positive width), found \
                      x_min[{i}] = {} ≥ x_max[{i}] = {}; fix: correct the domain (it defaults to \
                      the state box)",
-                    dmin[i], dmax[i]
+                    describe(dmin[i]),
+                    describe(dmax[i])
                 ),
             );
         }
@@ -1367,7 +1488,8 @@ fn validate_mpqp(spec: ProblemSpec, name: String) -> Res<Problem> {
                 format!(
                     "inverted bounds: expected theta_min[{i}] < theta_max[{i}], found \
                      theta_min[{i}] = {} ≥ theta_max[{i}] = {}; fix: swap or correct them",
-                    theta_min[i], theta_max[i]
+                    describe(theta_min[i]),
+                    describe(theta_max[i])
                 ),
             );
         }

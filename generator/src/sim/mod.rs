@@ -1,4 +1,4 @@
-//! Closed-loop simulation of the quadrotor attitude (issue 5): the nonlinear plant
+//! Closed-loop simulation of the quadrotor attitude: the nonlinear plant
 //! ([`plant`]), scenario files ([`scenario`]), metrics ([`metrics`]) and plots ([`plot`]).
 //!
 //! One run: every controller of the scenario flies the same plant from the same initial state
@@ -540,8 +540,18 @@ fn fly(scenario: &Scenario, prep: &mut Prepared) -> Result<(Vec<Sample>, metrics
     let x0: [f64; 6] = std::array::from_fn(|i| scenario.initial_state[i]);
     let mut plant = Plant::new(params.clone(), x0);
     let ts = prep.ts;
-    let steps = (scenario.duration / ts).round().max(1.0) as usize;
-    let substeps = (ts / scenario.integration.max_step).ceil().max(1.0) as usize;
+    let steps = (scenario.duration / ts).round().max(1.0);
+    let substeps = (ts / scenario.integration.max_step).ceil().max(1.0);
+    // The scenario bounds duration / max_step; a controller's tiny Ts can still ask for more.
+    if steps * substeps > scenario::MAX_INTEGRATION_STEPS {
+        return Err(format!(
+            "sampling time Ts = {ts:?} s over duration = {} s takes {:.3e} RK4 sub-steps, more than {:e} (MAX_INTEGRATION_STEPS); fix: a longer Ts or a shorter duration",
+            scenario.duration,
+            steps * substeps,
+            scenario::MAX_INTEGRATION_STEPS
+        ));
+    }
+    let (steps, substeps) = (steps as usize, substeps as usize);
     let dt = ts / substeps as f64;
     let log_every = ((scenario.integration.log_interval / dt).round() as usize).max(1);
     let mut noise = scenario

@@ -1,4 +1,4 @@
-//! The nonlinear attitude plant of `shared/quadrotor-model.md`: rigid-body attitude dynamics with
+//! The nonlinear attitude plant of `docs/quadrotor-model.md`: rigid-body attitude dynamics with
 //! the gyroscopic rotor term, the rotor mixer with saturation 0 ≤ Ωi² ≤ Ωmax², the wind-gust
 //! torque model, integrated by fixed-step RK4 with the inputs held over each sample (ZOH).
 //!
@@ -16,7 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Physical parameters (paper, section IV) and the modelling choices of quadrotor-model.md.
+/// Physical parameters (paper, section IV) and the modelling choices of docs/quadrotor-model.md.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuadrotorParams {
@@ -173,7 +173,7 @@ pub const DRAG_AREA: f64 = 0.03;
 pub const DEFAULT_LEVER: f64 = 0.02;
 
 /// Wind torque τw = (−h Fy, h Fx, 0) N·m from the wind velocity v (m/s) with the drag force
-/// F = ½ ρ CdA v|v| per axis (quadrotor-model.md, "Wind gusts").
+/// F = ½ ρ CdA v|v| per axis (docs/quadrotor-model.md, "Wind gusts").
 pub fn wind_torque(v: &[f64; 3], lever: f64) -> [f64; 3] {
     let f = v.map(|vi| 0.5 * AIR_DENSITY * DRAG_AREA * vi * vi.abs());
     [-lever * f[1], lever * f[0], 0.0]

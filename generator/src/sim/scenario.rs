@@ -49,6 +49,13 @@ pub const MAX_SUBSTEP: f64 = 0.005;
 pub const LOG_INTERVAL: f64 = 0.05;
 /// Longest simulated time accepted (s), so that a typo cannot fill the disk.
 pub const MAX_DURATION: f64 = 3600.0;
+/// Most RK4 sub-steps one controller's run may take (duration / sub-step): about 14 times what
+/// [`MAX_DURATION`] takes at the default [`MAX_SUBSTEP`], seconds of work; a `max_step` (or a
+/// controller's Ts) so small that a run needs more is a typo that would hang, not a request.
+pub const MAX_INTEGRATION_STEPS: f64 = 1e7;
+/// Most logged plant states of one controller's run (duration / log interval): what the
+/// trajectory CSV and the plots hold.
+pub const MAX_LOGGED_STATES: f64 = 1e6;
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -308,6 +315,26 @@ impl Scenario {
             return Err(format!(
                 "integration.log_interval = {}: must be an interval in seconds > 0",
                 i.log_interval
+            ));
+        }
+        if self.duration / i.max_step > MAX_INTEGRATION_STEPS {
+            return Err(format!(
+                "integration.max_step = {:?}: the run would take duration / max_step = {:.3e} RK4 \
+                 sub-steps, more than {MAX_INTEGRATION_STEPS:e}; fix: max_step ≥ {:.3e} s (duration \
+                 / {MAX_INTEGRATION_STEPS:e}), or the default {MAX_SUBSTEP}",
+                i.max_step,
+                self.duration / i.max_step,
+                self.duration / MAX_INTEGRATION_STEPS
+            ));
+        }
+        if self.duration / i.log_interval > MAX_LOGGED_STATES {
+            return Err(format!(
+                "integration.log_interval = {:?}: the run would log duration / log_interval = \
+                 {:.3e} states, more than {MAX_LOGGED_STATES:e}; fix: log_interval ≥ {:.3e} s, or \
+                 the default {LOG_INTERVAL}",
+                i.log_interval,
+                self.duration / i.log_interval,
+                self.duration / MAX_LOGGED_STATES
             ));
         }
         if self.controllers.is_empty() {

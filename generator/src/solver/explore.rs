@@ -35,7 +35,7 @@ use super::{Progress, SolverError, SolverOptions, Tolerances};
 pub const MAX_PIECES_PER_FACET: usize = 10_000;
 
 /// Counters, summed over the run (deterministic: they do not depend on thread timing).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Counters {
     pub facets: usize,
     pub qps: usize,
@@ -158,7 +158,15 @@ impl<'a> Explorer<'a> {
     ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
         let start = Instant::now();
         let mut counters = Counters::default();
+        // The first region of a large problem can take minutes (an LP per constraint row).
+        progress.message(|| {
+            format!(
+                "first region: classifying its {} constraint rows (one LP each)",
+                self.prep.m()
+            )
+        });
         let first = self.initial_region(&mut counters)?;
+        progress.clear_message();
         let mut regions: Vec<Arc<CriticalRegion>> = vec![first];
         let mut index: HashMap<Vec<usize>, usize> = HashMap::new();
         index.insert(regions[0].active.clone(), 0);
@@ -169,7 +177,7 @@ impl<'a> Explorer<'a> {
             type Covered = Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError>;
             let results: Vec<Covered> = wave
                 .par_iter()
-                .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start))
+                .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start, progress))
                 .collect();
             let mut next = Vec::new();
             for result in results {
@@ -184,14 +192,7 @@ impl<'a> Explorer<'a> {
                 }
             }
             progress.update(regions.len());
-            if let Some(limit) = options.region_limit {
-                if regions.len() > limit {
-                    return Err(SolverError::Limit(format!(
-                        "region limit {limit} reached ({} regions found so far); raise it with --region-limit",
-                        regions.len()
-                    )));
-                }
-            }
+            check_region_limit(options, regions.len())?;
             wave = next;
         }
         // Emptied here: the entries are needed during the run only, and the regions they share
@@ -414,6 +415,7 @@ impl<'a> Explorer<'a> {
         known: &[Arc<CriticalRegion>],
         options: &SolverOptions,
         start: Instant,
+        progress: &Progress,
     ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
         let tol = self.tol;
         let mut counters = Counters::default();
@@ -424,6 +426,11 @@ impl<'a> Explorer<'a> {
                 continue;
             }
             self.check_time(options, start)?;
+            // Within the wave, not only after it: the first region of a large problem alone
+            // can have facets for minutes. The known regions and this task's new ones are
+            // distinct and all end up in the result, so this never stops a run early.
+            check_region_limit(options, known.len() + found.len())?;
+            progress.facet();
             counters.facets += 1;
             let Some((hint, _)) = one_constraint_neighbour(&region.active, *kind) else {
                 unreachable!("rows of Θ are skipped above")
@@ -739,6 +746,16 @@ fn beyond(origin: &[f64], normal: &[f64], step: f64) -> Vec<f64> {
 }
 
 /// Adds a region met beyond a facet to `found` unless it is known already.
+/// The error once more than `options.region_limit` regions are known.
+fn check_region_limit(options: &SolverOptions, regions: usize) -> Result<(), SolverError> {
+    match options.region_limit {
+        Some(limit) if regions > limit => Err(SolverError::Limit(format!(
+            "region limit {limit} reached ({regions} regions found so far); raise it with --region-limit"
+        ))),
+        _ => Ok(()),
+    }
+}
+
 fn note_found(
     found: &mut Vec<Arc<CriticalRegion>>,
     index: &HashMap<Vec<usize>, usize>,

@@ -159,47 +159,152 @@ pub struct Solution {
     pub tolerances: Tolerances,
 }
 
-/// Progress display: a spinner on stderr that appears once the run has taken a second.
+/// A run that takes longer than this shows progress on stderr, from then on.
+pub const PROGRESS_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// When stderr is not a terminal, a plain progress line this often (after the first).
+pub const PROGRESS_LINE_EVERY: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Progress on stderr once a run has taken [`PROGRESS_AFTER`]: a spinner on a terminal, plain
+/// lines every [`PROGRESS_LINE_EVERY`] otherwise (a log, CI). A thread of its own draws it, so
+/// it appears on time even while one long step (the first region's facets of a large problem)
+/// reports nothing; it shows the last [`Progress::message`], or the regions and facets counted
+/// with [`Progress::update`] and [`Progress::facet`], with the elapsed time and the rate.
 pub struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    start: std::time::Instant,
+    shared: Option<std::sync::Arc<ProgressShared>>,
+    ticker: std::sync::Mutex<Option<std::thread::JoinHandle<()>>>,
+}
+
+#[derive(Default)]
+struct ProgressShared {
+    message: std::sync::Mutex<Option<String>>,
+    regions: std::sync::atomic::AtomicUsize,
+    facets: std::sync::atomic::AtomicUsize,
+    done: std::sync::Mutex<bool>,
+    wake: std::sync::Condvar,
+}
+
+impl ProgressShared {
+    fn line(&self, elapsed: f64) -> String {
+        use std::sync::atomic::Ordering::Relaxed;
+        if let Some(m) = self.message.lock().ok().and_then(|m| m.clone()) {
+            return m;
+        }
+        let facets = self.facets.load(Relaxed);
+        format!(
+            "{} regions, {facets} facets explored ({:.0} facets/s)",
+            self.regions.load(Relaxed),
+            facets as f64 / elapsed.max(1e-9)
+        )
+    }
+
+    /// Waits `d` or until finished; true when finished.
+    fn wait(&self, d: std::time::Duration) -> bool {
+        let Ok(done) = self.done.lock() else {
+            return true;
+        };
+        match self.wake.wait_timeout_while(done, d, |done| !*done) {
+            Ok((done, _)) => *done,
+            Err(_) => true,
+        }
+    }
 }
 
 impl Progress {
     pub fn new(enabled: bool) -> Self {
-        let bar = enabled.then(|| {
-            let bar = indicatif::ProgressBar::hidden();
-            bar.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-            );
-            bar
+        use std::io::IsTerminal;
+        let shared = enabled.then(|| std::sync::Arc::new(ProgressShared::default()));
+        let ticker = shared.clone().and_then(|shared| {
+            let start = std::time::Instant::now();
+            let terminal = std::io::stderr().is_terminal();
+            std::thread::Builder::new()
+                .name("tessera-progress".into())
+                .spawn(move || {
+                    if shared.wait(PROGRESS_AFTER) {
+                        return;
+                    }
+                    if terminal {
+                        let bar = indicatif::ProgressBar::new_spinner();
+                        bar.set_style(
+                            indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+                        );
+                        loop {
+                            bar.set_message(shared.line(start.elapsed().as_secs_f64()));
+                            bar.tick();
+                            if shared.wait(std::time::Duration::from_millis(100)) {
+                                break;
+                            }
+                        }
+                        bar.finish_and_clear();
+                    } else {
+                        loop {
+                            let t = start.elapsed().as_secs_f64();
+                            eprintln!("progress: {t:.0} s: {}", shared.line(t));
+                            if shared.wait(PROGRESS_LINE_EVERY) {
+                                break;
+                            }
+                        }
+                    }
+                })
+                .ok()
         });
         Self {
-            bar,
-            start: std::time::Instant::now(),
+            shared,
+            ticker: std::sync::Mutex::new(ticker),
         }
     }
 
+    /// The regions known so far.
     pub fn update(&self, regions: usize) {
-        self.message(|| format!("{regions} regions"));
+        if let Some(s) = &self.shared {
+            s.regions
+                .store(regions, std::sync::atomic::Ordering::Relaxed);
+        }
     }
 
-    /// Shows `text()` (built only when the bar is enabled).
+    /// One more facet explored.
+    pub fn facet(&self) {
+        if let Some(s) = &self.shared {
+            s.facets.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+
+    /// Shows `text()` (built only when progress is enabled) instead of the counters.
     pub fn message(&self, text: impl FnOnce() -> String) {
-        if let Some(bar) = &self.bar {
-            if bar.is_hidden() && self.start.elapsed().as_secs_f64() > 1.0 {
-                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        if let Some(s) = &self.shared {
+            if let Ok(mut m) = s.message.lock() {
+                *m = Some(text());
             }
-            bar.set_message(text());
-            bar.tick();
         }
     }
 
-    pub fn finish(&self) {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
+    /// Back to the counters after a [`Progress::message`].
+    pub fn clear_message(&self) {
+        if let Some(s) = &self.shared {
+            if let Ok(mut m) = s.message.lock() {
+                *m = None;
+            }
         }
+    }
+
+    /// Stops the display (and clears the spinner); also on drop, so an error ends it too.
+    pub fn finish(&self) {
+        if let Some(s) = &self.shared {
+            if let Ok(mut done) = s.done.lock() {
+                *done = true;
+            }
+            s.wake.notify_all();
+        }
+        if let Some(t) = self.ticker.lock().ok().and_then(|mut t| t.take()) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
     }
 }
 

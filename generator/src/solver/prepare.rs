@@ -51,14 +51,6 @@ impl Prepared {
     pub fn m(&self) -> usize {
         self.a.nrows()
     }
-
-    /// Maps θ̃ to θ.
-    pub fn unscale_theta(&self, t: &[f64]) -> Vec<f64> {
-        t.iter()
-            .enumerate()
-            .map(|(i, v)| self.theta_center[i] + self.theta_scale[i] * v)
-            .collect()
-    }
 }
 
 pub fn prepare(qp: &MpQp, tol: &Tolerances) -> Result<Prepared, SolverError> {
@@ -72,7 +64,7 @@ pub fn prepare(qp: &MpQp, tol: &Tolerances) -> Result<Prepared, SolverError> {
     for i in 0..p {
         if !(theta_scale[i] > 0.0) || !theta_scale[i].is_finite() {
             return Err(SolverError::Input(format!(
-                "theta_min[{i}] = {} and theta_max[{i}] = {} leave no room: the domain must have positive width in every parameter (remove the parameter or widen its bounds)",
+                "theta_min[{i}] = {:?} and theta_max[{i}] = {:?} leave no room: the domain must have positive and finite width in every parameter (remove the parameter, widen its bounds, or bring them within ±1e150)",
                 qp.theta_min[i], qp.theta_max[i]
             )));
         }

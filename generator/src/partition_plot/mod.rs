@@ -22,6 +22,12 @@ use plotters::prelude::*;
 use crate::artifact::Artifact;
 use crate::sim::plot::short_number;
 
+mod line;
+mod trajectory;
+pub use line::{line_intervals, line_svg, plot_line, Line, LineSummary};
+use trajectory::overlay_colour;
+pub use trajectory::{read_trajectories, Trajectory, MAX_TRAJECTORIES};
+
 /// What fills a polygon.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Colouring {
@@ -84,14 +90,7 @@ impl Slice {
                 names.len()
             ));
         }
-        let index = |name: &str, flag: &str| {
-            names.iter().position(|n| n == name.trim()).ok_or_else(|| {
-                format!(
-                    "{flag}: no parameter named {name:?} (the artifact's are {})",
-                    names.join(", ")
-                )
-            })
-        };
+        let index = |name: &str, flag: &str| theta_index(artifact, name, flag);
         let axes = match slice {
             None => [0, 1],
             Some(s) => {
@@ -106,35 +105,7 @@ impl Slice {
                 [a, b]
             }
         };
-        let d = &artifact.domain;
-        let mut point: Vec<f64> = d
-            .min
-            .iter()
-            .zip(&d.max)
-            .map(|(l, h)| 0.5 * (l + h))
-            .collect();
-        for assignment in at
-            .into_iter()
-            .flat_map(|s| s.split(','))
-            .filter(|s| !s.is_empty())
-        {
-            let (name, value) = assignment
-                .split_once('=')
-                .ok_or_else(|| format!("--at {assignment:?}: expected NAME=VALUE"))?;
-            let i = index(name, "--at")?;
-            if axes.contains(&i) {
-                return Err(format!(
-                    "--at {name}: that entry is one of the slice's axes"
-                ));
-            }
-            let v: f64 = value
-                .trim()
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| format!("--at {assignment:?}: {value:?} is not a finite number"))?;
-            point[i] = v;
-        }
+        let point = fixed_point(artifact, at, &axes)?;
         Ok(Self { axes, at: point })
     }
 
@@ -145,6 +116,59 @@ impl Slice {
         t[self.axes[1]] = y;
         t
     }
+}
+
+/// The index of θ's entry `name`, or an error naming `flag` and the artifact's names.
+fn theta_index(artifact: &Artifact, name: &str, flag: &str) -> Result<usize, String> {
+    let names = &artifact.dimensions.theta_names;
+    names.iter().position(|n| n == name.trim()).ok_or_else(|| {
+        format!(
+            "{flag}: no parameter named {name:?} (the artifact's are {})",
+            names.join(", ")
+        )
+    })
+}
+
+/// A full θ from `--at NAME=VALUE,…` (default: the domain's centre); the entries in `free`
+/// vary and may not be fixed. Every value must lie in the domain.
+fn fixed_point(artifact: &Artifact, at: Option<&str>, free: &[usize]) -> Result<Vec<f64>, String> {
+    let d = &artifact.domain;
+    let mut point: Vec<f64> = d
+        .min
+        .iter()
+        .zip(&d.max)
+        .map(|(l, h)| 0.5 * (l + h))
+        .collect();
+    for assignment in at
+        .into_iter()
+        .flat_map(|s| s.split(','))
+        .filter(|s| !s.is_empty())
+    {
+        let (name, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| format!("--at {assignment:?}: expected NAME=VALUE"))?;
+        let i = theta_index(artifact, name, "--at")?;
+        if free.contains(&i) {
+            return Err(format!(
+                "--at {name}: that entry varies (an axis of the slice or the line); fix only the others"
+            ));
+        }
+        let v: f64 = value
+            .trim()
+            .parse()
+            .ok()
+            .filter(|v: &f64| v.is_finite())
+            .ok_or_else(|| format!("--at {assignment:?}: {value:?} is not a finite number"))?;
+        if v < d.min[i] || v > d.max[i] {
+            return Err(format!(
+                "--at {assignment:?}: outside the domain, where {name} lies in [{}, {}]",
+                short_number(d.min[i]),
+                short_number(d.max[i])
+            ));
+        }
+        point[i] = v;
+    }
+    Ok(point)
 }
 
 /// One region on the plane: a convex polygon, vertices counter-clockwise.
@@ -267,13 +291,99 @@ enum Fill {
     Value(f64),
 }
 
-/// Writes the slice to `path` (`.svg` or `.png`).
+/// Writes the slice to `path` (`.svg` or `.png`), with `overlays` drawn over it.
 pub fn plot_slice(
     artifact: &Artifact,
     slice: &Slice,
     colouring: Colouring,
+    overlays: &[Trajectory],
     path: &Path,
 ) -> Result<PlotSummary, String> {
+    let (picture, summary) = slice_picture(artifact, slice, colouring, overlays)?;
+    write_picture(&picture, path)?;
+    Ok(summary)
+}
+
+/// The slice as an SVG document (for pages that inline it, `tessera report`).
+pub fn slice_svg(
+    artifact: &Artifact,
+    slice: &Slice,
+    colouring: Colouring,
+    overlays: &[Trajectory],
+) -> Result<(String, PlotSummary), String> {
+    let (picture, summary) = slice_picture(artifact, slice, colouring, overlays)?;
+    Ok((svg_string(&picture)?, summary))
+}
+
+/// A picture that draws itself on any plotters backend.
+trait Draw {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `picture` to a temporary file beside `path` (`.svg` or `.png`) and renames it into
+/// place ([`crate::output::Staged`]).
+fn write_picture(picture: &impl Draw, path: &Path) -> Result<(), String> {
+    crate::sim::plot::register_embedded_font()?;
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let mut staged = crate::output::Staged::new();
+    let added = match extension {
+        "svg" => {
+            let svg = svg_string(picture)?;
+            staged.add_file(path, |temp| {
+                std::fs::write(temp, svg.as_bytes()).map_err(|e| e.to_string())
+            })
+        }
+        "png" => staged.add_file(path, |temp| {
+            let root = BitMapBackend::new(temp, SIZE).into_drawing_area();
+            picture.draw(&root)?;
+            root.present().map_err(|e| e.to_string())
+        }),
+        _ => {
+            return Err(format!(
+                "-o {}: the picture is written as .svg or .png",
+                path.display()
+            ))
+        }
+    };
+    added.map_err(|e| e.to_string())?;
+    staged.commit().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// A white page with `title` on top: the area below the title.
+fn titled_page<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.titled(title, ("sans-serif", 26).into_font())
+        .map_err(|e| e.to_string())
+}
+
+/// `picture` as an SVG document.
+fn svg_string(picture: &impl Draw) -> Result<String, String> {
+    crate::sim::plot::register_embedded_font()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        picture.draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// The slice's polygons, fills, labels and legend, ready to draw.
+fn slice_picture(
+    artifact: &Artifact,
+    slice: &Slice,
+    colouring: Colouring,
+    overlays: &[Trajectory],
+) -> Result<(SlicePicture, PlotSummary), String> {
     if let Colouring::Input(k) = colouring {
         if k >= artifact.dimensions.nout {
             return Err(format!("output {k} does not exist"));
@@ -367,44 +477,22 @@ pub fn plot_slice(
         format!("{} polygons; {}", polygons.len(), fixed.join(", "))
     };
     let legend = legend(artifact, colouring, &polygons, &classes);
-    let picture = Picture {
-        polygons: &polygons,
-        fills: &fills,
-        title: &title,
-        subtitle: &subtitle,
-        xlabel: &names[slice.axes[0]],
-        ylabel: &names[slice.axes[1]],
-        legend,
-    };
-    crate::sim::plot::register_embedded_font()?;
-    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    // Drawn to a temporary file beside the target and renamed into place (crate::output).
-    let mut staged = crate::output::Staged::new();
-    let added = match extension {
-        "svg" => staged.add_file(path, |temp| {
-            let root = SVGBackend::new(temp, SIZE).into_drawing_area();
-            picture.draw(&root)?;
-            root.present().map_err(|e| e.to_string())
-        }),
-        "png" => staged.add_file(path, |temp| {
-            let root = BitMapBackend::new(temp, SIZE).into_drawing_area();
-            picture.draw(&root)?;
-            root.present().map_err(|e| e.to_string())
-        }),
-        _ => {
-            return Err(format!(
-                "-o {}: the picture is written as .svg or .png",
-                path.display()
-            ))
-        }
-    };
-    added.map_err(|e| e.to_string())?;
-    staged.commit().map_err(|e| e.to_string())?;
-    Ok(PlotSummary {
+    let summary = PlotSummary {
         polygons: polygons.len(),
         classes: class_count,
+        title: title.clone(),
+    };
+    let picture = SlicePicture {
+        polygons,
+        fills,
         title,
-    })
+        subtitle,
+        xlabel: names[slice.axes[0]].clone(),
+        ylabel: names[slice.axes[1]].clone(),
+        legend,
+        overlays: overlays.to_vec(),
+    };
+    Ok((picture, summary))
 }
 
 /// Legend entries (label, class) when there are few classes.
@@ -450,17 +538,18 @@ fn scale_colour(t: f64) -> RGBColor {
     RGBColor(lerp(40.0, 250.0), lerp(60.0, 220.0), lerp(150.0, 30.0))
 }
 
-struct Picture<'a> {
-    polygons: &'a [SlicePolygon],
-    fills: &'a [Fill],
-    title: &'a str,
-    subtitle: &'a str,
-    xlabel: &'a str,
-    ylabel: &'a str,
+struct SlicePicture {
+    polygons: Vec<SlicePolygon>,
+    fills: Vec<Fill>,
+    title: String,
+    subtitle: String,
+    xlabel: String,
+    ylabel: String,
     legend: Vec<(String, usize)>,
+    overlays: Vec<Trajectory>,
 }
 
-impl Picture<'_> {
+impl SlicePicture {
     fn view(&self) -> ((f64, f64), (f64, f64)) {
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
@@ -468,7 +557,14 @@ impl Picture<'_> {
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for v in self.polygons.iter().flat_map(|p| &p.vertices) {
+        // The trajectories drawn over the slice are in view too.
+        let overlay_points = self.overlays.iter().flat_map(|t| &t.points);
+        for v in self
+            .polygons
+            .iter()
+            .flat_map(|p| &p.vertices)
+            .chain(overlay_points)
+        {
             x0 = x0.min(v[0]);
             x1 = x1.max(v[0]);
             y0 = y0.min(v[1]);
@@ -480,16 +576,15 @@ impl Picture<'_> {
         let (px, py) = (0.04 * (x1 - x0), 0.04 * (y1 - y0));
         ((x0 - px, x1 + px), (y0 - py, y1 + py))
     }
+}
 
+impl Draw for SlicePicture {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
     where
         DB::ErrorType: 'static,
     {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let root = root
-            .titled(self.title, ("sans-serif", 26).into_font())
-            .map_err(e)?;
+        let root = titled_page(root, &self.title)?;
         let values: Vec<f64> = self
             .fills
             .iter()
@@ -507,7 +602,7 @@ impl Picture<'_> {
         let (plot_area, side) = root.split_horizontally(SIZE.0 - 220);
         let ((x0, x1), (y0, y1)) = self.view();
         let mut chart = ChartBuilder::on(&plot_area)
-            .caption(self.subtitle, ("sans-serif", 18).into_font())
+            .caption(&self.subtitle, ("sans-serif", 18).into_font())
             .margin(14)
             .x_label_area_size(50)
             .y_label_area_size(90)
@@ -515,8 +610,8 @@ impl Picture<'_> {
             .map_err(e)?;
         chart
             .configure_mesh()
-            .x_desc(self.xlabel)
-            .y_desc(self.ylabel)
+            .x_desc(&self.xlabel)
+            .y_desc(&self.ylabel)
             .label_style(("sans-serif", 15).into_font())
             .axis_desc_style(("sans-serif", 18).into_font())
             .light_line_style(RGBColor(238, 238, 238))
@@ -524,7 +619,7 @@ impl Picture<'_> {
             .y_label_formatter(&|v| short_number(*v))
             .draw()
             .map_err(e)?;
-        for (p, fill) in self.polygons.iter().zip(self.fills) {
+        for (p, fill) in self.polygons.iter().zip(&self.fills) {
             let colour = match fill {
                 Fill::Class(c) => class_colour(*c),
                 Fill::Value(v) => scale_colour(if hi > lo { (v - lo) / (hi - lo) } else { 0.5 }),
@@ -542,7 +637,38 @@ impl Picture<'_> {
                 )))
                 .map_err(e)?;
         }
+        // Trajectories over the polygons: a dark line each, a ring at the start.
+        for (k, t) in self.overlays.iter().enumerate() {
+            let colour = overlay_colour(k);
+            let pts: Vec<(f64, f64)> = t.points.iter().map(|p| (p[0], p[1])).collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    pts.clone(),
+                    colour.stroke_width(3),
+                )))
+                .map_err(e)?;
+            if let Some(&start) = pts.first() {
+                chart
+                    .draw_series(std::iter::once(Circle::new(
+                        start,
+                        7,
+                        colour.stroke_width(3),
+                    )))
+                    .map_err(e)?;
+            }
+        }
         let font = ("sans-serif", 16).into_font();
+        let below = 120 + 30 * self.legend.len().max(if scaled { 20 } else { 0 }) as i32;
+        for (k, t) in self.overlays.iter().enumerate() {
+            let y = below + 30 + 30 * k as i32;
+            side.draw(&Rectangle::new(
+                [(10, y + 8), (36, y + 12)],
+                overlay_colour(k).filled(),
+            ))
+            .map_err(e)?;
+            side.draw(&Text::new(t.label.clone(), (44, y + 2), font.clone()))
+                .map_err(e)?;
+        }
         if scaled {
             // A colour bar: 20 steps from the smallest value (bottom) to the largest (top).
             let steps = 20;

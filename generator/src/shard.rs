@@ -1,0 +1,464 @@
+//! Synthesis in shards: a PWA problem's mode sequences split into K parts that run anywhere
+//! (`tessera synth PROBLEM --shard K/N`), merged exactly into the artifact one process would
+//! have written (`tessera merge PARTS… -o DIR`).
+//!
+//! The mode sequences are enumerated by every shard alike (prefix LPs, deterministic), and
+//! sequence `i` of the enumeration belongs to shard `i mod N`: neighbouring sequences in the
+//! lexicographic order share prefixes and cost alike, so dealing them out like cards balances
+//! the shards better than contiguous blocks would. A shard solves its sequences' mpQPs and
+//! writes every result, exactly (f64 bits), to a CBOR part file. The merge checks the parts
+//! (one problem, one enumeration, the same solver options, each shard once, no sequence
+//! missing), then does what a single run does after the mpQPs, with the same code: the counts,
+//! the region limit and the cross-sequence dominance pruning in sequence order
+//! ([`crate::pwa::assemble`]), then the artifact and its tree ([`crate::synth`]). So the merged
+//! artifact is the single run's, byte for byte. Linear problems have one mpQP and are not
+//! sharded.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::artifact::{Artifact, Conditioning};
+use crate::problem::{Cftoc, Problem, ProblemKind};
+use crate::pwa::{assemble, check_pwa, enumerate_sequences, solve_sequences, with_sequence};
+use crate::solver::{self, Counters, SolvedRegion, SolverError};
+use crate::synth::{package_pwa, problem_identity, rows, solver_options, SynthError, SynthOptions};
+
+/// Marks a part file (its `format` field).
+pub const SHARD_FORMAT: &str = "tessera-shard";
+/// Version of the part file's layout; a merge refuses parts of another.
+pub const SHARD_SCHEMA_VERSION: u32 = 1;
+
+/// Which part of the work: shard `index` of `count` (0-based). Also the form of `verify
+/// --part K/N`, which parses with it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShardSpec {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for ShardSpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected K/N with 0 ≤ K < N, e.g. 0/4 … 3/4");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+}
+
+impl ShardSpec {
+    /// The part file's name for artifact `name`.
+    pub fn file_name(&self, name: &str) -> String {
+        format!("{name}.shard-{}-of-{}.cbor", self.index, self.count)
+    }
+
+    /// Whether sequence `i` of the enumeration is this shard's.
+    pub fn owns(&self, i: usize) -> bool {
+        i % self.count == self.index
+    }
+}
+
+/// One region of a sequence's mpQP, as the solver gave it (matrices row by row).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct PartRegion {
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+    center: Vec<f64>,
+    radius: f64,
+    z_gain: Vec<Vec<f64>>,
+    z_offset: Vec<f64>,
+    value_quadratic: Vec<Vec<f64>>,
+    value_linear: Vec<f64>,
+    value_constant: f64,
+    active_set: Vec<usize>,
+}
+
+fn matrix(rows: &[Vec<f64>], ncols: usize) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_fn(rows.len(), ncols, |i, j| rows[i][j])
+}
+
+impl PartRegion {
+    fn from_solved(r: &SolvedRegion) -> Self {
+        Self {
+            a: rows(&r.a),
+            b: r.b.iter().copied().collect(),
+            center: r.center.iter().copied().collect(),
+            radius: r.radius,
+            z_gain: rows(&r.z_gain),
+            z_offset: r.z_offset.iter().copied().collect(),
+            value_quadratic: rows(&r.value_quadratic),
+            value_linear: r.value_linear.iter().copied().collect(),
+            value_constant: r.value_constant,
+            active_set: r.active_set.clone(),
+        }
+    }
+
+    /// Back to the solver's form, checking the shapes (a part file is input).
+    fn to_solved(&self, p: usize) -> Result<SolvedRegion, String> {
+        let square = |m: &[Vec<f64>]| m.iter().all(|r| r.len() == p);
+        let nz = self.z_offset.len();
+        let ok = square(&self.a)
+            && self.a.len() == self.b.len()
+            && self.center.len() == p
+            && self.z_gain.len() == nz
+            && square(&self.z_gain)
+            && self.value_quadratic.len() == p
+            && square(&self.value_quadratic)
+            && self.value_linear.len() == p;
+        if !ok {
+            return Err("a region's matrices have the wrong shape".into());
+        }
+        Ok(SolvedRegion {
+            a: matrix(&self.a, p),
+            b: nalgebra::DVector::from_vec(self.b.clone()),
+            center: nalgebra::DVector::from_vec(self.center.clone()),
+            radius: self.radius,
+            z_gain: matrix(&self.z_gain, p),
+            z_offset: nalgebra::DVector::from_vec(self.z_offset.clone()),
+            value_quadratic: matrix(&self.value_quadratic, p),
+            value_linear: nalgebra::DVector::from_vec(self.value_linear.clone()),
+            value_constant: self.value_constant,
+            active_set: self.active_set.clone(),
+        })
+    }
+}
+
+/// What one sequence's mpQP gave.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum Outcome {
+    /// No state of the domain is feasible for the sequence.
+    Infeasible,
+    Solved {
+        regions: Vec<PartRegion>,
+        counters: Counters,
+        conditioning: Conditioning,
+    },
+}
+
+/// One sequence of the enumeration and its result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct SequenceResult {
+    /// Position in the enumeration.
+    index: usize,
+    sequence: Vec<usize>,
+    outcome: Outcome,
+}
+
+/// A part file: one shard's results, with what the merge checks them by.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Part {
+    pub format: String,
+    pub schema_version: u32,
+    pub tool_version: String,
+    pub name: String,
+    pub problem_hash: String,
+    /// The problem specification (as an artifact embeds it), from which the merge rebuilds it.
+    pub problem: serde_json::Value,
+    pub shard: usize,
+    pub shards: usize,
+    /// Sequences the enumeration kept, over all shards.
+    pub sequences: usize,
+    /// The solver options that shape the results: tolerances and limits.
+    pub solver: serde_json::Value,
+    /// Seconds this shard's mpQPs took (not compared by the merge).
+    pub seconds: f64,
+    results: Vec<SequenceResult>,
+}
+
+/// Why a shard or a merge cannot go on.
+#[derive(Debug, thiserror::Error)]
+pub enum ShardError {
+    #[error("{0}")]
+    Synth(#[from] SynthError),
+    #[error("{0}")]
+    Parts(String),
+}
+
+/// The PWA problem of `problem`, or an error saying that only those are sharded.
+fn pwa_of(problem: &Problem) -> Result<&Cftoc, ShardError> {
+    match &problem.kind {
+        ProblemKind::Cftoc(c) if !c.is_linear() => Ok(c),
+        _ => Err(ShardError::Parts(format!(
+            "`{}` is not a PWA problem: only the mode sequences of a PWA problem are split into \
+             shards (a linear problem is one mpQP; run `tessera synth` without --shard)",
+            problem.name
+        ))),
+    }
+}
+
+/// The solver options a part records (and the merge compares).
+fn solver_fingerprint(options: &SynthOptions) -> serde_json::Value {
+    let s = solver_options(options);
+    serde_json::json!({
+        "tolerances": s.tolerances.as_map(),
+        "time_limit_seconds": s.time_limit_seconds,
+        "region_limit": s.region_limit,
+    })
+}
+
+/// Runs shard `spec` of `problem`: its sequences' mpQPs. A sequence that fails other than by
+/// being infeasible fails the shard (as it fails a single run), naming the sequence.
+pub fn run_shard(
+    problem: &Problem,
+    options: &SynthOptions,
+    spec: ShardSpec,
+) -> Result<Part, ShardError> {
+    let c = pwa_of(problem)?;
+    check_pwa(c).map_err(SynthError::from)?;
+    let start = std::time::Instant::now();
+    let en = enumerate_sequences(c);
+    let mine: Vec<(usize, Vec<usize>)> = en
+        .complete
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| spec.owns(*i))
+        .map(|(i, s)| (i, s.clone()))
+        .collect();
+    let sequences: Vec<Vec<usize>> = mine.iter().map(|(_, s)| s.clone()).collect();
+    let solved = solve_sequences(c, &solver_options(options), &sequences);
+    let mut results = Vec::with_capacity(mine.len());
+    for ((index, sequence), r) in mine.into_iter().zip(solved) {
+        let outcome = match r {
+            Ok(sol) => Outcome::Solved {
+                regions: sol.regions.iter().map(PartRegion::from_solved).collect(),
+                counters: sol.counters,
+                conditioning: sol.conditioning,
+            },
+            Err(SolverError::Infeasible(_)) => Outcome::Infeasible,
+            Err(e) => return Err(SynthError::from(with_sequence(e, &sequence)).into()),
+        };
+        results.push(SequenceResult {
+            index,
+            sequence,
+            outcome,
+        });
+    }
+    let (problem_json, problem_hash) = problem_identity(problem);
+    Ok(Part {
+        format: SHARD_FORMAT.into(),
+        schema_version: SHARD_SCHEMA_VERSION,
+        tool_version: env!("CARGO_PKG_VERSION").into(),
+        name: problem.name.clone(),
+        problem_hash,
+        problem: problem_json,
+        shard: spec.index,
+        shards: spec.count,
+        sequences: en.complete.len(),
+        solver: solver_fingerprint(options),
+        seconds: start.elapsed().as_secs_f64(),
+        results,
+    })
+}
+
+impl Part {
+    /// The part as CBOR.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(self, &mut bytes).expect("a part serialises");
+        bytes
+    }
+
+    /// A part from its CBOR bytes; `what` names it in errors.
+    pub fn from_bytes(bytes: &[u8], what: &str) -> Result<Self, ShardError> {
+        let part: Part = ciborium::from_reader(bytes).map_err(|e| {
+            ShardError::Parts(format!(
+                "{what}: not a shard part file ({e}); parts are written by `tessera synth \
+                 PROBLEM --shard K/N`"
+            ))
+        })?;
+        if part.format != SHARD_FORMAT || part.schema_version != SHARD_SCHEMA_VERSION {
+            return Err(ShardError::Parts(format!(
+                "{what}: format {:?} version {}, expected {SHARD_FORMAT:?} version \
+                 {SHARD_SCHEMA_VERSION}; rerun the shard with this tessera",
+                part.format, part.schema_version
+            )));
+        }
+        Ok(part)
+    }
+
+    /// Whether this part is shard `spec` of `problem` under `options` (a rerun can skip it).
+    pub fn is_shard_of(&self, problem: &Problem, options: &SynthOptions, spec: ShardSpec) -> bool {
+        self.problem_hash == problem_identity(problem).1
+            && self.shard == spec.index
+            && self.shards == spec.count
+            && self.solver == solver_fingerprint(options)
+            && self.tool_version == env!("CARGO_PKG_VERSION")
+    }
+}
+
+/// Merges the parts of one sharded run into its artifact: checks that they are the shards
+/// 0 … N−1 of one problem under one set of solver options, each exactly once and each holding
+/// exactly its sequences, then assembles, prunes and packages as a single run. `options` are
+/// the merge's own (tree, full sequence, tolerances); the time and region limits are the
+/// parts'.
+///
+/// The parts are read twice, one at a time: first their headers (checked against each other),
+/// then their results, each converted and dropped before the next is read, so the merge holds
+/// the regions once, as a single run does, plus one part.
+pub fn merge(paths: &[&Path], options: &SynthOptions) -> Result<Artifact, ShardError> {
+    let err = |m: String| Err(ShardError::Parts(m));
+    let mut parts: Vec<(String, Part)> = Vec::with_capacity(paths.len());
+    for path in paths {
+        let (what, mut part) = read_part(path)?;
+        part.results = Vec::new();
+        parts.push((what, part));
+    }
+    let Some((first_name, first)) = parts.first() else {
+        return err("no part files given: pass every DIR/<name>.shard-K-of-N.cbor".into());
+    };
+    let n = first.shards;
+    let mut seen: Vec<Option<&str>> = vec![None; n];
+    for (what, p) in &parts {
+        if p.problem_hash != first.problem_hash || p.name != first.name {
+            return err(format!(
+                "{what} is a shard of `{}` ({}), {first_name} of `{}` ({}): every part must \
+                 come from the same problem",
+                p.name, p.problem_hash, first.name, first.problem_hash
+            ));
+        }
+        if p.shards != n || p.sequences != first.sequences || p.tool_version != first.tool_version {
+            return err(format!(
+                "{what} was split {} ways over {} sequences by tessera {}, {first_name} {n} ways \
+                 over {} by tessera {}: rerun the shards with one --shard K/N and one tessera",
+                p.shards, p.sequences, p.tool_version, first.sequences, first.tool_version
+            ));
+        }
+        if p.solver != first.solver {
+            return err(format!(
+                "{what} ran with other solver options than {first_name} ({} against {}): rerun \
+                 the shards with the same --time-limit, --region-limit and tolerances",
+                p.solver, first.solver
+            ));
+        }
+        match seen.get_mut(p.shard) {
+            Some(Some(other)) => {
+                return err(format!(
+                    "shard {}/{n} is given twice: {other} and {what}; pass each part once",
+                    p.shard
+                ))
+            }
+            Some(slot) => *slot = Some(what),
+            None => return err(format!("{what}: shard {} of {n} does not exist", p.shard)),
+        }
+    }
+    let missing: Vec<String> = seen
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.is_none())
+        .map(|(k, _)| format!("{k}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return err(format!(
+            "shard(s) {} missing: run `tessera synth PROBLEM --shard K/{n} -o DIR` for each and \
+             pass all {n} parts",
+            missing.join(", ")
+        ));
+    }
+    let problem = crate::verify::problem_from_spec(&first.problem)
+        .map_err(|e| ShardError::Parts(format!("{first_name}: {e}")))?;
+    if problem_identity(&problem).1 != first.problem_hash {
+        return err(format!(
+            "{first_name}: the embedded problem does not match its hash: the part was edited"
+        ));
+    }
+    // The limits the shards ran with are the merge's (a single run checks the region limit
+    // over all sequences, after the mpQPs); the tolerances must be the same.
+    let options = &SynthOptions {
+        time_limit_seconds: first.solver["time_limit_seconds"].as_f64(),
+        region_limit: first.solver["region_limit"]
+            .as_u64()
+            .and_then(|v| usize::try_from(v).ok()),
+        ..options.clone()
+    };
+    let fingerprint = solver_fingerprint(options);
+    if fingerprint != first.solver {
+        return err(format!(
+            "the merge's solver tolerances {fingerprint} differ from the parts' {}: merge with \
+             the tolerances the shards ran with",
+            first.solver
+        ));
+    }
+    let solver_opts = solver_options(options);
+    let c = pwa_of(&problem)?;
+    let en = enumerate_sequences(c);
+    if en.complete.len() != first.sequences {
+        return err(format!(
+            "the parts enumerate {} sequences, this tessera {}: rerun the shards",
+            first.sequences,
+            en.complete.len()
+        ));
+    }
+    let p = c.ntheta();
+    // Every sequence from its owner, in enumeration order.
+    let mut results: Vec<Option<Result<solver::Solution, SolverError>>> =
+        (0..en.complete.len()).map(|_| None).collect();
+    for (path, (what, header)) in paths.iter().zip(&parts) {
+        let (_, mut part) = read_part(path)?;
+        let part_results = std::mem::take(&mut part.results);
+        if &part != header {
+            return err(format!(
+                "{what} changed while the merge read it: rerun the merge"
+            ));
+        }
+        let spec = ShardSpec {
+            index: part.shard,
+            count: n,
+        };
+        for r in part_results {
+            let owned = r.index < en.complete.len()
+                && spec.owns(r.index)
+                && en.complete[r.index] == r.sequence
+                && results[r.index].is_none();
+            if !owned {
+                return err(format!(
+                    "{what}: sequence {:?} at position {} is not shard {}/{n}'s (or is given \
+                     twice): the part was edited",
+                    r.sequence, r.index, spec.index
+                ));
+            }
+            results[r.index] = Some(match r.outcome {
+                Outcome::Infeasible => Err(SolverError::Infeasible(String::new())),
+                Outcome::Solved {
+                    regions,
+                    counters,
+                    conditioning,
+                } => Ok(solver::Solution {
+                    regions: regions
+                        .iter()
+                        .map(|x| x.to_solved(p))
+                        .collect::<Result<_, _>>()
+                        .map_err(|e| ShardError::Parts(format!("{what}: {e}")))?,
+                    counters,
+                    conditioning,
+                    tolerances: solver_opts.tolerances.clone(),
+                }),
+            });
+        }
+    }
+    if let Some(i) = results.iter().position(Option::is_none) {
+        return err(format!(
+            "sequence {:?} (position {i}) is in no part: shard {}/{n} is incomplete; rerun it",
+            en.complete[i],
+            i % n
+        ));
+    }
+    let solution =
+        assemble(c, &solver_opts, &en, results.into_iter().flatten()).map_err(SynthError::from)?;
+    Ok(package_pwa(&problem, c, options, &solver_opts, &solution)?)
+}
+
+/// Reads one part file, naming it when it fails.
+pub fn read_part(path: &Path) -> Result<(String, Part), ShardError> {
+    let what = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|e| ShardError::Parts(format!("cannot read part `{what}`: {e}")))?;
+    let part = Part::from_bytes(&bytes, &what)?;
+    Ok((what, part))
+}

@@ -1,0 +1,336 @@
+//! Sharded synthesis (`tessera synth --shard K/N`, `tessera merge`): the merged artifact is the
+//! single run's, byte for byte, whichever way the shards ran; a merge refuses parts that do not
+//! make one run, naming what is wrong; a rerun skips the parts that are there.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_tessera");
+
+fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+}
+
+fn tessera(args: &[&str]) -> std::process::Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = tessera(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A fresh scratch directory for `name`.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tessera-shard-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The parts of `problem` split `n` ways in `dir` (one process after the other).
+fn shards(problem: &Path, n: usize, dir: &Path) -> Vec<PathBuf> {
+    (0..n)
+        .map(|k| {
+            ok(&[
+                "synth",
+                s(problem),
+                "--shard",
+                &format!("{k}/{n}"),
+                "-o",
+                s(dir),
+                "--quiet",
+            ]);
+            let name = problem.file_stem().unwrap().to_str().unwrap();
+            dir.join(format!("{name}.shard-{k}-of-{n}.cbor"))
+        })
+        .collect()
+}
+
+#[test]
+fn merged_shards_are_the_single_run_byte_for_byte() {
+    let dir = scratch("same");
+    for (rel, n) in [
+        ("problems/pwa_two_mode_n3.toml", 3),
+        ("problems/pwa_two_mode_n4.toml", 5),
+    ] {
+        let problem = repo(rel);
+        let name = problem.file_stem().unwrap().to_str().unwrap().to_string();
+        let one = dir.join("one");
+        ok(&["synth", s(&problem), "-o", s(&one), "--quiet"]);
+        let parts_dir = dir.join(format!("parts-{name}"));
+        let parts = shards(&problem, n, &parts_dir);
+        let merged = dir.join("merged");
+        let mut args = vec!["merge", "-o", s(&merged), "--quiet"];
+        // In any order.
+        args.extend(parts.iter().rev().map(|p| s(p)));
+        ok(&args);
+        let a = std::fs::read(one.join(format!("{name}.json"))).unwrap();
+        let b = std::fs::read(merged.join(format!("{name}.json"))).unwrap();
+        assert!(
+            a == b,
+            "{name}: the merged artifact differs from the single run's"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shards_run_with_xargs_as_docs_scale_says() {
+    // docs/scale.md's one-machine recipe: `seq 0 3 | xargs -P 2 -I{} tessera synth P --shard {}/4 -o DIR`.
+    let dir = scratch("xargs");
+    let problem = repo("problems/pwa_two_mode_n4.toml");
+    let parts = dir.join("parts");
+    let status = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "seq 0 3 | xargs -P 2 -I{{}} '{BIN}' synth '{}' --shard {{}}/4 -o '{}' --quiet",
+            s(&problem),
+            s(&parts)
+        ))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&parts)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 4, "{files:?}");
+    let mut args = vec!["merge", "-o", s(&dir), "--quiet", "--format", "cbor"];
+    args.extend(files.iter().map(|p| s(p)));
+    ok(&args);
+    ok(&[
+        "synth",
+        s(&problem),
+        "-o",
+        s(&dir.join("one")),
+        "--quiet",
+        "--format",
+        "cbor",
+    ]);
+    assert!(
+        std::fs::read(dir.join("pwa_two_mode_n4.cbor")).unwrap()
+            == std::fs::read(dir.join("one/pwa_two_mode_n4.cbor")).unwrap()
+    );
+    // A rerun redoes nothing that is there: every part is skipped.
+    let out = ok(&["synth", s(&problem), "--shard", "2/4", "-o", s(&parts)]);
+    assert!(out.contains("done already, skipped"), "{out}");
+    // ... unless it ran with other options.
+    let out = ok(&[
+        "synth",
+        s(&problem),
+        "--shard",
+        "2/4",
+        "-o",
+        s(&parts),
+        "--region-limit",
+        "100000",
+    ]);
+    assert!(out.contains("shard 2/4"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn merge_refuses_parts_that_do_not_make_one_run() {
+    let dir = scratch("refuse");
+    let n3 = shards(&repo("problems/pwa_two_mode_n3.toml"), 3, &dir.join("a"));
+    let n4 = shards(&repo("problems/pwa_two_mode_n4.toml"), 3, &dir.join("b"));
+    let two_way = shards(&repo("problems/pwa_two_mode_n3.toml"), 2, &dir.join("c"));
+    let limited = dir.join("d");
+    ok(&[
+        "synth",
+        s(&repo("problems/pwa_two_mode_n3.toml")),
+        "--shard",
+        "2/3",
+        "-o",
+        s(&limited),
+        "--quiet",
+        "--time-limit",
+        "500",
+    ]);
+    let limited = limited.join("pwa_two_mode_n3.shard-2-of-3.cbor");
+    let junk = dir.join("junk.cbor");
+    std::fs::write(&junk, b"not a part").unwrap();
+    let out_dir = dir.join("out");
+    for (parts, says) in [
+        (vec![&n3[0], &n3[1]], "shard(s) 2/3 missing"),
+        (
+            vec![&n3[0], &n3[1], &n3[1], &n3[2]],
+            "shard 1/3 is given twice",
+        ),
+        (
+            vec![&n3[0], &n3[1], &n4[2]],
+            "every part must come from the same problem",
+        ),
+        (vec![&n3[0], &n3[1], &two_way[1]], "split 2 ways"),
+        (vec![&n3[0], &n3[1], &limited], "other solver options"),
+        (vec![&n3[0], &junk], "not a shard part file"),
+    ] {
+        let mut args = vec!["merge", "-o", s(&out_dir)];
+        args.extend(parts.iter().map(|p| s(p)));
+        let out = tessera(&args);
+        assert_eq!(out.status.code(), Some(2), "{says}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{says}: {err}");
+        assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
+    }
+    // A linear problem is one mpQP: nothing to shard.
+    let out = tessera(&[
+        "synth",
+        s(&repo("problems/double_integrator_n2.toml")),
+        "--shard",
+        "0/2",
+        "-o",
+        s(&dir),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is not a PWA problem"));
+    for bad in ["3/3", "1", "a/b", "0/0"] {
+        let out = tessera(&[
+            "synth",
+            s(&repo("problems/pwa_two_mode_n3.toml")),
+            "--shard",
+            bad,
+            "-o",
+            s(&dir),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("expected K/N"),
+            "{bad}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shards_run_as_tasks_of_a_local_dask_cluster() {
+    // docs/recipes/dask_shards.py on a cluster it starts on 127.0.0.1 (`.ci/run` installs
+    // dask and distributed with pip).
+    let has_dask = Command::new("python3")
+        .args(["-c", "import dask.distributed"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_dask {
+        eprintln!(
+            "SKIPPED: python3 with dask.distributed is not installed (`pip install dask \
+             distributed`; .ci/run installs them)"
+        );
+        return;
+    }
+    let dir = scratch("dask");
+    let problem = repo("problems/pwa_two_mode_n4.toml");
+    let out = Command::new("python3")
+        .arg(repo("docs/recipes/dask_shards.py"))
+        .args([
+            s(&problem),
+            "--shards",
+            "4",
+            "--dir",
+            s(&dir),
+            "--workers",
+            "2",
+        ])
+        .args(["--tessera", BIN, "--merge-args", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("4 shards done"));
+    ok(&["synth", s(&problem), "-o", s(&dir.join("one")), "--quiet"]);
+    assert!(
+        std::fs::read(dir.join("pwa_two_mode_n4.json")).unwrap()
+            == std::fs::read(dir.join("one/pwa_two_mode_n4.json")).unwrap(),
+        "the Dask run's artifact differs from the single run's"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_papers_m3_merged_from_shards_is_the_single_run() {
+    // The paper's M = 3 with the gust measured (81 mode sequences, 14 971 regions), without
+    // the search forest, which depends on the regions alone (the same code builds it).
+    let dir = scratch("m3");
+    let problem = repo("problems/quadrotor_m3_paper_ts05_wind.toml");
+    let one = dir.join("one");
+    ok(&[
+        "synth",
+        s(&problem),
+        "-o",
+        s(&one),
+        "--quiet",
+        "--no-tree",
+        "--format",
+        "cbor",
+    ]);
+    let parts = shards(&problem, 2, &dir.join("parts"));
+    let mut args = vec![
+        "merge",
+        "-o",
+        s(&dir),
+        "--quiet",
+        "--no-tree",
+        "--format",
+        "cbor",
+    ];
+    args.extend(parts.iter().map(|p| s(p)));
+    ok(&args);
+    let name = "quadrotor_m3_paper_ts05_wind.cbor";
+    assert!(
+        std::fs::read(one.join(name)).unwrap() == std::fs::read(dir.join(name)).unwrap(),
+        "the merged M = 3 differs from the single run's"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_killed_shard_leaves_no_part() {
+    // Parts are written to a temporary file and renamed into place when complete, so a shard
+    // killed while it solves (or writes) leaves nothing under a part's name.
+    let dir = scratch("killed");
+    let problem = repo("problems/quadrotor_m3_paper_ts05_wind.toml");
+    let mut child = Command::new(BIN)
+        .args([
+            "synth",
+            s(&problem),
+            "--shard",
+            "0/2",
+            "-o",
+            s(&dir),
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let _ = child.kill();
+    let _ = child.wait();
+    let parts: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".cbor"))
+        .collect();
+    assert!(parts.is_empty(), "a killed shard left {parts:?}");
+    let out = tessera(&[
+        "merge",
+        s(&dir.join("quadrotor_m3_paper_ts05_wind.shard-0-of-2.cbor")),
+        "-o",
+        s(&dir),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read part"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -15,6 +15,11 @@
 //!    hyperplane as far as the rows allow settles the other side when it ends beyond, and only
 //!    what remains is an LP (max or min of h·θ̃ over region ∩ cell, started from the witness,
 //!    stopped at the first point beyond the hyperplane when one is all the question needs).
+//!    Up to [`VERTEX_MAX_DIM`] entries of θ all of that is replaced by the vertices of
+//!    region ∩ cell ([`VertexSet`]): the classification reads the extreme values at the
+//!    vertices (exact, no LP), the split cuts the vertex sets into the children's, and a leaf
+//!    candidate's checks are the region rows that are facets of region ∩ cell, read from the
+//!    vertices' tight rows; a region whose vertex set would grow too large keeps the LPs.
 //!    The points found on each side are the children's witnesses. What a node learns about a
 //!    region is handed down, since a child's cell lies in its parent's ([`Known`]): the
 //!    hyperplanes an LP showed region ∩ cell stays on one side of (asked again in a child, no
@@ -61,6 +66,7 @@
 //!    feasible set or the domain, and no more.
 
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 use rayon::prelude::*;
 
@@ -69,6 +75,18 @@ use crate::artifact::{
 };
 use crate::evaluate::containment_tolerance;
 use crate::lp::{self, LpStatus};
+
+use super::vertices::VertexSet;
+
+/// Up to this many entries of θ, the builder keeps the vertices of every region ∩ cell
+/// ([`VertexSet`]) and classifies, cuts and checks regions from them, without an LP. Vertex
+/// counts grow quickly with the dimension (a random mpQP's regions have about 30 vertices in R⁵,
+/// 60 in R⁶ and 200 in R⁸), and above this the LPs are cheaper. A region whose vertex set would
+/// exceed [`super::vertices::MAX_VERTICES`] falls back to the LPs on its own.
+pub const VERTEX_MAX_DIM: usize = 6;
+/// The label of a split's row in a region's vertex set (the region's own rows are labelled by
+/// their position among its rows).
+const PATH_ROW: u32 = super::vertices::BOX_FACE - 1;
 
 /// A region reaches into a side of a hyperplane when it extends beyond it by more than this (in
 /// the scaled box, so relative to the domain half-width). Smaller is more conservative: a region
@@ -227,6 +245,49 @@ impl Classified {
 /// A half-space `±h`: `(index, reversed)`; reversed means `−n·θ ≤ −o`.
 type Side = (u32, bool);
 
+/// [`Builder::classify`] from the vertices of region ∩ cell: exact, as the LP over the polytope
+/// would be (a linear function is extreme at a vertex). A one-sided answer is a proof, kept for the descendants like an LP's.
+fn classify_by_vertices(v: &VertexSet, hp: &Hp) -> Classified {
+    let (lo, hi) = v.range(&hp.sn, hp.so);
+    let right = hi > EXTENT_TOLERANCE;
+    // Within tolerance of the hyperplane: on the left, as the LPs have it.
+    let left = lo < -EXTENT_TOLERANCE || !right;
+    Classified {
+        left,
+        right,
+        // No points: the children get this region's vertices instead, and the vertex sets
+        // rarely fail to split (where one does, the LPs start without a point).
+        left_point: None,
+        right_point: None,
+        by_lp: !(left && right),
+        pending: false,
+    }
+}
+
+/// The union of the vertex sets' bounding boxes: a box about every region ∩ cell of a node,
+/// which serves wherever the cell's own box does (and is tighter).
+fn union_box(sets: &[Option<Arc<VertexSet>>], p: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let mut lo = vec![f64::INFINITY; p];
+    let mut hi = vec![f64::NEG_INFINITY; p];
+    for v in sets {
+        let (l, h) = v.as_ref()?.bounding_box();
+        for i in 0..p {
+            lo[i] = lo[i].min(l[i]);
+            hi[i] = hi[i].max(h[i]);
+        }
+    }
+    (lo.iter().zip(&hi).all(|(l, h)| l <= h)).then_some((lo, hi))
+}
+
+/// Checks and reversed checks of a leaf candidate as the two index lists the tables hold.
+fn side_lists(mut kept: Vec<Side>) -> (Vec<u32>, Vec<u32>) {
+    kept.sort_unstable();
+    kept.dedup();
+    let checks = kept.iter().filter(|s| !s.1).map(|s| s.0).collect();
+    let reversed = kept.iter().filter(|s| s.1).map(|s| s.0).collect();
+    (checks, reversed)
+}
+
 struct Builder<'a> {
     p: usize,
     hps: Vec<Hp>,
@@ -244,6 +305,8 @@ struct Builder<'a> {
     /// the only ones its LPs and its leaf checks need. Regions of an mpQP over the box usually
     /// carry the box facets they touch, so this is mostly empty.
     region_box_rows: Vec<Vec<Side>>,
+    /// The vertices of each region within the box, where kept (see [`VERTEX_MAX_DIM`]).
+    region_vertices: Vec<Option<Arc<VertexSet>>>,
     artifact: &'a Artifact,
 }
 
@@ -331,9 +394,10 @@ impl Builder<'_> {
         r: u32,
         h: u32,
         cell: &[Side],
-        cell_box: &(Vec<f64>, Vec<f64>),
+        piece_box: &(Vec<f64>, Vec<f64>),
         witness: Option<&[f64]>,
         known: &Known,
+        vertices: Option<&VertexSet>,
         lp: bool,
     ) -> Classified {
         let hp = &self.hps[h as usize];
@@ -351,9 +415,12 @@ impl Builder<'_> {
             by_lp: false,
             pending: false,
         };
-        let (left, right) = self.classify_cheap(r, h, cell_box);
+        let (left, right) = self.classify_cheap(r, h, piece_box);
         if !(left && right) {
             return one_side(left, right);
+        }
+        if let Some(v) = vertices {
+            return classify_by_vertices(v, hp);
         }
         // An ancestor's LP showed the region on one side (and the cell only shrank since).
         if known.sides.contains(&(h, false)) {
@@ -560,7 +627,7 @@ impl Builder<'_> {
 
     /// The sides of `h` that region `r` reaches into by the cheap tests only (own facet, bounding
     /// box within the cell): `(left, right)`, both `true` when undecided.
-    fn classify_cheap(&self, r: u32, h: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
+    fn classify_cheap(&self, r: u32, h: u32, piece_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
         let rows = &self.region_rows[r as usize];
         if rows.contains(&(h, false)) {
             return (true, false);
@@ -568,20 +635,33 @@ impl Builder<'_> {
         if rows.contains(&(h, true)) {
             return (false, true);
         }
-        self.box_sides(r, h, cell_box)
+        self.box_sides(h, piece_box)
+    }
+
+    /// A box about region `r` ∩ cell: the region's box within the cell's.
+    fn clipped_box(&self, r: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (Vec<f64>, Vec<f64>) {
+        let (rlo, rhi) = &self.region_box[r as usize];
+        let lo = rlo
+            .iter()
+            .zip(&cell_box.0)
+            .map(|(a, b)| a.max(*b))
+            .collect();
+        let hi = rhi
+            .iter()
+            .zip(&cell_box.1)
+            .map(|(a, b)| a.min(*b))
+            .collect();
+        (lo, hi)
     }
 
     /// The bounding-box part of [`Self::classify_cheap`]: the sides of `h` that the box of
     /// region `r` within the cell reaches into, both `true` when undecided.
-    fn box_sides(&self, r: u32, h: u32, cell_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
+    fn box_sides(&self, h: u32, piece_box: &(Vec<f64>, Vec<f64>)) -> (bool, bool) {
         let hp = &self.hps[h as usize];
-        let (rlo, rhi) = &self.region_box[r as usize];
-        let (clo, chi) = cell_box;
+        let (l, u) = piece_box;
         let (mut lo, mut hi) = (0.0, 0.0);
         for i in 0..self.p {
-            let l = rlo[i].max(clo[i]);
-            let u = rhi[i].min(chi[i]);
-            let (a, b) = (hp.sn[i] * l, hp.sn[i] * u);
+            let (a, b) = (hp.sn[i] * l[i], hp.sn[i] * u[i]);
             lo += a.min(b);
             hi += a.max(b);
         }
@@ -717,10 +797,45 @@ impl Builder<'_> {
                 _ => i += 1,
             }
         }
-        kept.sort_unstable();
-        let checks = kept.iter().filter(|s| !s.1).map(|s| s.0).collect();
-        let reversed = kept.iter().filter(|s| s.1).map(|s| s.0).collect();
-        (checks, reversed)
+        side_lists(kept)
+    }
+
+    /// [`Self::checks`] from the vertices of region ∩ cell, without an LP: the region's rows
+    /// that are facets of it ([`VertexSet::facet_labels`]), less those the path or the domain
+    /// box (checked before the descent) already are.
+    fn checks_by_vertices(
+        &self,
+        rows: &[Side],
+        path: &[Side],
+        v: &VertexSet,
+    ) -> (Vec<u32>, Vec<u32>) {
+        let scaled: Vec<(Vec<f64>, f64)> = rows
+            .iter()
+            .map(|&s| {
+                let (n, o) = self.row(s);
+                (n.collect(), o)
+            })
+            .collect();
+        // The vertices' tight rows are labelled by their position in `rows`.
+        let kept = v
+            .facet_labels(&scaled)
+            .into_iter()
+            .filter_map(|label| rows.get(label as usize).copied())
+            .filter(|s| !path.iter().any(|q| q.0 == s.0) && !self.box_rows.contains(s))
+            .collect();
+        side_lists(kept)
+    }
+
+    /// The vertices of region `r` within the unit box, cut from the box by its rows; `None`
+    /// when it has more than [`super::vertices::MAX_VERTICES`] or none (the LPs serve then).
+    fn root_vertices(&self, r: usize) -> Option<VertexSet> {
+        let mut v = VertexSet::from_box(&vec![-1.0; self.p], &vec![1.0; self.p])?;
+        for (i, &side) in self.region_rows[r].iter().enumerate() {
+            let (n, o) = self.row(side);
+            let n: Vec<f64> = n.collect();
+            v = v.cut(&n, o, i as u32).ok()??;
+        }
+        Some(v)
     }
 
     /// The sides among `sides` (sorted, distinct) that the path within the unit box implies
@@ -792,6 +907,9 @@ impl Builder<'_> {
                     if top <= o + OUTER_TOLERANCE {
                         return true;
                     }
+                    if let Some(v) = &self.region_vertices[r] {
+                        return v.range(&n, o).1 <= OUTER_TOLERANCE;
+                    }
                     matches!(self.lp_max(&n, rows, true), Some(v) if v <= o + OUTER_TOLERANCE)
                 })
             })
@@ -817,6 +935,7 @@ struct LeafSpec {
     path: Vec<Side>,
     regions: Vec<u32>,
     witnesses: Vec<Option<Vec<f64>>>,
+    vertices: Vec<Option<Arc<VertexSet>>>,
 }
 
 /// A node waiting to be split or closed: the half-spaces on the way to it, the regions that
@@ -828,6 +947,8 @@ struct Pending {
     witnesses: Vec<Option<Vec<f64>>>,
     /// What is known of each region within the cell besides its witness.
     known: Vec<Known>,
+    /// The vertices of each region ∩ cell, where kept.
+    vertices: Vec<Option<Arc<VertexSet>>>,
     laws: usize,
 }
 
@@ -877,12 +998,17 @@ fn grow_tree(
         .iter()
         .map(|&r| Some(b.region_centre[r as usize].clone()))
         .collect();
+    let vertices = regions
+        .iter()
+        .map(|&r| b.region_vertices[r as usize].clone())
+        .collect();
     let root = Pending {
         path: Vec::new(),
         laws: b.count_laws(&regions),
         known: vec![Known::default(); regions.len()],
         regions,
         witnesses,
+        vertices,
     };
     let mut heap = std::collections::BinaryHeap::from([(root.priority(0), 0usize)]);
     let mut grown = vec![Grown::Waiting(root)];
@@ -905,6 +1031,7 @@ fn grow_tree(
                 &node.regions,
                 &node.witnesses,
                 &node.known,
+                &node.vertices,
                 node.laws,
             )
         };
@@ -930,6 +1057,7 @@ fn grow_tree(
                         regions: members.regions,
                         witnesses: members.witnesses,
                         known: members.known,
+                        vertices: members.vertices,
                     };
                     heap.push((child.priority(child_id), child_id));
                     grown.push(Grown::Waiting(child));
@@ -941,6 +1069,7 @@ fn grow_tree(
                     path: node.path,
                     regions: node.regions,
                     witnesses: node.witnesses,
+                    vertices: node.vertices,
                 });
             }
         }
@@ -1138,11 +1267,25 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
             .collect(),
         box_rows,
         region_box_rows: Vec::new(),
+        region_vertices: Vec::new(),
         artifact,
+    };
+    builder.region_vertices = if p <= VERTEX_MAX_DIM {
+        (0..artifact.regions.len())
+            .into_par_iter()
+            .map(|r| builder.root_vertices(r).map(Arc::new))
+            .collect()
+    } else {
+        vec![None; artifact.regions.len()]
     };
     builder.region_box_rows = (0..artifact.regions.len())
         .into_par_iter()
         .map(|r| {
+            // Only the LPs need these; a region with vertices uses them only where a cut
+            // failed, and the whole box is a valid (if larger) choice there.
+            if builder.region_vertices[r].is_some() {
+                return builder.box_rows.clone();
+            }
             let rows = &builder.region_rows[r];
             builder
                 .box_rows
@@ -1158,7 +1301,10 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .collect();
     let boxes: Vec<Option<(Vec<f64>, Vec<f64>)>> = (0..artifact.regions.len())
         .into_par_iter()
-        .map(|r| builder.bounding_box(&builder.region_rows[r], None))
+        .map(|r| match &builder.region_vertices[r] {
+            Some(v) => Some(v.bounding_box()),
+            None => builder.bounding_box(&builder.region_rows[r], None),
+        })
         .collect();
     // Regions that are empty in the box (or whose LP failed) keep the whole box: safe.
     let root: Vec<u32> = (0..artifact.regions.len() as u32).collect();
@@ -1307,6 +1453,14 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
         .par_iter()
         .map(|spec| {
             let (path, regions) = (&spec.path, &spec.regions);
+            let pieces: Option<Vec<&VertexSet>> =
+                spec.vertices.iter().map(|v| v.as_deref()).collect();
+            // A one-law leaf of a partition checks the feasible set's facets, which its
+            // regions' vertices do not tell apart from lower faces as sharply: the LPs serve.
+            let one_law = !artifact.overlapping && b.count_laws(regions) == 1;
+            if let Some(pieces) = pieces.filter(|v| !v.is_empty() && !one_law) {
+                return vertex_leaf(b, path, regions, &pieces, &region_value);
+            }
             let any_witness = spec.witnesses.iter().flatten().next().map(|w| &w[..]);
             // The path's box in the unit box: once per leaf, for every candidate's checks.
             let cell_box = b.cell_box(path, any_witness);
@@ -1402,6 +1556,33 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
     Ok(tree)
 }
 
+/// A leaf whose regions all have their vertices within the cell: one candidate per region, with
+/// its checks found without an LP (see [`Builder::checks_by_vertices`]).
+fn vertex_leaf(
+    b: &Builder<'_>,
+    path: &[Side],
+    regions: &[u32],
+    pieces: &[&VertexSet],
+    region_value: &[Option<u32>],
+) -> Leaf {
+    Leaf {
+        candidates: regions
+            .iter()
+            .zip(pieces)
+            .map(|(&r, v)| {
+                let rows = &b.region_rows[r as usize];
+                let (checks, checks_reversed) = b.checks_by_vertices(rows, path, v);
+                LeafCandidate {
+                    law: b.region_law[r as usize],
+                    checks,
+                    checks_reversed,
+                    value: region_value[r as usize],
+                }
+            })
+            .collect(),
+    }
+}
+
 /// Drops dictionary hyperplanes that no split and no check uses, renumbering in first-use order
 /// (splits breadth-first, then checks leaf by leaf), which keeps the numbering deterministic.
 fn compact_hyperplanes(tree: &mut SearchTree) {
@@ -1435,15 +1616,17 @@ fn compact_hyperplanes(tree: &mut SearchTree) {
 fn estimate_split(
     b: &Builder<'_>,
     h: u32,
+    sample: &[usize],
     regions: &[u32],
-    cell_box: &(Vec<f64>, Vec<f64>),
+    piece_boxes: &[(Vec<f64>, Vec<f64>)],
 ) -> (usize, usize, u32) {
     let hp = &b.hps[h as usize];
     let (mut left, mut right) = (Vec::new(), Vec::new());
-    for &r in regions {
+    for &i in sample {
+        let r = regions[i];
         // The own-facet test of classify_cheap is left out: the centre, strictly inside the
         // region, puts a region on the side of its own facet anyway.
-        let (mut l, mut rt) = b.box_sides(r, h, cell_box);
+        let (mut l, mut rt) = b.box_sides(h, &piece_boxes[i]);
         if l && rt {
             let c = &b.region_centre[r as usize];
             let over: f64 = hp.sn.iter().zip(c).map(|(a, x)| a * x).sum::<f64>() - hp.so;
@@ -1468,9 +1651,22 @@ fn choose_split(
     regions: &[u32],
     witnesses: &[Option<Vec<f64>>],
     known: &[Known],
+    vertices: &[Option<Arc<VertexSet>>],
     nlaws: usize,
 ) -> Option<(u32, Members, Members)> {
-    let cell_box = b.cell_box(path, None)?;
+    let cell_box = match union_box(vertices, b.p) {
+        Some(cell_box) => cell_box,
+        None => b.cell_box(path, None)?,
+    };
+    // A box about each region ∩ cell, for the cheap tests: exact from the vertices where kept.
+    let piece_boxes: Vec<(Vec<f64>, Vec<f64>)> = regions
+        .iter()
+        .zip(vertices)
+        .map(|(&r, v)| match v {
+            Some(v) => v.bounding_box(),
+            None => b.clipped_box(r, &cell_box),
+        })
+        .collect();
     // Candidate hyperplanes: every row of the node's regions (of every k-th region on large
     // nodes, about CANDIDATE_REGIONS of them) that cuts the cell's bounding box.
     let step = regions.len().div_ceil(CANDIDATE_REGIONS).max(1);
@@ -1502,10 +1698,10 @@ fn choose_split(
     if cands.len() > SPLIT_CANDIDATES_EXACT {
         if cands.len() * regions.len() > SCREEN_ABOVE {
             let step = regions.len().div_ceil(SCREEN_SAMPLE);
-            let sample: Vec<u32> = regions.iter().copied().step_by(step).collect();
+            let sample: Vec<usize> = (0..regions.len()).step_by(step).collect();
             let mut screened: Vec<((usize, usize, u32), u32)> = cands
                 .par_iter()
-                .map(|&h| (estimate_split(b, h, &sample, &cell_box), h))
+                .map(|&h| (estimate_split(b, h, &sample, regions, &piece_boxes), h))
                 .collect();
             screened.sort_unstable();
             cands = screened
@@ -1515,17 +1711,11 @@ fn choose_split(
                 .collect();
         }
         // Above ESTIMATE_SAMPLE regions the estimate itself runs on a sample.
-        let sample: Vec<u32>;
-        let estimated_on = if regions.len() > ESTIMATE_SAMPLE {
-            let step = regions.len().div_ceil(ESTIMATE_SAMPLE);
-            sample = regions.iter().copied().step_by(step).collect();
-            &sample[..]
-        } else {
-            regions
-        };
+        let step = regions.len().div_ceil(ESTIMATE_SAMPLE).max(1);
+        let sample: Vec<usize> = (0..regions.len()).step_by(step).collect();
         let mut estimated: Vec<((usize, usize, u32), u32)> = cands
             .par_iter()
-            .map(|&h| (estimate_split(b, h, estimated_on, &cell_box), h))
+            .map(|&h| (estimate_split(b, h, &sample, regions, &piece_boxes), h))
             .collect();
         estimated.sort_unstable();
         cands = estimated.into_iter().map(|(_, h)| h).collect();
@@ -1569,7 +1759,10 @@ fn choose_split(
             let mut sides: Vec<Classified> = regions
                 .par_iter()
                 .zip(witnesses.par_iter().zip(known))
-                .map(|(&r, (w, k))| b.classify(r, h, path, &cell_box, w.as_deref(), k, false))
+                .zip(vertices.par_iter().zip(&piece_boxes))
+                .map(|((&r, (w, k)), (v, pb))| {
+                    b.classify(r, h, path, pb, w.as_deref(), k, v.as_deref(), false)
+                })
                 .collect();
             let beaten = |sides: &[Classified]| {
                 batch_best.is_some_and(|k: usize| partial(sides, h) > tried[k].0)
@@ -1583,8 +1776,9 @@ fn choose_split(
                 let done: Vec<Classified> = part
                     .par_iter()
                     .map(|&i| {
-                        let (w, k) = (&witnesses[i], &known[i]);
-                        b.classify(regions[i], h, path, &cell_box, w.as_deref(), k, true)
+                        let (w, k, v) = (&witnesses[i], &known[i], vertices[i].as_deref());
+                        let pb = &piece_boxes[i];
+                        b.classify(regions[i], h, path, pb, w.as_deref(), k, v, true)
                     })
                     .collect();
                 for (&i, c) in part.iter().zip(done) {
@@ -1680,9 +1874,19 @@ fn choose_split(
                     sides.push(sd);
                 }
             }
+            // Region ∩ child cell: the parent's vertices where the region stays on this side,
+            // else the half the split cuts off (the LPs serve a half that cannot be cut).
+            let piece = vertices[i].as_ref().and_then(|v| {
+                if !(c.left && c.right) {
+                    return Some(v.clone());
+                }
+                let (below, above) = v.split(&hp.sn, hp.so, PATH_ROW).ok()?;
+                (if right { above } else { below }).map(Arc::new)
+            });
             child.regions.push(r);
             child.witnesses.push(witness);
             child.known.push(Known { points, sides });
+            child.vertices.push(piece);
         }
     }
     let [left, right] = children;
@@ -1695,6 +1899,7 @@ struct Members {
     regions: Vec<u32>,
     witnesses: Vec<Option<Vec<f64>>>,
     known: Vec<Known>,
+    vertices: Vec<Option<Arc<VertexSet>>>,
 }
 
 /// What a node knows of one of its regions besides the witness, handed down to its children

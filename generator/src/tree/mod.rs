@@ -17,6 +17,8 @@ pub use check::check_tree;
 #[cfg(feature = "synthesis")]
 mod build;
 #[cfg(feature = "synthesis")]
+mod vertices;
+#[cfg(feature = "synthesis")]
 pub use build::{build_tree, TreeError, TreeOptions, DEFAULT_NODES_PER_REGION, MIN_NODE_BUDGET};
 
 /// Why a tree cannot be evaluated: the tables are inconsistent (a corrupt artifact).

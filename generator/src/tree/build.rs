@@ -1510,14 +1510,8 @@ pub fn build_tree(artifact: &Artifact, options: &TreeOptions) -> Result<SearchTr
                     .zip(&spec.witnesses)
                     .map(|(&r, w)| {
                         let rows = &b.region_rows[r as usize];
-                        let (checks, checks_reversed) =
-                            b.checks(rows, path, cell_box, w.as_deref(), &implied);
-                        LeafCandidate {
-                            law: b.region_law[r as usize],
-                            checks,
-                            checks_reversed,
-                            value: region_value[r as usize],
-                        }
+                        let checks = b.checks(rows, path, cell_box, w.as_deref(), &implied);
+                        region_candidate(b, r, &region_value, checks)
                     })
                     .collect(),
             }
@@ -1571,15 +1565,25 @@ fn vertex_leaf(
             .zip(pieces)
             .map(|(&r, v)| {
                 let rows = &b.region_rows[r as usize];
-                let (checks, checks_reversed) = b.checks_by_vertices(rows, path, v);
-                LeafCandidate {
-                    law: b.region_law[r as usize],
-                    checks,
-                    checks_reversed,
-                    value: region_value[r as usize],
-                }
+                let checks = b.checks_by_vertices(rows, path, v);
+                region_candidate(b, r, region_value, checks)
             })
             .collect(),
+    }
+}
+
+/// Region `r`'s leaf candidate with its (checks, reversed checks).
+fn region_candidate(
+    b: &Builder<'_>,
+    r: u32,
+    region_value: &[Option<u32>],
+    (checks, checks_reversed): (Vec<u32>, Vec<u32>),
+) -> LeafCandidate {
+    LeafCandidate {
+        law: b.region_law[r as usize],
+        checks,
+        checks_reversed,
+        value: region_value[r as usize],
     }
 }
 

@@ -1,8 +1,9 @@
-//! Synthesis in shards: a PWA problem's mode sequences split into K parts that run anywhere
+//! Synthesis in shards: a problem's work split into N parts that run anywhere
 //! (`tessera synth PROBLEM --shard K/N`), merged exactly into the artifact one process would
-//! have written (`tessera merge PARTS… -o DIR`).
+//! have written (`tessera merge PARTS… -o DIR`). Both kinds of problem share the part file,
+//! its checks and the merge's; what a shard holds differs.
 //!
-//! The mode sequences are enumerated by every shard alike (prefix LPs, deterministic), and
+//! **PWA problems.** The mode sequences are enumerated by every shard alike (prefix LPs, deterministic), and
 //! sequence `i` of the enumeration belongs to shard `i mod N`: neighbouring sequences in the
 //! lexicographic order share prefixes and cost alike, so dealing them out like cards balances
 //! the shards better than contiguous blocks would. A shard solves its sequences' mpQPs and
@@ -11,23 +12,35 @@
 //! missing), then does what a single run does after the mpQPs, with the same code: the counts,
 //! the region limit and the cross-sequence dominance pruning in sequence order
 //! ([`crate::pwa::assemble`]), then the artifact and its tree ([`crate::synth`]). So the merged
-//! artifact is the single run's, byte for byte. Linear problems have one mpQP and are not
-//! sharded.
+//! artifact is the single run's, byte for byte.
+//!
+//! **Linear problems** (one mpQP). Shard k explores the regions that meet slab k of the
+//! feasible parameter set ([`crate::solver::piece`]), each region computed whole, and writes
+//! them with the work each caused ([`crate::solver::solve_piece`]); a region straddling a cut
+//! is in the parts of both sides. The merge keeps each region once (by active set, checking
+//! that the copies agree), checks that every region a shard met beyond its slab was covered by
+//! another, sums the work as the single run counts it, sorts the regions canonically and
+//! packages them with the single run's code ([`crate::synth`]).
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use std::collections::BTreeMap;
+
 use crate::artifact::{Artifact, Conditioning};
 use crate::problem::{Cftoc, Problem, ProblemKind};
 use crate::pwa::{assemble, check_pwa, enumerate_sequences, solve_sequences, with_sequence};
 use crate::solver::{self, Counters, SolvedRegion, SolverError};
-use crate::synth::{package_pwa, problem_identity, rows, solver_options, SynthError, SynthOptions};
+use crate::synth::{
+    linear_solver_options, package_linear, package_pwa, problem_identity, rows, solver_options,
+    SynthError, SynthOptions,
+};
 
 /// Marks a part file (its `format` field).
 pub const SHARD_FORMAT: &str = "tessera-shard";
 /// Version of the part file's layout; a merge refuses parts of another.
-pub const SHARD_SCHEMA_VERSION: u32 = 1;
+pub const SHARD_SCHEMA_VERSION: u32 = 2;
 
 /// Which part of the work: shard `index` of `count` (0-based). Also the form of `verify
 /// --part K/N`, which parses with it.
@@ -59,7 +72,7 @@ impl ShardSpec {
         format!("{name}.shard-{}-of-{}.cbor", self.index, self.count)
     }
 
-    /// Whether sequence `i` of the enumeration is this shard's.
+    /// Whether sequence `i` of a PWA problem's enumeration is this shard's.
     pub fn owns(&self, i: usize) -> bool {
         i % self.count == self.index
     }
@@ -151,6 +164,34 @@ struct SequenceResult {
     outcome: Outcome,
 }
 
+/// A region a linear problem's shard covered, with the work it caused (covering its facets,
+/// finishing its active set, mapping it back).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct CoveredRegion {
+    region: PartRegion,
+    work: Counters,
+}
+
+/// An active set a linear problem's shard finished while covering, other than its regions'.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct FinishedSet {
+    active_set: Vec<usize>,
+    lps: usize,
+    lower_dimensional: bool,
+}
+
+/// What a linear problem's shard found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct LinearPart {
+    regions: Vec<CoveredRegion>,
+    /// Active sets of regions met beyond the slab, which another shard must have covered.
+    uncovered: Vec<Vec<usize>>,
+    finished: Vec<FinishedSet>,
+    /// The work of finding the first region (the same in every shard).
+    initial: Counters,
+    conditioning: Conditioning,
+}
+
 /// A part file: one shard's results, with what the merge checks them by.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Part {
@@ -163,13 +204,33 @@ pub struct Part {
     pub problem: serde_json::Value,
     pub shard: usize,
     pub shards: usize,
-    /// Sequences the enumeration kept, over all shards.
+    /// Sequences the enumeration kept, over all shards (0 for a linear problem).
     pub sequences: usize,
     /// The solver options that shape the results: tolerances and limits.
     pub solver: serde_json::Value,
     /// Seconds this shard's mpQPs took (not compared by the merge).
     pub seconds: f64,
+    /// A PWA problem's sequences.
     results: Vec<SequenceResult>,
+    /// A linear problem's regions.
+    linear: Option<LinearPart>,
+}
+
+impl Part {
+    /// Regions in the part (over its sequences for a PWA problem).
+    pub fn regions(&self) -> usize {
+        match &self.linear {
+            Some(l) => l.regions.len(),
+            None => self
+                .results
+                .iter()
+                .map(|r| match &r.outcome {
+                    Outcome::Solved { regions, .. } => regions.len(),
+                    Outcome::Infeasible => 0,
+                })
+                .sum(),
+        }
+    }
 }
 
 /// Why a shard or a merge cannot go on.
@@ -181,15 +242,11 @@ pub enum ShardError {
     Parts(String),
 }
 
-/// The PWA problem of `problem`, or an error saying that only those are sharded.
-fn pwa_of(problem: &Problem) -> Result<&Cftoc, ShardError> {
+/// The PWA problem of `problem`, `None` for a linear one (an mpQP, or a CFTOC of one mode).
+fn pwa_of(problem: &Problem) -> Option<&Cftoc> {
     match &problem.kind {
-        ProblemKind::Cftoc(c) if !c.is_linear() => Ok(c),
-        _ => Err(ShardError::Parts(format!(
-            "`{}` is not a PWA problem: only the mode sequences of a PWA problem are split into \
-             shards (a linear problem is one mpQP; run `tessera synth` without --shard)",
-            problem.name
-        ))),
+        ProblemKind::Cftoc(c) if !c.is_linear() => Some(c),
+        _ => None,
     }
 }
 
@@ -203,14 +260,43 @@ fn solver_fingerprint(options: &SynthOptions) -> serde_json::Value {
     })
 }
 
-/// Runs shard `spec` of `problem`: its sequences' mpQPs. A sequence that fails other than by
-/// being infeasible fails the shard (as it fails a single run), naming the sequence.
+/// The part's header: what the merge checks the parts by.
+fn header(
+    problem: &Problem,
+    options: &SynthOptions,
+    spec: ShardSpec,
+    sequences: usize,
+    seconds: f64,
+) -> Part {
+    let (problem_json, problem_hash) = problem_identity(problem);
+    Part {
+        format: SHARD_FORMAT.into(),
+        schema_version: SHARD_SCHEMA_VERSION,
+        tool_version: env!("CARGO_PKG_VERSION").into(),
+        name: problem.name.clone(),
+        problem_hash,
+        problem: problem_json,
+        shard: spec.index,
+        shards: spec.count,
+        sequences,
+        solver: solver_fingerprint(options),
+        seconds,
+        results: Vec::new(),
+        linear: None,
+    }
+}
+
+/// Runs shard `spec` of `problem`: a PWA problem's sequences' mpQPs, or a linear problem's
+/// regions in its slab. A sequence that fails other than by being infeasible fails the shard
+/// (as it fails a single run), naming the sequence.
 pub fn run_shard(
     problem: &Problem,
     options: &SynthOptions,
     spec: ShardSpec,
 ) -> Result<Part, ShardError> {
-    let c = pwa_of(problem)?;
+    let Some(c) = pwa_of(problem) else {
+        return run_linear_shard(problem, options, spec);
+    };
     check_pwa(c).map_err(SynthError::from)?;
     let start = std::time::Instant::now();
     let en = enumerate_sequences(c);
@@ -240,20 +326,54 @@ pub fn run_shard(
             outcome,
         });
     }
-    let (problem_json, problem_hash) = problem_identity(problem);
+    let seconds = start.elapsed().as_secs_f64();
     Ok(Part {
-        format: SHARD_FORMAT.into(),
-        schema_version: SHARD_SCHEMA_VERSION,
-        tool_version: env!("CARGO_PKG_VERSION").into(),
-        name: problem.name.clone(),
-        problem_hash,
-        problem: problem_json,
-        shard: spec.index,
-        shards: spec.count,
-        sequences: en.complete.len(),
-        solver: solver_fingerprint(options),
-        seconds: start.elapsed().as_secs_f64(),
         results,
+        ..header(problem, options, spec, en.complete.len(), seconds)
+    })
+}
+
+/// Runs shard `spec` of a linear problem: the regions that meet its slab.
+fn run_linear_shard(
+    problem: &Problem,
+    options: &SynthOptions,
+    spec: ShardSpec,
+) -> Result<Part, ShardError> {
+    let start = std::time::Instant::now();
+    let mpqp = crate::condense::condense_problem(problem);
+    let piece = solver::solve_piece(
+        &mpqp,
+        &linear_solver_options(options),
+        spec.index,
+        spec.count,
+    )
+    .map_err(SynthError::from)?;
+    let linear = LinearPart {
+        regions: piece
+            .regions
+            .iter()
+            .map(|(r, work)| CoveredRegion {
+                region: PartRegion::from_solved(r),
+                work: *work,
+            })
+            .collect(),
+        uncovered: piece.uncovered,
+        finished: piece
+            .finished
+            .into_iter()
+            .map(|(active_set, lps, lower_dimensional)| FinishedSet {
+                active_set,
+                lps,
+                lower_dimensional,
+            })
+            .collect(),
+        initial: piece.initial,
+        conditioning: piece.conditioning,
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(Part {
+        linear: Some(linear),
+        ..header(problem, options, spec, 0, seconds)
     })
 }
 
@@ -308,6 +428,7 @@ pub fn merge(paths: &[&Path], options: &SynthOptions) -> Result<Artifact, ShardE
     for path in paths {
         let (what, mut part) = read_part(path)?;
         part.results = Vec::new();
+        part.linear = None;
         parts.push((what, part));
     }
     let Some((first_name, first)) = parts.first() else {
@@ -385,8 +506,10 @@ pub fn merge(paths: &[&Path], options: &SynthOptions) -> Result<Artifact, ShardE
             first.solver
         ));
     }
+    let Some(c) = pwa_of(&problem) else {
+        return merge_linear(&problem, options, paths, &parts);
+    };
     let solver_opts = solver_options(options);
-    let c = pwa_of(&problem)?;
     let en = enumerate_sequences(c);
     if en.complete.len() != first.sequences {
         return err(format!(
@@ -402,6 +525,12 @@ pub fn merge(paths: &[&Path], options: &SynthOptions) -> Result<Artifact, ShardE
     for (path, (what, header)) in paths.iter().zip(&parts) {
         let (_, mut part) = read_part(path)?;
         let part_results = std::mem::take(&mut part.results);
+        if part.linear.is_some() {
+            return err(format!(
+                "{what} holds a linear problem's regions, but `{}` is PWA: the part was edited",
+                part.name
+            ));
+        }
         if &part != header {
             return err(format!(
                 "{what} changed while the merge read it: rerun the merge"
@@ -452,6 +581,134 @@ pub fn merge(paths: &[&Path], options: &SynthOptions) -> Result<Artifact, ShardE
     let solution =
         assemble(c, &solver_opts, &en, results.into_iter().flatten()).map_err(SynthError::from)?;
     Ok(package_pwa(&problem, c, options, &solver_opts, &solution)?)
+}
+
+/// The merge of a linear problem's parts, whose headers `merge` checked: each region once,
+/// every region met beyond a slab covered by some shard, the work summed as a single run
+/// counts it; then the single run's packaging.
+fn merge_linear(
+    problem: &Problem,
+    options: &SynthOptions,
+    paths: &[&Path],
+    headers: &[(String, Part)],
+) -> Result<Artifact, ShardError> {
+    let err = |m: String| Err(ShardError::Parts(m));
+    let mpqp = crate::condense::condense_problem(problem);
+    let p = mpqp.p();
+    // Each region once, with the shard that gave it first (to name it when copies disagree).
+    let mut regions: BTreeMap<Vec<usize>, (CoveredRegion, usize)> = BTreeMap::new();
+    let mut finished: BTreeMap<Vec<usize>, (usize, bool)> = BTreeMap::new();
+    let mut uncovered: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
+    let mut first: Option<(Counters, Conditioning, &str)> = None;
+    for (path, (what, header)) in paths.iter().zip(headers) {
+        let (_, mut part) = read_part(path)?;
+        let linear = part.linear.take();
+        let results = std::mem::take(&mut part.results);
+        if &part != header {
+            return err(format!(
+                "{what} changed while the merge read it: rerun the merge"
+            ));
+        }
+        let Some(linear) = linear else {
+            return err(format!(
+                "{what} holds no regions of the linear problem `{}`: the part was edited or \
+                 written for a PWA problem; rerun the shard",
+                part.name
+            ));
+        };
+        if !results.is_empty() {
+            return err(format!(
+                "{what} holds mode sequences, but `{}` is linear: the part was edited",
+                part.name
+            ));
+        }
+        match &first {
+            None => first = Some((linear.initial, linear.conditioning.clone(), what)),
+            Some((initial, conditioning, by)) => {
+                if *initial != linear.initial || *conditioning != linear.conditioning {
+                    return err(format!(
+                        "{what} prepared the problem or found its first region otherwise than \
+                         {by}: the shards ran different builds; rerun them with one tessera"
+                    ));
+                }
+            }
+        }
+        for r in linear.regions {
+            let key = r.region.active_set.clone();
+            if let Some((other, by)) = regions.get(&key) {
+                if *other != r {
+                    return err(format!(
+                        "{what} and shard {by} computed the region with active set {key:?} \
+                         differently: the shards ran different builds; rerun them with one \
+                         tessera"
+                    ));
+                }
+                continue;
+            }
+            regions.insert(key, (r, part.shard));
+        }
+        for f in linear.finished {
+            let entry = (f.lps, f.lower_dimensional);
+            if *finished.entry(f.active_set.clone()).or_insert(entry) != entry {
+                return err(format!(
+                    "{what} finished the active set {:?} otherwise than an earlier part: the \
+                     shards ran different builds; rerun them with one tessera",
+                    f.active_set
+                ));
+            }
+        }
+        for u in linear.uncovered {
+            uncovered.entry(u).or_insert(part.shard);
+        }
+    }
+    let Some((initial, conditioning, _)) = first else {
+        return err("no part files given".into());
+    };
+    let n = headers.len();
+    if let Some((set, shard)) = uncovered.iter().find(|(u, _)| !regions.contains_key(*u)) {
+        return err(format!(
+            "the region with active set {set:?}, met by shard {shard}/{n} beyond its slab, was \
+             covered by no shard: the slabs' explorations do not join up on this problem; run \
+             it with fewer shards or without --shard"
+        ));
+    }
+    let solver_opts = linear_solver_options(options);
+    // The single run's counters: the first region's work, each region's, and each other
+    // finished set's, once.
+    let mut counters = initial;
+    for (set, (lps, lower_dimensional)) in &finished {
+        if !regions.contains_key(set) {
+            counters.lps += lps;
+            counters.lower_dimensional += usize::from(*lower_dimensional);
+        }
+    }
+    drop(finished);
+    if let Some(limit) = solver_opts.region_limit {
+        if regions.len() > limit {
+            return Err(SynthError::from(SolverError::Limit(format!(
+                "region limit {limit} reached ({} regions found); raise it with --region-limit",
+                regions.len()
+            )))
+            .into());
+        }
+    }
+    let mut solved = Vec::with_capacity(regions.len());
+    for (_, (r, shard)) in regions {
+        counters.add(&r.work);
+        solved.push(
+            r.region
+                .to_solved(p)
+                .map_err(|e| ShardError::Parts(format!("shard {shard}/{n}: {e}")))?,
+        );
+    }
+    solver::canonical_order(&mut solved);
+    let solution = solver::Solution {
+        regions: solved,
+        counters,
+        conditioning,
+        tolerances: solver_opts.tolerances.clone(),
+    };
+    Ok(package_linear(problem, &mpqp, options, &solution)?)
 }
 
 /// Reads one part file, naming it when it fails.

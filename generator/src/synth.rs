@@ -57,23 +57,44 @@ pub(crate) fn solver_options(options: &SynthOptions) -> SolverOptions {
         time_limit_seconds: options.time_limit_seconds,
         region_limit: options.region_limit,
         progress: options.progress,
+        independent_regions: false,
+    }
+}
+
+/// The solver's options of a linear problem's single mpQP: its regions independent of the
+/// order they are found in, so that a run in shards does the same work
+/// ([`SolverOptions::independent_regions`]).
+pub(crate) fn linear_solver_options(options: &SynthOptions) -> SolverOptions {
+    SolverOptions {
+        independent_regions: true,
+        ..solver_options(options)
     }
 }
 
 pub fn synthesize(problem: &Problem, options: &SynthOptions) -> Result<Artifact, SynthError> {
-    let solver_options = solver_options(options);
     if let ProblemKind::Cftoc(c) = &problem.kind {
         if !c.is_linear() {
-            return synthesize_pwa(problem, c, options, &solver_options);
+            return synthesize_pwa(problem, c, options, &solver_options(options));
         }
     }
     let mpqp = crate::condense::condense_problem(problem);
-    let solution = solver::solve(&mpqp, &solver_options)?;
+    let solution = solver::solve(&mpqp, &linear_solver_options(options))?;
+    package_linear(problem, &mpqp, options, &solution)
+}
+
+/// The artifact (and its tree) of a linear problem's solution: what a single run and a merge
+/// of shards share, so that both write the same bytes.
+pub(crate) fn package_linear(
+    problem: &Problem,
+    mpqp: &crate::mpqp::MpQp,
+    options: &SynthOptions,
+    solution: &solver::Solution,
+) -> Result<Artifact, SynthError> {
     let regions: Vec<(Vec<usize>, &SolvedRegion)> =
         solution.regions.iter().map(|r| (Vec::new(), r)).collect();
     let artifact = package(
         problem,
-        &mpqp,
+        mpqp,
         options,
         &regions,
         &solution.counters,

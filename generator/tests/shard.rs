@@ -1,6 +1,7 @@
-//! Sharded synthesis (`tessera synth --shard K/N`, `tessera merge`): the merged artifact is the
-//! single run's, byte for byte, whichever way the shards ran; a merge refuses parts that do not
-//! make one run, naming what is wrong; a rerun skips the parts that are there.
+//! Sharded synthesis (`tessera synth --shard K/N`, `tessera merge`) of PWA and linear problems:
+//! the merged artifact is the single run's, byte for byte, whichever way the shards ran; a
+//! merge refuses parts that do not make one run, naming what is wrong; a rerun skips the parts
+//! that are there.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -184,17 +185,6 @@ fn merge_refuses_parts_that_do_not_make_one_run() {
         assert!(err.contains(says), "{says}: {err}");
         assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
     }
-    // A linear problem is one mpQP: nothing to shard.
-    let out = tessera(&[
-        "synth",
-        s(&repo("problems/double_integrator_n2.toml")),
-        "--shard",
-        "0/2",
-        "-o",
-        s(&dir),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("is not a PWA problem"));
     for bad in ["3/3", "1", "a/b", "0/0"] {
         let out = tessera(&[
             "synth",
@@ -332,5 +322,141 @@ fn a_killed_shard_leaves_no_part() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read part"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A random mpQP (θ ∈ R⁴, 626 regions) written as a raw mpQP JSON problem file in `dir`.
+fn random_problem(dir: &Path) -> PathBuf {
+    let (seed, ntheta, n, m) = (2, 4, 10, 30);
+    let name = tessera::random_mpqp::random_name(seed, ntheta, n, m);
+    let mpqp = tessera::random_mpqp::random_mpqp(seed, ntheta, n, m);
+    let path = dir.join(format!("{name}.json"));
+    std::fs::write(
+        &path,
+        serde_json::to_string(&tessera::random_mpqp::to_raw_json(&name, &mpqp)).unwrap(),
+    )
+    .unwrap();
+    path
+}
+
+/// Regions in a part file.
+fn part_regions(path: &Path) -> usize {
+    tessera::shard::read_part(path).unwrap().1.regions()
+}
+
+/// Splits `problem` 1 … `max_n` ways, merges, and asserts that every merge is the single run
+/// byte for byte; also that the shards split the work (each holds less than the whole, and
+/// the parts' regions add up to at least the whole, the cuts' regions counted twice).
+fn assert_linear_merges_are_the_single_run(
+    problem: &Path,
+    max_n: usize,
+    extra: &[&str],
+    dir: &Path,
+) {
+    let name = problem.file_stem().unwrap().to_str().unwrap().to_string();
+    let one = dir.join(format!("one-{name}"));
+    let mut args = vec!["synth", s(problem), "-o", s(&one), "--quiet"];
+    args.extend_from_slice(extra);
+    ok(&args);
+    let single = std::fs::read(one.join(format!("{name}.json"))).unwrap();
+    let total = serde_json::from_slice::<serde_json::Value>(&single).unwrap()["regions"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(total > 20, "{name}: {total} regions, too few to split");
+    for n in 1..=max_n {
+        let parts = shards(problem, n, &dir.join(format!("parts-{name}-{n}")));
+        let counts: Vec<usize> = parts.iter().map(|p| part_regions(p)).collect();
+        assert!(
+            counts.iter().sum::<usize>() >= total,
+            "{name} N = {n}: {counts:?} of {total}"
+        );
+        if n > 1 {
+            assert!(
+                counts.iter().all(|&c| c > 0 && c < total),
+                "{name} N = {n}: the shards do not split the {total} regions: {counts:?}"
+            );
+        }
+        let merged = dir.join(format!("merged-{name}-{n}"));
+        let mut args = vec!["merge", "-o", s(&merged), "--quiet"];
+        args.extend_from_slice(extra);
+        args.extend(parts.iter().rev().map(|p| s(p)));
+        ok(&args);
+        let got = std::fs::read(merged.join(format!("{name}.json"))).unwrap();
+        assert!(
+            got == single,
+            "{name}: the merge of {n} shards differs from the single run's"
+        );
+    }
+}
+
+#[test]
+fn merged_linear_shards_are_the_single_run_byte_for_byte() {
+    let dir = scratch("linear");
+    // With the search tree: a CFTOC of one mode (the double integrator, 2 parameters).
+    assert_linear_merges_are_the_single_run(
+        &repo("problems/double_integrator_n5.toml"),
+        4,
+        &[],
+        &dir,
+    );
+    // A random mpQP of 626 regions in R⁴, without the tree (built from the regions alone by
+    // the same code; its checks take seconds per merge here).
+    let random = random_problem(&dir);
+    assert_linear_merges_are_the_single_run(&random, 4, &["--no-tree"], &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn merge_refuses_linear_parts_that_do_not_make_one_run() {
+    let dir = scratch("linear-refuse");
+    let di = shards(
+        &repo("problems/double_integrator_n5.toml"),
+        3,
+        &dir.join("a"),
+    );
+    let other = shards(
+        &repo("problems/double_integrator_n2.toml"),
+        3,
+        &dir.join("b"),
+    );
+    let two_way = shards(
+        &repo("problems/double_integrator_n5.toml"),
+        2,
+        &dir.join("c"),
+    );
+    let pwa = shards(&repo("problems/pwa_two_mode_n3.toml"), 3, &dir.join("d"));
+    let out_dir = dir.join("out");
+    for (parts, says) in [
+        (vec![&di[0], &di[2]], "shard(s) 1/3 missing"),
+        (
+            vec![&di[0], &di[1], &di[1], &di[2]],
+            "shard 1/3 is given twice",
+        ),
+        (
+            vec![&di[0], &di[1], &other[2]],
+            "every part must come from the same problem",
+        ),
+        (
+            vec![&di[0], &di[1], &pwa[2]],
+            "every part must come from the same problem",
+        ),
+        (vec![&di[0], &di[1], &two_way[1]], "split 2 ways"),
+    ] {
+        let mut args = vec!["merge", "-o", s(&out_dir)];
+        args.extend(parts.iter().map(|p| s(p)));
+        let out = tessera(&args);
+        assert_eq!(out.status.code(), Some(2), "{says}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{says}: {err}");
+        // The error names the offending part (or the missing shard).
+        let named = parts.iter().any(|p| err.contains(s(p))) || err.contains("missing");
+        assert!(named, "{says}: no part named in {err}");
+        assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
+    }
+    // The parts themselves merge (the refusals above are for what was wrong, not for them).
+    let mut args = vec!["merge", "-o", s(&out_dir), "--quiet"];
+    args.extend(di.iter().map(|p| s(p)));
+    ok(&args);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -71,9 +71,10 @@ enum Command {
         region_limit: Option<usize>,
         #[command(flatten)]
         artifact: ArtifactArgs,
-        /// Solve only shard K of N (0-based) of a PWA problem's mode sequences and write
-        /// DIR/<name>.shard-K-of-N.cbor for `tessera merge`; skipped when that part is there
-        /// already (docs/scale.md).
+        /// Solve only shard K of N (0-based) and write DIR/<name>.shard-K-of-N.cbor for
+        /// `tessera merge`: of a PWA problem, every N-th mode sequence; of a linear problem (an
+        /// mpQP, a CFTOC of one mode), the regions meeting slab K of N of the feasible
+        /// parameter set. Skipped when that part is there already (docs/scale.md).
         #[arg(long, value_name = "K/N")]
         shard: Option<tessera::shard::ShardSpec>,
     },
@@ -1025,10 +1026,11 @@ fn synth_shard(
     note_replaced(&write_file(&path, part.to_bytes())?);
     if !quiet {
         println!(
-            "{}: shard {}/{} in {:.2} s -> {}",
+            "{}: shard {}/{}, {} regions in {:.2} s -> {}",
             problem.name,
             spec.index,
             spec.count,
+            part.regions(),
             part.seconds,
             path.display()
         );

@@ -23,6 +23,7 @@ use rayon::prelude::*;
 use crate::polytope::{dot, Polytope};
 use crate::qp::{DenseQp, QpStatus};
 
+use super::piece::{lifted_rows, Slab, PIECE_MEET_RADIUS};
 use super::prepare::Prepared;
 use super::region::{
     candidate, facet_centre, finish, one_constraint_neighbour, CriticalRegion, FacetPoint, Kkt,
@@ -70,6 +71,11 @@ pub struct Explorer<'a> {
     /// [`finish`] depends on the active set alone, so sharing does not make the outcome depend
     /// on thread timing; its LP work is counted per entry at the end of [`Explorer::run`].
     finished: Mutex<HashMap<Vec<usize>, Finished>>,
+    /// Whether a region's rows and facet points depend on its active set alone, not also on
+    /// the neighbours found before it (the wave's snapshot): then covering a region does the
+    /// same work in whatever run covers it, which a sharded exploration needs
+    /// ([`SolverOptions::independent_regions`]).
+    independent: bool,
 }
 
 /// One entry of [`Explorer::finished`].
@@ -78,17 +84,64 @@ struct Finished {
     /// `None`: lower-dimensional (thinner than `min_radius`).
     region: Option<Arc<CriticalRegion>>,
     lps: usize,
+    /// Met while finding the first region or covering a region's facets (not only while
+    /// seeding a piece): work a single run does too.
+    counted: bool,
+}
+
+/// What an exploration found, with its work attributed to what caused it, so that a sharded
+/// run's work can be summed as the single run's (see [`Explorer::explore`]).
+pub struct Explored {
+    /// In discovery order (the caller sorts them canonically).
+    pub regions: Vec<Arc<CriticalRegion>>,
+    /// Per region: the work of covering its facets; `None` for a region that a piece's
+    /// exploration met beyond a facet but did not cover (it lies outside the piece).
+    pub covered: Vec<Option<Counters>>,
+    /// The work of finding the first region of the whole feasible set.
+    pub initial: Counters,
+    /// Every active set whose candidate region was finished.
+    pub finished: Vec<FinishedSet>,
+}
+
+/// An active set whose candidate region was finished.
+pub struct FinishedSet {
+    pub active: Vec<usize>,
+    pub lps: usize,
+    pub lower_dimensional: bool,
+    /// [`Finished::counted`]: met while finding the first region or covering a region.
+    pub counted: bool,
+}
+
+impl Explored {
+    /// The counters of the whole run: every region covered, every finished set counted.
+    pub fn total(&self) -> Counters {
+        let mut counters = self.initial;
+        for c in self.covered.iter().flatten() {
+            counters.add(c);
+        }
+        for f in self.finished.iter().filter(|f| f.counted) {
+            counters.lps += f.lps;
+            counters.lower_dimensional += usize::from(f.lower_dimensional);
+        }
+        counters
+    }
 }
 
 /// Regions known at the start of a wave (read-only, no lock needed).
 struct Cache<'k> {
     index: &'k HashMap<Vec<usize>, usize>,
     known: &'k [Arc<CriticalRegion>],
+    /// Whether the finished sets met through this cache are [`Finished::counted`].
+    counted: bool,
 }
 
 impl<'k> Cache<'k> {
-    fn empty(index: &'k HashMap<Vec<usize>, usize>) -> Self {
-        Self { index, known: &[] }
+    fn empty(index: &'k HashMap<Vec<usize>, usize>, counted: bool) -> Self {
+        Self {
+            index,
+            known: &[],
+            counted,
+        }
     }
 
     /// The point of the facet across a row of `kind` of the region of `active` that its
@@ -135,7 +188,7 @@ struct Piece {
 }
 
 impl<'a> Explorer<'a> {
-    pub fn new(prep: &'a Prepared, tol: &'a Tolerances) -> Self {
+    pub fn new(prep: &'a Prepared, tol: &'a Tolerances, independent: bool) -> Self {
         let qp = if prep.nw > 0 {
             DenseQp::new(prep.h.clone())
         } else {
@@ -147,17 +200,37 @@ impl<'a> Explorer<'a> {
             qp,
             tol,
             finished: Mutex::new(HashMap::new()),
+            independent,
         }
     }
 
-    /// All regions, in discovery order (the caller sorts them canonically).
+    /// All regions, in discovery order (the caller sorts them canonically), and the counters.
     pub fn run(
         &self,
         options: &SolverOptions,
         progress: &Progress,
     ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
+        let explored = self.explore(options, progress, None)?;
+        let counters = explored.total();
+        Ok((explored.regions, counters))
+    }
+
+    /// Explores the whole feasible set (`piece` `None`) or the regions that meet one piece of
+    /// it: from the region at the centre of the piece, crossing facets of the regions that meet
+    /// the piece only. The first region of the whole set is found either way, for its work.
+    ///
+    /// With [`Explorer::independent`], covering a region does the same work in every run that
+    /// covers it, and finishing an active set the same LPs: so the work of a single run is the
+    /// first region's, plus each region's covering, plus each finished set met while covering,
+    /// each once, however the regions were dealt out ([`Explored`]).
+    pub fn explore(
+        &self,
+        options: &SolverOptions,
+        progress: &Progress,
+        piece: Option<&Slab>,
+    ) -> Result<Explored, SolverError> {
         let start = Instant::now();
-        let mut counters = Counters::default();
+        let mut initial = Counters::default();
         // The first region of a large problem can take minutes (an LP per constraint row).
         progress.message(|| {
             format!(
@@ -165,12 +238,19 @@ impl<'a> Explorer<'a> {
                 self.prep.m()
             )
         });
-        let first = self.initial_region(&mut counters)?;
+        let first = self.initial_region(&mut initial)?;
+        let seed = match piece {
+            None => Some(first),
+            Some(slab) => self.seed_region(slab)?,
+        };
         progress.clear_message();
-        let mut regions: Vec<Arc<CriticalRegion>> = vec![first];
+        let mut regions: Vec<Arc<CriticalRegion>> = seed.into_iter().collect();
+        let mut covered: Vec<Option<Counters>> = vec![None; regions.len()];
         let mut index: HashMap<Vec<usize>, usize> = HashMap::new();
-        index.insert(regions[0].active.clone(), 0);
-        let mut wave: Vec<usize> = vec![0];
+        if let Some(r) = regions.first() {
+            index.insert(r.active.clone(), 0);
+        }
+        let mut wave: Vec<usize> = (0..regions.len()).collect();
         while !wave.is_empty() {
             let snapshot: &HashMap<Vec<usize>, usize> = &index;
             let known: &[Arc<CriticalRegion>] = &regions;
@@ -180,14 +260,17 @@ impl<'a> Explorer<'a> {
                 .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start, progress))
                 .collect();
             let mut next = Vec::new();
-            for result in results {
+            for (&r, result) in wave.iter().zip(results) {
                 let (found, c) = result?;
-                counters.add(&c);
+                covered[r] = Some(c);
                 for region in found {
                     if !index.contains_key(&region.active) {
                         index.insert(region.active.clone(), regions.len());
-                        next.push(regions.len());
+                        if piece.is_none_or(|slab| slab.meets(&region)) {
+                            next.push(regions.len());
+                        }
                         regions.push(region);
+                        covered.push(None);
                     }
                 }
             }
@@ -199,11 +282,21 @@ impl<'a> Explorer<'a> {
         // are freed one by one as the caller maps them back (memory, not time: 259 665 regions
         // on the largest random benchmark).
         let finished = std::mem::take(&mut *self.finished.lock().expect("no task panics"));
-        for entry in finished.values() {
-            counters.lps += entry.lps;
-            counters.lower_dimensional += usize::from(entry.region.is_none());
-        }
-        Ok((regions, counters))
+        let finished = finished
+            .into_iter()
+            .map(|(active, e)| FinishedSet {
+                active,
+                lps: e.lps,
+                lower_dimensional: e.region.is_none(),
+                counted: e.counted,
+            })
+            .collect();
+        Ok(Explored {
+            regions,
+            covered,
+            initial,
+            finished,
+        })
     }
 
     fn check_time(&self, options: &SolverOptions, start: Instant) -> Result<(), SolverError> {
@@ -223,30 +316,9 @@ impl<'a> Explorer<'a> {
         let prep = self.prep;
         let (nw, p) = (prep.nw, prep.p);
         let nv = nw + p + 1;
-        let mut a = Vec::new();
-        let mut b = Vec::new();
-        for i in 0..prep.m() {
-            for c in 0..nw {
-                a.push(prep.a[(i, c)]);
-            }
-            let mut bt_norm = 0.0;
-            for c in 0..p {
-                a.push(-prep.b_theta[(i, c)]);
-                bt_norm += prep.b_theta[(i, c)].powi(2);
-            }
-            a.push((1.0 + bt_norm).sqrt());
-            b.push(prep.b[i]);
-        }
-        for i in 0..prep.theta_set.rows() {
-            a.extend(std::iter::repeat_n(0.0, nw));
-            a.extend_from_slice(prep.theta_set.row(i));
-            a.push(1.0);
-            b.push(prep.theta_set.b[i]);
-        }
+        let (a, b) = lifted_rows(prep, &[]);
         let mut cap = vec![0.0; nv];
         cap[nv - 1] = 1.0;
-        a.extend_from_slice(&cap);
-        b.push(1.0);
         counters.lps += 1;
         let sol = crate::lp::maximize(&cap, &a, &b, 0);
         let theta0 = match sol.status {
@@ -264,23 +336,9 @@ impl<'a> Explorer<'a> {
             }
             s => return Err(SolverError::Numerical(format!("the LP for an interior starting point failed ({s:?})"))),
         };
-        let mut rng = crate::rng::SplitMix64::new(0x7e55e7a);
         let margin = sol.x[nv - 1];
-        for attempt in 0..20 {
-            let mut t = theta0.clone();
-            if attempt > 0 {
-                for v in &mut t {
-                    *v += 0.5 * margin * rng.range(-1.0, 1.0) / (p as f64).sqrt();
-                }
-            }
-            let mut c = Counters::default();
-            let index = HashMap::new();
-            let mut cache = Cache::empty(&index);
-            let found = self.locate(&t, None, &mut c, &mut cache);
-            counters.add(&c);
-            if let Located::Region(r) = found {
-                return Ok(r);
-            }
+        if let Some(r) = self.region_near(&theta0, margin, counters, true) {
+            return Ok(r);
         }
         // Every point tried lies in regions thinner than min_radius only: to the solver's
         // accuracy the parameter set has no full-dimensional region here (a PWA sequence whose
@@ -289,6 +347,71 @@ impl<'a> Explorer<'a> {
             "no full-dimensional critical region around the centre of the feasible parameter set (inscribed radius {margin:.1e} in the unit-scaled domain; every region met is thinner than min_radius {:.0e})",
             self.tol.min_radius
         )))
+    }
+
+    /// The region at the centre of the feasible set's part in `slab`, where a shard starts;
+    /// `None` when that part holds no ball of [`PIECE_MEET_RADIUS`] or only regions thinner
+    /// than `min_radius` around a centre closer than that to its boundary (then every region
+    /// meeting the slab lies mostly in a neighbouring one, see [`PIECE_MEET_RADIUS`]). Its work
+    /// is not counted: a single run does not do it.
+    fn seed_region(&self, slab: &Slab) -> Result<Option<Arc<CriticalRegion>>, SolverError> {
+        let prep = self.prep;
+        let (nw, p) = (prep.nw, prep.p);
+        let nv = nw + p + 1;
+        let (a, b) = lifted_rows(prep, &slab.rows(p));
+        let mut cap = vec![0.0; nv];
+        cap[nv - 1] = 1.0;
+        let sol = crate::lp::maximize(&cap, &a, &b, 0);
+        let margin = match sol.status {
+            crate::lp::LpStatus::Optimal => sol.x[nv - 1],
+            crate::lp::LpStatus::Infeasible => return Ok(None),
+            s => {
+                return Err(SolverError::Numerical(format!(
+                    "the LP for the centre of the shard's slab {slab:?} failed ({s:?})"
+                )))
+            }
+        };
+        if margin <= PIECE_MEET_RADIUS {
+            return Ok(None);
+        }
+        let theta0 = sol.x[nw..nw + p].to_vec();
+        match self.region_near(&theta0, margin, &mut Counters::default(), false) {
+            Some(r) => Ok(Some(r)),
+            None if margin < self.tol.min_radius => Ok(None),
+            None => Err(SolverError::Numerical(format!(
+                "no full-dimensional critical region around the centre of the shard's slab {slab:?} (inscribed radius {margin:.1e}); run fewer shards"
+            ))),
+        }
+    }
+
+    /// The region containing `theta0`, or a point within half of `margin` of it (twenty
+    /// deterministic tries) when only thinner regions contain it.
+    fn region_near(
+        &self,
+        theta0: &[f64],
+        margin: f64,
+        counters: &mut Counters,
+        counted: bool,
+    ) -> Option<Arc<CriticalRegion>> {
+        let p = theta0.len();
+        let mut rng = crate::rng::SplitMix64::new(0x7e55e7a);
+        for attempt in 0..20 {
+            let mut t = theta0.to_vec();
+            if attempt > 0 {
+                for v in &mut t {
+                    *v += 0.5 * margin * rng.range(-1.0, 1.0) / (p as f64).sqrt();
+                }
+            }
+            let mut c = Counters::default();
+            let index = HashMap::new();
+            let mut cache = Cache::empty(&index, counted);
+            let found = self.locate(&t, None, &mut c, &mut cache);
+            counters.add(&c);
+            if let Located::Region(r) = found {
+                return Some(r);
+            }
+        }
+        None
     }
 
     /// The region containing θ̃ (`hint`: active sets to try before solving the QP).
@@ -378,14 +501,15 @@ impl<'a> Explorer<'a> {
             let r = &cache.known[i];
             return (r.poly.violation(theta) <= slack).then(|| r.clone());
         }
-        let known = self
-            .finished
-            .lock()
-            .expect("no task panics")
-            .get(&sorted)
-            .cloned();
-        if let Some(entry) = known {
-            return entry.region.filter(|r| r.poly.violation(theta) <= slack);
+        let known = {
+            let mut finished = self.finished.lock().expect("no task panics");
+            finished.get_mut(&sorted).map(|entry| {
+                entry.counted |= cache.counted;
+                entry.region.clone()
+            })
+        };
+        if let Some(region) = known {
+            return region.filter(|r| r.poly.violation(theta) <= slack);
         }
         let cand = candidate(self.prep, &self.kkt, &sorted, self.tol)?;
         if cand.poly.violation(theta) > slack {
@@ -394,16 +518,22 @@ impl<'a> Explorer<'a> {
         let mut work = Work::default();
         // Only regions of the wave's snapshot are consulted, so the result depends on the active
         // set and the wave alone, not on thread timing.
-        let shared = |kind: RowKind| cache.shared_facet_point(&sorted, kind);
+        let shared = |kind: RowKind| {
+            (!self.independent)
+                .then(|| cache.shared_facet_point(&sorted, kind))
+                .flatten()
+        };
         let region = finish(cand, self.tol, &mut work, &shared).map(Arc::new);
         let entry = Finished {
             region: region.clone(),
             lps: work.lps,
+            counted: cache.counted,
         };
-        self.finished
-            .lock()
-            .expect("no task panics")
-            .insert(sorted, entry);
+        // Two tasks may finish the same set at once: the result is the same, and whether it
+        // counts is kept if either counted it.
+        let mut finished = self.finished.lock().expect("no task panics");
+        let slot = finished.entry(sorted).or_insert(entry);
+        slot.counted |= cache.counted;
         region
     }
 
@@ -420,7 +550,11 @@ impl<'a> Explorer<'a> {
         let tol = self.tol;
         let mut counters = Counters::default();
         let mut found: Vec<Arc<CriticalRegion>> = Vec::new();
-        let mut cache = Cache { index, known };
+        let mut cache = Cache {
+            index,
+            known,
+            counted: true,
+        };
         for (j, kind) in region.kinds.iter().enumerate() {
             if *kind == RowKind::Theta {
                 continue;

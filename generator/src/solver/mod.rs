@@ -6,6 +6,7 @@
 //! holes are described in `docs/algorithms.md`.
 
 mod explore;
+pub mod piece;
 pub mod prepare;
 pub mod region;
 
@@ -118,6 +119,11 @@ pub struct SolverOptions {
     pub time_limit_seconds: Option<f64>,
     pub region_limit: Option<usize>,
     pub progress: bool,
+    /// Each region's rows and facet points from its active set alone, without the points of
+    /// the facets that neighbours found before it hold (which save LPs): then the exploration's
+    /// work and counters are the same however it is split ([`solve_piece`]). Set for linear
+    /// problems, which may be run in shards; a PWA problem's mpQPs are each solved whole.
+    pub independent_regions: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -312,7 +318,7 @@ impl Drop for Progress {
 pub fn solve(qp: &MpQp, options: &SolverOptions) -> Result<Solution, SolverError> {
     let tol = &options.tolerances;
     let prep = prepare::prepare(qp, tol)?;
-    let explorer = explore::Explorer::new(&prep, tol);
+    let explorer = explore::Explorer::new(&prep, tol, options.independent_regions);
     let progress = Progress::new(options.progress);
     let result = explorer.run(options, &progress);
     progress.finish();
@@ -328,17 +334,121 @@ pub fn solve(qp: &MpQp, options: &SolverOptions) -> Result<Solution, SolverError
         counters.lps += lps;
         out.push(solved);
     }
-    out.sort_by(|x, y| {
-        x.active_set
-            .len()
-            .cmp(&y.active_set.len())
-            .then_with(|| x.active_set.cmp(&y.active_set))
-    });
+    canonical_order(&mut out);
     Ok(Solution {
         regions: out,
         counters,
         conditioning: prep.conditioning.clone(),
         tolerances: tol.clone(),
+    })
+}
+
+/// The canonical order of a solution's regions: by the size of the active set, then the set.
+pub fn canonical_order(regions: &mut [SolvedRegion]) {
+    regions.sort_by(|x, y| {
+        x.active_set
+            .len()
+            .cmp(&y.active_set.len())
+            .then_with(|| x.active_set.cmp(&y.active_set))
+    });
+}
+
+/// One shard's part of an mpQP's solution ([`solve_piece`]).
+#[derive(Clone, Debug)]
+pub struct PieceSolution {
+    /// The regions the shard covered, in original coordinates, each with its work: covering
+    /// its facets, finishing its active set and mapping it back.
+    pub regions: Vec<(SolvedRegion, Counters)>,
+    /// Active sets (original rows) of the regions met beyond the covered ones' facets but
+    /// outside the slab: another shard must cover each.
+    pub uncovered: Vec<Vec<usize>>,
+    /// Other active sets finished while covering (original rows): their LPs, and whether
+    /// lower-dimensional.
+    pub finished: Vec<(Vec<usize>, usize, bool)>,
+    /// The work of finding the first region of the whole feasible set (the same in every shard).
+    pub initial: Counters,
+    pub conditioning: Conditioning,
+}
+
+/// Shard `index` of `count` of the mpQP: the regions that meet slab `index` of its feasible
+/// set ([`piece::slabs`]), found as a single run with `independent_regions` finds them, with
+/// their work attributed so that the shards' union is the single run's [`Solution`]
+/// (`crate::shard`).
+pub fn solve_piece(
+    qp: &MpQp,
+    options: &SolverOptions,
+    index: usize,
+    count: usize,
+) -> Result<PieceSolution, SolverError> {
+    if !options.independent_regions {
+        return Err(SolverError::Input(
+            "a sharded exploration needs independent_regions (set by tessera::synth)".into(),
+        ));
+    }
+    let tol = &options.tolerances;
+    let prep = prepare::prepare(qp, tol)?;
+    let slab = piece::slabs(&prep, count)
+        .and_then(|s| s.into_iter().nth(index))
+        .ok_or_else(|| {
+            SolverError::Numerical(
+                "an LP for the extent of the feasible parameter set failed".into(),
+            )
+        })?;
+    let explorer = explore::Explorer::new(&prep, tol, true);
+    let progress = Progress::new(options.progress);
+    let result = explorer.explore(options, &progress, Some(&slab));
+    progress.finish();
+    let explored = result?;
+    let finish_lps: std::collections::HashMap<&[usize], usize> = explored
+        .finished
+        .iter()
+        .map(|f| (f.active.as_slice(), f.lps))
+        .collect();
+    let mut uncovered = Vec::new();
+    let mut mine = Vec::new();
+    for (r, c) in explored.regions.iter().zip(&explored.covered) {
+        match c {
+            Some(c) => {
+                let mut work = *c;
+                work.lps += finish_lps.get(r.active.as_slice()).copied().unwrap_or(0);
+                mine.push((r, work));
+            }
+            None => uncovered.push(explorer.original_rows(&r.active)),
+        }
+    }
+    let regions = mine
+        .into_par_iter()
+        .map(|(r, mut work)| {
+            let (solved, lps) = to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol)?;
+            work.lps += lps;
+            Ok((solved, work))
+        })
+        .collect::<Result<Vec<_>, SolverError>>()?;
+    let covered: std::collections::HashSet<&[usize]> = explored
+        .regions
+        .iter()
+        .zip(&explored.covered)
+        .filter(|(_, c)| c.is_some())
+        .map(|(r, _)| r.active.as_slice())
+        .collect();
+    let finished = explored
+        .finished
+        .iter()
+        .filter(|f| f.counted && !covered.contains(f.active.as_slice()))
+        .map(|f| {
+            (
+                explorer.original_rows(&f.active),
+                f.lps,
+                f.lower_dimensional,
+            )
+        })
+        .collect();
+    Ok(PieceSolution {
+        regions,
+        uncovered,
+        finished,
+        initial: explored.initial,
+        conditioning: prep.conditioning.clone(),
     })
 }
 
@@ -519,6 +629,51 @@ mod tests {
             "{z:?}"
         );
         assert!(sol.regions.iter().all(|r| r.active_set.contains(&2)));
+    }
+
+    #[test]
+    fn independent_regions_change_the_work_not_the_regions() {
+        let qp = crate::random_mpqp::random_mpqp(2, 3, 6, 16);
+        let solve_with = |independent_regions| {
+            let opts = SolverOptions {
+                independent_regions,
+                ..Default::default()
+            };
+            solve(&qp, &opts).unwrap()
+        };
+        let (shared, independent) = (solve_with(false), solve_with(true));
+        assert!(shared.regions.len() > 20, "{}", shared.regions.len());
+        assert_eq!(shared.regions.len(), independent.regions.len());
+        for (x, y) in shared.regions.iter().zip(&independent.regions) {
+            assert_eq!(x.active_set, y.active_set);
+            assert_eq!((&x.a, &x.b), (&y.a, &y.b), "{:?}", x.active_set);
+            assert_eq!((&x.z_gain, &x.z_offset), (&y.z_gain, &y.z_offset));
+        }
+        assert_eq!(shared.counters.facets, independent.counters.facets);
+    }
+
+    #[test]
+    fn the_pieces_together_hold_every_region() {
+        // One shard per piece of [−2, 2]: every piece holds regions, none holds all three.
+        let opts = SolverOptions {
+            independent_regions: true,
+            ..Default::default()
+        };
+        let whole = solve(&one_d(&[]), &opts).unwrap();
+        for n in [2, 3, 5] {
+            let mut union = std::collections::BTreeSet::new();
+            for k in 0..n {
+                let piece = solve_piece(&one_d(&[]), &opts, k, n).unwrap();
+                assert!(!piece.regions.is_empty(), "{k}/{n}");
+                union.extend(piece.regions.iter().map(|(r, _)| r.active_set.clone()));
+            }
+            let all: std::collections::BTreeSet<_> =
+                whole.regions.iter().map(|r| r.active_set.clone()).collect();
+            assert_eq!(union, all, "N = {n}");
+        }
+        // Without independent regions a shard would not do the single run's work: refused.
+        let err = solve_piece(&one_d(&[]), &SolverOptions::default(), 0, 2).unwrap_err();
+        assert!(err.to_string().contains("independent_regions"), "{err}");
     }
 
     #[test]

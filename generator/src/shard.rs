@@ -15,10 +15,11 @@
 //! artifact is the single run's, byte for byte.
 //!
 //! **Linear problems** (one mpQP). Shard k explores the regions that meet slab k of the
-//! feasible parameter set ([`crate::solver::piece`]), each region computed whole, and writes
-//! them with the work each caused ([`crate::solver::solve_piece`]); a region straddling a cut
-//! is in the parts of both sides. The merge keeps each region once (by active set, checking
-//! that the copies agree), checks that every region a shard met beyond its slab was covered by
+//! feasible parameter set ([`crate::solver::piece`]), each region computed whole but only its
+//! facets that meet the slab crossed, and writes them with the work each caused
+//! ([`crate::solver::solve_piece`]); a region straddling a cut is in the parts of both sides.
+//! The merge keeps each region once (by active set, checking that the copies agree), checks
+//! that every region a shard met beyond its slab, and every facet a shard left, was covered by
 //! another, sums the work as the single run counts it, sorts the regions canonically and
 //! packages them with the single run's code ([`crate::synth`]).
 
@@ -31,7 +32,7 @@ use std::collections::BTreeMap;
 use crate::artifact::{Artifact, Conditioning};
 use crate::problem::{Cftoc, Problem, ProblemKind};
 use crate::pwa::{assemble, check_pwa, enumerate_sequences, solve_sequences, with_sequence};
-use crate::solver::{self, Counters, SolvedRegion, SolverError};
+use crate::solver::{self, Counters, FacetWork, SolvedRegion, SolverError};
 use crate::synth::{
     linear_solver_options, package_linear, package_pwa, problem_identity, rows, solver_options,
     SynthError, SynthOptions,
@@ -164,12 +165,14 @@ struct SequenceResult {
     outcome: Outcome,
 }
 
-/// A region a linear problem's shard covered, with the work it caused (covering its facets,
-/// finishing its active set, mapping it back).
+/// A region a linear problem's shard covered, with the work it caused: finishing its active
+/// set and mapping it back (`work`), and covering each of its rows that meets the shard's slab
+/// (`facets`, row by row; the others are another shard's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct CoveredRegion {
     region: PartRegion,
     work: Counters,
+    facets: Vec<FacetWork>,
 }
 
 /// An active set a linear problem's shard finished while covering, other than its regions'.
@@ -352,9 +355,10 @@ fn run_linear_shard(
         regions: piece
             .regions
             .iter()
-            .map(|(r, work)| CoveredRegion {
+            .map(|(r, work, facets)| CoveredRegion {
                 region: PartRegion::from_solved(r),
                 work: *work,
+                facets: facets.clone(),
             })
             .collect(),
         uncovered: piece.uncovered,
@@ -635,17 +639,36 @@ fn merge_linear(
         }
         for r in linear.regions {
             let key = r.region.active_set.clone();
-            if let Some((other, by)) = regions.get(&key) {
-                if *other != r {
-                    return err(format!(
-                        "{what} and shard {by} computed the region with active set {key:?} \
-                         differently: the shards ran different builds; rerun them with one \
-                         tessera"
-                    ));
-                }
+            let Some((other, by)) = regions.get_mut(&key) else {
+                regions.insert(key, (r, part.shard));
                 continue;
+            };
+            // The same region from two shards: the same bits, and each row covered by either.
+            let rows_agree = other.facets.len() == r.facets.len()
+                && other
+                    .facets
+                    .iter()
+                    .zip(&r.facets)
+                    .all(|(a, b)| match (a, b) {
+                        (FacetWork::Covered(x), FacetWork::Covered(y)) => x == y,
+                        (FacetWork::Skipped, FacetWork::Skipped | FacetWork::Covered(_))
+                        | (FacetWork::Covered(_), FacetWork::Skipped) => true,
+                        (FacetWork::Theta, FacetWork::Theta) => true,
+                        _ => false,
+                    });
+            if other.region != r.region || other.work != r.work || !rows_agree {
+                return err(format!(
+                    "{what} and shard {by}/{n} computed the region with active set {key:?} \
+                     differently: the shards ran different builds; rerun them with one \
+                     tessera",
+                    n = headers.len()
+                ));
             }
-            regions.insert(key, (r, part.shard));
+            for (a, b) in other.facets.iter_mut().zip(r.facets) {
+                if *a == FacetWork::Skipped {
+                    *a = b;
+                }
+            }
         }
         for f in linear.finished {
             let entry = (f.lps, f.lower_dimensional);
@@ -672,6 +695,16 @@ fn merge_linear(
              it with fewer shards or without --shard"
         ));
     }
+    let skipped = regions
+        .iter()
+        .find(|(_, (r, _))| r.facets.contains(&FacetWork::Skipped));
+    if let Some((set, (_, shard))) = skipped {
+        return err(format!(
+            "a facet of the region with active set {set:?} (from shard {shard}/{n}) was covered \
+             by no shard: the slabs' explorations do not join up on this problem; run it with \
+             fewer shards or without --shard"
+        ));
+    }
     let solver_opts = linear_solver_options(options);
     // The single run's counters: the first region's work, each region's, and each other
     // finished set's, once.
@@ -695,6 +728,11 @@ fn merge_linear(
     let mut solved = Vec::with_capacity(regions.len());
     for (_, (r, shard)) in regions {
         counters.add(&r.work);
+        for facet in &r.facets {
+            if let FacetWork::Covered(c) = facet {
+                counters.add(c);
+            }
+        }
         solved.push(
             r.region
                 .to_solved(p)
@@ -718,4 +756,107 @@ pub fn read_part(path: &Path) -> Result<(String, Part), ShardError> {
         .map_err(|e| ShardError::Parts(format!("cannot read part `{what}`: {e}")))?;
     let part = Part::from_bytes(&bytes, &what)?;
     Ok((what, part))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parts of the double integrator (N = 5) split `n` ways, edited by `edit`, written to a
+    /// scratch directory and merged.
+    fn merge_edited(n: usize, edit: impl Fn(&mut [LinearPart])) -> Result<Artifact, ShardError> {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../problems/double_integrator_n5.toml");
+        let problem = crate::problem::load(&path).unwrap();
+        let options = SynthOptions {
+            skip_tree: true,
+            ..SynthOptions::default()
+        };
+        let mut parts: Vec<Part> = (0..n)
+            .map(|index| run_shard(&problem, &options, ShardSpec { index, count: n }).unwrap())
+            .collect();
+        let mut linear: Vec<LinearPart> =
+            parts.iter_mut().map(|p| p.linear.take().unwrap()).collect();
+        edit(&mut linear);
+        let dir =
+            std::env::temp_dir().join(format!("tessera-shard-unit-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let paths: Vec<std::path::PathBuf> = parts
+            .into_iter()
+            .zip(linear)
+            .enumerate()
+            .map(|(k, (mut part, l))| {
+                part.linear = Some(l);
+                let path = dir.join(format!("{k}.cbor"));
+                std::fs::write(&path, part.to_bytes()).unwrap();
+                path
+            })
+            .collect();
+        let refs: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
+        let merged = merge(&refs, &options);
+        let _ = std::fs::remove_dir_all(&dir);
+        merged
+    }
+
+    fn message(r: Result<Artifact, ShardError>) -> String {
+        match r {
+            Ok(_) => panic!("the edited parts merged"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn unedited_parts_merge() {
+        assert!(merge_edited(3, |_| {}).is_ok());
+    }
+
+    #[test]
+    fn a_region_that_no_shard_covered_is_refused() {
+        // As if shard 0 had met one of its regions beyond its slab and left it to another.
+        let err = message(merge_edited(3, |parts| {
+            let r = parts[0].regions.pop().unwrap();
+            for p in parts.iter_mut() {
+                p.regions
+                    .retain(|x| x.region.active_set != r.region.active_set);
+            }
+            parts[0].uncovered.push(r.region.active_set);
+        }));
+        assert!(err.contains("covered by no shard"), "{err}");
+    }
+
+    #[test]
+    fn a_facet_that_no_shard_covered_is_refused() {
+        let err = message(merge_edited(2, |parts| {
+            for p in parts.iter_mut() {
+                for r in &mut p.regions {
+                    for f in &mut r.facets {
+                        if matches!(f, FacetWork::Covered(_)) {
+                            *f = FacetWork::Skipped;
+                        }
+                    }
+                }
+            }
+        }));
+        assert!(err.contains("a facet of the region"), "{err}");
+    }
+
+    #[test]
+    fn copies_of_a_region_that_differ_are_refused() {
+        let err = message(merge_edited(2, |parts| {
+            let (a, b) = parts.split_at_mut(1);
+            let shared = a[0]
+                .regions
+                .iter()
+                .map(|r| r.region.active_set.clone())
+                .find(|s| b[0].regions.iter().any(|r| &r.region.active_set == s))
+                .expect("a region on the cut");
+            let r = b[0]
+                .regions
+                .iter_mut()
+                .find(|r| r.region.active_set == shared)
+                .unwrap();
+            r.region.value_constant = f64::from_bits(r.region.value_constant.to_bits() ^ 1);
+        }));
+        assert!(err.contains("differently"), "{err}");
+    }
 }

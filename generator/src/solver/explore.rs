@@ -61,6 +61,17 @@ impl Counters {
     }
 }
 
+/// What covering one row of a region did.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum FacetWork {
+    /// A row of Θ: the boundary, never crossed.
+    Theta,
+    /// A facet outside the piece being explored: left to the shard whose piece it meets.
+    Skipped,
+    /// Covered, with the work it took.
+    Covered(Counters),
+}
+
 pub struct Explorer<'a> {
     prep: &'a Prepared,
     kkt: Kkt,
@@ -94,9 +105,9 @@ struct Finished {
 pub struct Explored {
     /// In discovery order (the caller sorts them canonically).
     pub regions: Vec<Arc<CriticalRegion>>,
-    /// Per region: the work of covering its facets; `None` for a region that a piece's
-    /// exploration met beyond a facet but did not cover (it lies outside the piece).
-    pub covered: Vec<Option<Counters>>,
+    /// Per region, row by row: the work of covering its facets; `None` for a region that a
+    /// piece's exploration met beyond a facet but did not cover (it lies outside the piece).
+    pub covered: Vec<Option<Vec<FacetWork>>>,
     /// The work of finding the first region of the whole feasible set.
     pub initial: Counters,
     /// Every active set whose candidate region was finished.
@@ -116,8 +127,10 @@ impl Explored {
     /// The counters of the whole run: every region covered, every finished set counted.
     pub fn total(&self) -> Counters {
         let mut counters = self.initial;
-        for c in self.covered.iter().flatten() {
-            counters.add(c);
+        for work in self.covered.iter().flatten().flatten() {
+            if let FacetWork::Covered(c) = work {
+                counters.add(c);
+            }
         }
         for f in self.finished.iter().filter(|f| f.counted) {
             counters.lps += f.lps;
@@ -245,7 +258,7 @@ impl<'a> Explorer<'a> {
         };
         progress.clear_message();
         let mut regions: Vec<Arc<CriticalRegion>> = seed.into_iter().collect();
-        let mut covered: Vec<Option<Counters>> = vec![None; regions.len()];
+        let mut covered: Vec<Option<Vec<FacetWork>>> = vec![None; regions.len()];
         let mut index: HashMap<Vec<usize>, usize> = HashMap::new();
         if let Some(r) = regions.first() {
             index.insert(r.active.clone(), 0);
@@ -254,10 +267,13 @@ impl<'a> Explorer<'a> {
         while !wave.is_empty() {
             let snapshot: &HashMap<Vec<usize>, usize> = &index;
             let known: &[Arc<CriticalRegion>] = &regions;
-            type Covered = Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError>;
+            type Covered = Result<(Vec<Arc<CriticalRegion>>, Vec<FacetWork>), SolverError>;
             let results: Vec<Covered> = wave
                 .par_iter()
-                .map(|&r| self.cover_facets(&known[r], snapshot, known, options, start, progress))
+                .map(|&r| {
+                    let region = &known[r];
+                    self.cover_facets(region, snapshot, known, options, start, progress, piece)
+                })
                 .collect();
             let mut next = Vec::new();
             for (&r, result) in wave.iter().zip(results) {
@@ -537,7 +553,9 @@ impl<'a> Explorer<'a> {
         region
     }
 
-    /// Covers every facet of `region`; returns the regions met on the other sides.
+    /// Covers every facet of `region` (that meets `piece`, if given); returns the regions met
+    /// on the other sides and the work row by row.
+    #[allow(clippy::too_many_arguments)]
     fn cover_facets(
         &self,
         region: &CriticalRegion,
@@ -546,9 +564,10 @@ impl<'a> Explorer<'a> {
         options: &SolverOptions,
         start: Instant,
         progress: &Progress,
-    ) -> Result<(Vec<Arc<CriticalRegion>>, Counters), SolverError> {
+        piece: Option<&Slab>,
+    ) -> Result<(Vec<Arc<CriticalRegion>>, Vec<FacetWork>), SolverError> {
         let tol = self.tol;
-        let mut counters = Counters::default();
+        let mut work = Vec::with_capacity(region.kinds.len());
         let mut found: Vec<Arc<CriticalRegion>> = Vec::new();
         let mut cache = Cache {
             index,
@@ -557,86 +576,95 @@ impl<'a> Explorer<'a> {
         };
         for (j, kind) in region.kinds.iter().enumerate() {
             if *kind == RowKind::Theta {
+                work.push(FacetWork::Theta);
                 continue;
             }
-            self.check_time(options, start)?;
-            // Within the wave, not only after it: the first region of a large problem alone
-            // can have facets for minutes. The known regions and this task's new ones are
-            // distinct and all end up in the result, so this never stops a run early.
-            check_region_limit(options, known.len() + found.len())?;
-            progress.facet();
-            counters.facets += 1;
-            let Some((hint, _)) = one_constraint_neighbour(&region.active, *kind) else {
-                unreachable!("rows of Θ are skipped above")
-            };
-            let facet = &region.facets[j];
-            if !facet.centred {
-                match self.probe_witness(region, j, facet, &hint, &mut counters, &mut cache) {
-                    Some(Beyond::Neighbour(neighbour, _)) => {
-                        note_found(&mut found, index, neighbour);
-                        continue;
-                    }
-                    Some(_) => continue,
-                    None => {}
-                }
+            if piece.is_some_and(|slab| !slab.meets_facet(region, j)) {
+                work.push(FacetWork::Skipped);
+                continue;
             }
-            // The facet's centre, from which the pieces are covered (for a witness that was not
-            // enough, computed now: the LP `finish` skipped).
-            let (fc, fr) = if facet.centred {
-                (facet.point.clone(), facet.radius)
-            } else {
-                counters.lps += 1;
-                facet_centre(&region.poly, j, &region.center, tol)
-                    .unwrap_or_else(|| (facet.point.clone(), facet.radius))
-            };
-            let mut pieces = vec![Piece {
-                extra: Vec::new(),
-                center: fc,
-                radius: fr,
-                subtracted: Vec::new(),
-            }];
-            // Regions already met across this facet: subtracted without a new search.
-            let mut met: Vec<Arc<CriticalRegion>> = Vec::new();
-            let mut iterations = 0usize;
-            while let Some(piece) = pieces.pop() {
-                iterations += 1;
-                if iterations > MAX_PIECES_PER_FACET {
-                    return Err(SolverError::Numerical(format!(
+            let mut counters = Counters::default();
+            'facet: {
+                self.check_time(options, start)?;
+                // Within the wave, not only after it: the first region of a large problem alone
+                // can have facets for minutes. The known regions and this task's new ones are
+                // distinct and all end up in the result, so this never stops a run early.
+                check_region_limit(options, known.len() + found.len())?;
+                progress.facet();
+                counters.facets += 1;
+                let Some((hint, _)) = one_constraint_neighbour(&region.active, *kind) else {
+                    unreachable!("rows of Θ are skipped above")
+                };
+                let facet = &region.facets[j];
+                if !facet.centred {
+                    match self.probe_witness(region, j, facet, &hint, &mut counters, &mut cache) {
+                        Some(Beyond::Neighbour(neighbour, _)) => {
+                            note_found(&mut found, index, neighbour);
+                            break 'facet;
+                        }
+                        Some(_) => break 'facet,
+                        None => {}
+                    }
+                }
+                // The facet's centre, from which the pieces are covered (for a witness that was not
+                // enough, computed now: the LP `finish` skipped).
+                let (fc, fr) = if facet.centred {
+                    (facet.point.clone(), facet.radius)
+                } else {
+                    counters.lps += 1;
+                    facet_centre(&region.poly, j, &region.center, tol)
+                        .unwrap_or_else(|| (facet.point.clone(), facet.radius))
+                };
+                let mut pieces = vec![Piece {
+                    extra: Vec::new(),
+                    center: fc,
+                    radius: fr,
+                    subtracted: Vec::new(),
+                }];
+                // Regions already met across this facet: subtracted without a new search.
+                let mut met: Vec<Arc<CriticalRegion>> = Vec::new();
+                let mut iterations = 0usize;
+                while let Some(piece) = pieces.pop() {
+                    iterations += 1;
+                    if iterations > MAX_PIECES_PER_FACET {
+                        return Err(SolverError::Numerical(format!(
                         "covering a facet of the region with active set {:?} took more than {MAX_PIECES_PER_FACET} pieces; the LPs disagree with each other",
                         self.original_rows(&region.active)
                     )));
-                }
-                if piece.radius < tol.sliver {
-                    counters.slivers += 1;
-                    continue;
-                }
-                let (neighbour, rest) = match self.step_across(
-                    region,
-                    j,
-                    &piece,
-                    &hint,
-                    &met,
-                    &mut counters,
-                    &mut cache,
-                )? {
-                    Beyond::Neighbour(r, rest) => (r, rest),
-                    Beyond::Nothing => continue,
-                    // The piece lies against a lower-dimensional sliver of regions: counted
-                    // and reported (`thin_pieces_skipped` in the artifact's statistics);
-                    // `tessera verify` measures whether anything is missing behind it.
-                    Beyond::Thin => {
-                        counters.thin_pieces += 1;
+                    }
+                    if piece.radius < tol.sliver {
+                        counters.slivers += 1;
                         continue;
                     }
-                };
-                pieces.extend(rest);
-                if !met.iter().any(|r| r.active == neighbour.active) {
-                    met.push(neighbour.clone());
+                    let (neighbour, rest) = match self.step_across(
+                        region,
+                        j,
+                        &piece,
+                        &hint,
+                        &met,
+                        &mut counters,
+                        &mut cache,
+                    )? {
+                        Beyond::Neighbour(r, rest) => (r, rest),
+                        Beyond::Nothing => continue,
+                        // The piece lies against a lower-dimensional sliver of regions: counted
+                        // and reported (`thin_pieces_skipped` in the artifact's statistics);
+                        // `tessera verify` measures whether anything is missing behind it.
+                        Beyond::Thin => {
+                            counters.thin_pieces += 1;
+                            continue;
+                        }
+                    };
+                    pieces.extend(rest);
+                    if !met.iter().any(|r| r.active == neighbour.active) {
+                        met.push(neighbour.clone());
+                    }
+                    note_found(&mut found, index, neighbour);
                 }
-                note_found(&mut found, index, neighbour);
             }
+            work.push(FacetWork::Covered(counters));
         }
-        Ok((found, counters))
+        Ok((found, work))
     }
 
     /// Steps across facet `j` of `region` from its witness, a point of the facet with room

@@ -19,7 +19,7 @@ use crate::artifact::Conditioning;
 use crate::mpqp::MpQp;
 use crate::polytope::{normalise_row, NormalisedRow, Polytope};
 
-pub use explore::Counters;
+pub use explore::{Counters, FacetWork};
 
 /// Every tolerance the solver uses. Lengths are in the unit-scaled parameter space (the domain
 /// box mapped to [−1, 1]ᵖ), so they mean the same for every problem.
@@ -356,9 +356,10 @@ pub fn canonical_order(regions: &mut [SolvedRegion]) {
 /// One shard's part of an mpQP's solution ([`solve_piece`]).
 #[derive(Clone, Debug)]
 pub struct PieceSolution {
-    /// The regions the shard covered, in original coordinates, each with its work: covering
-    /// its facets, finishing its active set and mapping it back.
-    pub regions: Vec<(SolvedRegion, Counters)>,
+    /// The regions the shard covered, in original coordinates, each with the work of
+    /// finishing its active set and mapping it back, and the work of covering each of its
+    /// rows (row by row of the explorer's region, [`FacetWork::Skipped`] outside the slab).
+    pub regions: Vec<(SolvedRegion, Counters, Vec<FacetWork>)>,
     /// Active sets (original rows) of the regions met beyond the covered ones' facets but
     /// outside the slab: another shard must cover each.
     pub uncovered: Vec<Vec<usize>>,
@@ -408,20 +409,22 @@ pub fn solve_piece(
     let mut mine = Vec::new();
     for (r, c) in explored.regions.iter().zip(&explored.covered) {
         match c {
-            Some(c) => {
-                let mut work = *c;
-                work.lps += finish_lps.get(r.active.as_slice()).copied().unwrap_or(0);
-                mine.push((r, work));
+            Some(facets) => {
+                let work = Counters {
+                    lps: finish_lps.get(r.active.as_slice()).copied().unwrap_or(0),
+                    ..Counters::default()
+                };
+                mine.push((r, work, facets.clone()));
             }
             None => uncovered.push(explorer.original_rows(&r.active)),
         }
     }
     let regions = mine
         .into_par_iter()
-        .map(|(r, mut work)| {
+        .map(|(r, mut work, facets)| {
             let (solved, lps) = to_original(qp, &prep, r, &explorer.original_rows(&r.active), tol)?;
             work.lps += lps;
-            Ok((solved, work))
+            Ok((solved, work, facets))
         })
         .collect::<Result<Vec<_>, SolverError>>()?;
     let covered: std::collections::HashSet<&[usize]> = explored
@@ -665,7 +668,7 @@ mod tests {
             for k in 0..n {
                 let piece = solve_piece(&one_d(&[]), &opts, k, n).unwrap();
                 assert!(!piece.regions.is_empty(), "{k}/{n}");
-                union.extend(piece.regions.iter().map(|(r, _)| r.active_set.clone()));
+                union.extend(piece.regions.iter().map(|(r, _, _)| r.active_set.clone()));
             }
             let all: std::collections::BTreeSet<_> =
                 whole.regions.iter().map(|r| r.active_set.clone()).collect();

@@ -62,6 +62,26 @@ impl Slab {
     }
 }
 
+impl Slab {
+    /// Whether facet `j` of `region` meets the slab in an in-plane ball of
+    /// [`PIECE_MEET_RADIUS`]: at once when the facet's known point lies in the slab (half its
+    /// in-plane ball does, or all of it when the facet is parallel to the cuts), otherwise by one
+    /// LP within the facet's hyperplane.
+    pub fn meets_facet(&self, region: &CriticalRegion, j: usize) -> bool {
+        let facet = &region.facets[j];
+        if self.contains(&facet.point) {
+            return true;
+        }
+        let rows = self.rows(region.poly.dim);
+        let extra: Vec<(&[f64], f64)> = rows.iter().map(|(g, h)| (g.as_slice(), *h)).collect();
+        let plane = Some((region.poly.row(j), region.poly.b[j]));
+        region
+            .poly
+            .chebyshev_with(plane, Some(j), &extra, Some(&facet.point))
+            .is_some_and(|(_, r)| r > PIECE_MEET_RADIUS)
+    }
+}
+
 /// The rows of the lifted feasible set {(w, θ̃, r): A w − B θ̃ + ‖(1, B_i)‖ r ≤ b, θ̃ ∈ Θ
 /// (and `extra` θ̃-rows) with margin r}, row-major over the nw + p + 1 variables, with the cap
 /// r ≤ 1: its largest r is the radius of the largest ball in the feasible set's lifting.

@@ -220,6 +220,34 @@ pub struct Part {
 }
 
 impl Part {
+    /// LP solves the shard counted: a measure of its work that, unlike its time, does not
+    /// depend on the machine or its load (a linear shard's counts the regions and facets on
+    /// its slab's edges that the neighbouring shards count too).
+    pub fn lp_solves(&self) -> usize {
+        match &self.linear {
+            Some(l) => {
+                let facets = l.regions.iter().flat_map(|r| &r.facets);
+                let crossing: usize = facets
+                    .map(|f| match f {
+                        FacetWork::Covered(c) => c.lps,
+                        _ => 0,
+                    })
+                    .sum();
+                let finishing: usize = l.regions.iter().map(|r| r.work.lps).sum();
+                let others: usize = l.finished.iter().map(|f| f.lps).sum();
+                l.initial.lps + crossing + finishing + others
+            }
+            None => self
+                .results
+                .iter()
+                .map(|r| match &r.outcome {
+                    Outcome::Solved { counters, .. } => counters.lps,
+                    Outcome::Infeasible => 0,
+                })
+                .sum(),
+        }
+    }
+
     /// Regions in the part (over its sequences for a PWA problem).
     pub fn regions(&self) -> usize {
         match &self.linear {

@@ -1026,11 +1026,12 @@ fn synth_shard(
     note_replaced(&write_file(&path, part.to_bytes())?);
     if !quiet {
         println!(
-            "{}: shard {}/{}, {} regions in {:.2} s -> {}",
+            "{}: shard {}/{}, {} regions, {} LP solves in {:.2} s -> {}",
             problem.name,
             spec.index,
             spec.count,
             part.regions(),
+            part.lp_solves(),
             part.seconds,
             path.display()
         );

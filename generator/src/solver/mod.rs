@@ -386,6 +386,11 @@ pub fn solve_piece(
             "a sharded exploration needs independent_regions (set by tessera::synth)".into(),
         ));
     }
+    if index >= count {
+        return Err(SolverError::Input(format!(
+            "shard {index} of {count}: expected 0 ≤ K < N"
+        )));
+    }
     let tol = &options.tolerances;
     let prep = prepare::prepare(qp, tol)?;
     let slab = piece::slabs(&prep, count)

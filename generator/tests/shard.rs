@@ -345,8 +345,8 @@ fn part_regions(path: &Path) -> usize {
 }
 
 /// Splits `problem` 1 … `max_n` ways, merges, and asserts that every merge is the single run
-/// byte for byte; also that the shards split the work (each holds less than the whole, and
-/// the parts' regions add up to at least the whole, the cuts' regions counted twice).
+/// byte for byte; also that the shards split the work (some hold less than the whole, and the
+/// parts' regions add up to at least the whole, the cuts' regions counted twice).
 fn assert_linear_merges_are_the_single_run(
     problem: &Path,
     max_n: usize,
@@ -371,9 +371,11 @@ fn assert_linear_merges_are_the_single_run(
             counts.iter().sum::<usize>() >= total,
             "{name} N = {n}: {counts:?} of {total}"
         );
+        // A shard may meet every region (the double integrator's regions fan out from the
+        // origin, so the middle slab meets them all), but not every shard does.
         if n > 1 {
             assert!(
-                counts.iter().all(|&c| c > 0 && c < total),
+                counts.iter().all(|&c| c > 0) && counts.iter().any(|&c| c < total),
                 "{name} N = {n}: the shards do not split the {total} regions: {counts:?}"
             );
         }

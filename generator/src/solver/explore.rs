@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use crate::polytope::{dot, Polytope};
 use crate::qp::{DenseQp, QpStatus};
 
-use super::piece::{lifted_rows, Slab, PIECE_MEET_RADIUS};
+use super::piece::{lifted_rows, slabs, Slab, PIECE_MEET_RADIUS};
 use super::prepare::Prepared;
 use super::region::{
     candidate, facet_centre, finish, one_constraint_neighbour, CriticalRegion, FacetPoint, Kkt,
@@ -228,9 +228,10 @@ impl<'a> Explorer<'a> {
         Ok((explored.regions, counters))
     }
 
-    /// Explores the whole feasible set (`piece` `None`) or the regions that meet one piece of
-    /// it: from the region at the centre of the piece, crossing facets of the regions that meet
-    /// the piece only. The first region of the whole set is found either way, for its work.
+    /// Explores the whole feasible set (`shard` `None`) or, for shard (K, N), the regions that
+    /// meet slab K of N ([`slabs`], cut across the first region): from the region at the centre
+    /// of the slab, crossing the facets that meet the slab, of the regions that meet it. The
+    /// first region of the whole set is found either way, for its work and the cut.
     ///
     /// With [`Explorer::independent`], covering a region does the same work in every run that
     /// covers it, and finishing an active set the same LPs: so the work of a single run is the
@@ -240,7 +241,7 @@ impl<'a> Explorer<'a> {
         &self,
         options: &SolverOptions,
         progress: &Progress,
-        piece: Option<&Slab>,
+        shard: Option<(usize, usize)>,
     ) -> Result<Explored, SolverError> {
         let start = Instant::now();
         let mut initial = Counters::default();
@@ -252,6 +253,20 @@ impl<'a> Explorer<'a> {
             )
         });
         let first = self.initial_region(&mut initial)?;
+        let slab = match shard {
+            None => None,
+            Some((index, count)) => {
+                let slab = slabs(self.prep, count, &first)
+                    .and_then(|s| s.into_iter().nth(index))
+                    .ok_or_else(|| {
+                        SolverError::Numerical(
+                            "an LP for the extent of the feasible parameter set failed".into(),
+                        )
+                    })?;
+                Some(slab)
+            }
+        };
+        let piece = slab.as_ref();
         let seed = match piece {
             None => Some(first),
             Some(slab) => self.seed_region(slab)?,

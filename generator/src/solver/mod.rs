@@ -393,16 +393,9 @@ pub fn solve_piece(
     }
     let tol = &options.tolerances;
     let prep = prepare::prepare(qp, tol)?;
-    let slab = piece::slabs(&prep, count)
-        .and_then(|s| s.into_iter().nth(index))
-        .ok_or_else(|| {
-            SolverError::Numerical(
-                "an LP for the extent of the feasible parameter set failed".into(),
-            )
-        })?;
     let explorer = explore::Explorer::new(&prep, tol, true);
     let progress = Progress::new(options.progress);
-    let result = explorer.explore(options, &progress, Some(&slab));
+    let result = explorer.explore(options, &progress, Some((index, count)));
     progress.finish();
     let explored = result?;
     let finish_lps: std::collections::HashMap<&[usize], usize> = explored

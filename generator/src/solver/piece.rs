@@ -1,10 +1,13 @@
 //! Pieces of the parameter box for a sharded exploration of one mpQP.
 //!
 //! Shard k of N explores the regions that meet slab k of the feasible parameter set: the set's
-//! extent along the axis where it is widest (in the unit-scaled θ̃, two LPs per axis), cut into
-//! N slabs of equal width. The cut depends on the prepared problem and N alone, so every shard
-//! computes the same slabs. A region is always computed whole; one that straddles a cut is met,
-//! and covered, by the shards on both sides (the merge keeps it once).
+//! extent along one axis of the unit-scaled θ̃ cut into N slabs of equal width. The axis is the
+//! one along which the first region (the one at the feasible set's centre, which every shard
+//! finds) is narrowest relative to the set: along an axis the regions do not vary with (a
+//! parameter the constraints hardly involve), every region would span every slab. The cut
+//! depends on the prepared problem and N alone, so every shard computes the same slabs. A
+//! region is always computed whole; one that straddles a cut is met, and covered, by the shards
+//! on both sides (the merge keeps it once).
 
 use super::prepare::Prepared;
 use super::region::CriticalRegion;
@@ -118,9 +121,10 @@ pub(super) fn lifted_rows(prep: &Prepared, extra: &[(Vec<f64>, f64)]) -> (Vec<f6
     (a, b)
 }
 
-/// The `count` slabs of the feasible parameter set (see the module's description), or `None`
-/// when an extent LP fails (the caller reports the problem as the single run would).
-pub fn slabs(prep: &Prepared, count: usize) -> Option<Vec<Slab>> {
+/// The `count` slabs of the feasible parameter set, cut along the axis where `first` is
+/// narrowest relative to the set (see the module's description), or `None` when an extent LP
+/// fails.
+pub fn slabs(prep: &Prepared, count: usize, first: &CriticalRegion) -> Option<Vec<Slab>> {
     let (nw, p) = (prep.nw, prep.p);
     let nv = nw + p + 1;
     let (mut a, mut b) = lifted_rows(prep, &[]);
@@ -129,7 +133,15 @@ pub fn slabs(prep: &Prepared, count: usize) -> Option<Vec<Slab>> {
     floor[nv - 1] = -1.0;
     a.extend_from_slice(&floor);
     b.push(0.0);
-    let mut widest: Option<(usize, f64, f64)> = None;
+    let mut directions = vec![0.0; 2 * p * p];
+    for d in 0..p {
+        directions[d * p + d] = 1.0;
+        directions[(p + d) * p + d] = -1.0;
+    }
+    let objectives: Vec<&[f64]> = directions.chunks_exact(p).collect();
+    let reach = first.poly.supports(&objectives, Some(&first.center));
+    // (axis, the first region's share of the set's extent, the extent)
+    let mut narrowest: Option<(usize, f64, f64, f64)> = None;
     for axis in 0..p {
         let mut ends = [0.0; 2];
         for (end, sign) in ends.iter_mut().zip([1.0, -1.0]) {
@@ -142,11 +154,17 @@ pub fn slabs(prep: &Prepared, count: usize) -> Option<Vec<Slab>> {
             *end = sol.x[nw + axis];
         }
         let (hi, lo) = (ends[0], ends[1]);
-        if widest.is_none_or(|(_, l, h)| hi - lo > h - l) {
-            widest = Some((axis, lo, hi));
+        let (rhi, rlo) = (reach[axis]?, -reach[p + axis]?);
+        let share = if hi > lo {
+            (rhi - rlo) / (hi - lo)
+        } else {
+            1.0
+        };
+        if narrowest.is_none_or(|(_, s, _, _)| share < s) {
+            narrowest = Some((axis, share, lo, hi));
         }
     }
-    let (axis, lo, hi) = widest?;
+    let (axis, _, lo, hi) = narrowest?;
     let width = (hi - lo) / count as f64;
     let cut = |k: usize| lo + width * k as f64;
     Some(

@@ -26,6 +26,28 @@ pub struct DimensionMismatch {
     pub names: String,
 }
 
+/// A region row is the domain box's face when it is ±e_i with its offset within this of the
+/// bound (relative to max(1, |bound|)): the tree builder's `SAME_HYPERPLANE_TOLERANCE`, which
+/// merges such a row with the face and leaves it to the box test before the descent.
+pub const BOX_FACE_TOLERANCE: f64 = 1e-10;
+
+/// The entry i when `a·θ ≤ b` (a unit row) is a face of `domain`: a within
+/// [`BOX_FACE_TOLERANCE`] of ±e_i entry by entry, b of the bound, as the tree builder's
+/// dictionary compares rows.
+pub fn box_face_of(a: &[f64], b: f64, domain: &crate::artifact::BoxDomain) -> Option<usize> {
+    let i = (0..a.len()).max_by(|&x, &y| a[x].abs().total_cmp(&a[y].abs()))?;
+    let axis = a.iter().enumerate().all(|(j, v)| {
+        let target = if j == i { a[i].signum() } else { 0.0 };
+        (v - target).abs() <= BOX_FACE_TOLERANCE
+    });
+    let bound = if a[i] > 0.0 {
+        *domain.max.get(i)?
+    } else {
+        -*domain.min.get(i)?
+    };
+    (axis && (b - bound).abs() <= BOX_FACE_TOLERANCE * bound.abs().max(1.0)).then_some(i)
+}
+
 /// Absolute containment tolerance for this artifact.
 pub fn containment_tolerance(artifact: &Artifact) -> f64 {
     let scale = artifact
@@ -43,12 +65,22 @@ pub fn containment_tolerance(artifact: &Artifact) -> f64 {
 pub fn evaluate(artifact: &Artifact, theta: &[f64]) -> Result<Evaluation, DimensionMismatch> {
     let tol = containment_tolerance(artifact);
     search(artifact, theta, tol, |index| {
-        artifact.regions[index].contains(theta, tol)
+        let region = &artifact.regions[index];
+        region
+            .a
+            .iter()
+            .zip(&region.b)
+            .filter(|(row, b)| box_face_of(row, **b, &artifact.domain).is_none())
+            .all(|(row, b)| dot(row, theta) - b <= tol)
     })
 }
 
 /// The sequential search, given the artifact's containment tolerance and "does region i contain
-/// θ (every row within `tol`)", row by row the arithmetic of [`Region::contains`](crate::artifact::Region::contains).
+/// θ (every row within `tol`)", row by row the arithmetic of [`Region::contains`](crate::artifact::Region::contains),
+/// except that the rows which are faces of the domain box ([`box_face_of`]) are left to the box
+/// test before it, as the search tree and the generated code leave them: so that every evaluator
+/// gives one status at the box's edge, where the two roundings (θ − b ≤ tol against θ ≤ b + tol)
+/// differ.
 fn search(
     artifact: &Artifact,
     theta: &[f64],
@@ -115,6 +147,10 @@ impl<'a> SequentialSearch<'a> {
         starts.push(0);
         for region in &artifact.regions {
             for (row, rhs) in region.a.iter().zip(&region.b) {
+                // The box test before the search covers the domain's faces, with its rounding.
+                if box_face_of(row, *rhs, &artifact.domain).is_some() {
+                    continue;
+                }
                 a.extend_from_slice(row);
                 b.push(*rhs);
             }
@@ -210,5 +246,68 @@ mod tests {
             Evaluation::NonFinite
         );
         assert!(search.evaluate(&[0.0]).is_err());
+    }
+}
+
+#[cfg(all(test, feature = "synthesis"))]
+mod box_edge_tests {
+    use super::*;
+    use crate::tree::{box_limits, evaluate_tree};
+
+    /// States exactly on the widened box (the limits the emitters write, and one step of
+    /// rounding either side) where a region touches the domain's face: the sequential search and
+    /// the tree (which the generated code mirrors in double) give the same status and output.
+    #[test]
+    fn at_the_widened_box_the_sequential_search_and_the_tree_agree() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated");
+        let mut compared = 0;
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        names.sort();
+        for path in names {
+            let a = Artifact::from_json(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            let tree = a.tree.as_ref().unwrap();
+            let (low, high) = box_limits(&a.domain, tree.tolerance);
+            let search = SequentialSearch::new(&a);
+            for region in &a.regions {
+                for (row, b) in region.a.iter().zip(&region.b) {
+                    let Some(i) = box_face_of(row, *b, &a.domain) else {
+                        continue;
+                    };
+                    let limit = if row[i] > 0.0 { high[i] } else { low[i] };
+                    for x in [limit.next_down(), limit, limit.next_up()] {
+                        let mut theta = region.center.clone();
+                        theta[i] = x;
+                        let by_tree = evaluate_tree(tree, &a.domain, &theta).unwrap();
+                        let sequential = evaluate(&a, &theta).unwrap();
+                        assert_eq!(
+                            search.evaluate(&theta).unwrap(),
+                            sequential,
+                            "{}: both sequential searches at {theta:?}",
+                            path.display()
+                        );
+                        let output = |e: &Evaluation| match e {
+                            Evaluation::Ok { output, .. } => Some(output.clone()),
+                            _ => None,
+                        };
+                        let (t, s) = (output(&by_tree), output(&sequential));
+                        assert_eq!(
+                            t.is_some(),
+                            s.is_some(),
+                            "{}: at {theta:?} the tree says {by_tree:?}, the sequential search {sequential:?}",
+                            path.display()
+                        );
+                        if let (Some(t), Some(s)) = (t, s) {
+                            assert!(t.iter().zip(&s).all(|(x, y)| (x - y).abs() <= 1e-9));
+                        }
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        assert!(compared > 100, "{compared} states compared");
     }
 }

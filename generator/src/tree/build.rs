@@ -96,8 +96,10 @@ pub const EXTENT_TOLERANCE: f64 = 1e-10;
 /// (scaled box), well below the evaluator's containment tolerance.
 pub const IMPLIED_TOLERANCE: f64 = 1e-11;
 /// Two unit rows are one hyperplane when normals and offsets agree to this (θ units, offsets
-/// relative to max(1, |offset|)).
-pub const SAME_HYPERPLANE_TOLERANCE: f64 = 1e-10;
+/// relative to max(1, |offset|)). The reference evaluator leaves a region row that this merges
+/// with a face of the domain box to the box test, as the tree does, so it is the evaluator's
+/// [`crate::evaluate::BOX_FACE_TOLERANCE`].
+pub const SAME_HYPERPLANE_TOLERANCE: f64 = crate::evaluate::BOX_FACE_TOLERANCE;
 /// Two laws merge when their outputs differ by at most this · max(1, |offset|) anywhere in the
 /// bounding box of the region that takes the other's law.
 pub const LAW_MERGE_TOLERANCE: f64 = 1e-10;

@@ -57,6 +57,19 @@ fn shards(problem: &Path, n: usize, dir: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// `tessera merge PARTS -o OUT_DIR` fails with exit code 2 and a message containing `says`,
+/// writing nothing; returns the message.
+fn merge_refuses(parts: &[&PathBuf], says: &str, out_dir: &Path) -> String {
+    let mut args = vec!["merge", "-o", s(out_dir)];
+    args.extend(parts.iter().map(|p| s(p)));
+    let out = tessera(&args);
+    assert_eq!(out.status.code(), Some(2), "{says}");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(err.contains(says), "{says}: {err}");
+    assert!(!out_dir.exists() || std::fs::read_dir(out_dir).unwrap().next().is_none());
+    err
+}
+
 #[test]
 fn merged_shards_are_the_single_run_byte_for_byte() {
     let dir = scratch("same");
@@ -177,13 +190,7 @@ fn merge_refuses_parts_that_do_not_make_one_run() {
         (vec![&n3[0], &n3[1], &limited], "other solver options"),
         (vec![&n3[0], &junk], "not a shard part file"),
     ] {
-        let mut args = vec!["merge", "-o", s(&out_dir)];
-        args.extend(parts.iter().map(|p| s(p)));
-        let out = tessera(&args);
-        assert_eq!(out.status.code(), Some(2), "{says}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(says), "{says}: {err}");
-        assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
+        merge_refuses(&parts, says, &out_dir);
     }
     for bad in ["3/3", "1", "a/b", "0/0"] {
         let out = tessera(&[
@@ -445,16 +452,10 @@ fn merge_refuses_linear_parts_that_do_not_make_one_run() {
         ),
         (vec![&di[0], &di[1], &two_way[1]], "split 2 ways"),
     ] {
-        let mut args = vec!["merge", "-o", s(&out_dir)];
-        args.extend(parts.iter().map(|p| s(p)));
-        let out = tessera(&args);
-        assert_eq!(out.status.code(), Some(2), "{says}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(says), "{says}: {err}");
+        let err = merge_refuses(&parts, says, &out_dir);
         // The error names the offending part (or the missing shard).
         let named = parts.iter().any(|p| err.contains(s(p))) || err.contains("missing");
         assert!(named, "{says}: no part named in {err}");
-        assert!(!out_dir.exists() || std::fs::read_dir(&out_dir).unwrap().next().is_none());
     }
     // The parts themselves merge (the refusals above are for what was wrong, not for them).
     let mut args = vec!["merge", "-o", s(&out_dir), "--quiet"];

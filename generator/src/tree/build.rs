@@ -80,8 +80,8 @@ use super::vertices::VertexSet;
 
 /// Up to this many entries of θ, the builder keeps the vertices of every region ∩ cell
 /// ([`VertexSet`]) and classifies, cuts and checks regions from them, without an LP. Vertex
-/// counts grow quickly with the dimension (a random mpQP's regions have about 30 vertices in R⁵,
-/// 60 in R⁶ and 200 in R⁸), and above this the LPs are cheaper. A region whose vertex set would
+/// counts grow quickly with the dimension, and above this enumerating them costs more than the
+/// LPs they replace (docs/benchmarks.md). A region whose vertex set would
 /// exceed [`super::vertices::MAX_VERTICES`] falls back to the LPs on its own.
 pub const VERTEX_MAX_DIM: usize = 6;
 /// The label of a split's row in a region's vertex set (the region's own rows are labelled by
@@ -266,19 +266,18 @@ fn classify_by_vertices(v: &VertexSet, hp: &Hp) -> Classified {
     }
 }
 
-/// The union of the vertex sets' bounding boxes: a box about every region ∩ cell of a node,
-/// which serves wherever the cell's own box does (and is tighter).
-fn union_box(sets: &[Option<Arc<VertexSet>>], p: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+/// The box about every piece box: where the node's regions ∩ cell lie, which serves wherever
+/// the cell's own box does (and is tighter).
+fn union_box(boxes: &[(Vec<f64>, Vec<f64>)], p: usize) -> (Vec<f64>, Vec<f64>) {
     let mut lo = vec![f64::INFINITY; p];
     let mut hi = vec![f64::NEG_INFINITY; p];
-    for v in sets {
-        let (l, h) = v.as_ref()?.bounding_box();
+    for (l, h) in boxes {
         for i in 0..p {
             lo[i] = lo[i].min(l[i]);
             hi[i] = hi[i].max(h[i]);
         }
     }
-    (lo.iter().zip(&hi).all(|(l, h)| l <= h)).then_some((lo, hi))
+    (lo, hi)
 }
 
 /// Checks and reversed checks of a leaf candidate as the two index lists the tables hold.
@@ -1660,19 +1659,28 @@ fn choose_split(
     vertices: &[Option<Arc<VertexSet>>],
     nlaws: usize,
 ) -> Option<(u32, Members, Members)> {
-    let cell_box = match union_box(vertices, b.p) {
-        Some(cell_box) => cell_box,
-        None => b.cell_box(path, None)?,
+    // A box about each region ∩ cell, for the cheap tests: exact from the vertices where all
+    // are kept (their union is then the node's box, no LP), else the region's box within the
+    // cell's LP box.
+    let (cell_box, piece_boxes) = if !regions.is_empty() && vertices.iter().all(Option::is_some) {
+        let boxes: Vec<_> = vertices
+            .iter()
+            .flatten()
+            .map(|v| v.bounding_box())
+            .collect();
+        (union_box(&boxes, b.p), boxes)
+    } else {
+        let cell_box = b.cell_box(path, None)?;
+        let boxes = regions
+            .iter()
+            .zip(vertices)
+            .map(|(&r, v)| match v {
+                Some(v) => v.bounding_box(),
+                None => b.clipped_box(r, &cell_box),
+            })
+            .collect();
+        (cell_box, boxes)
     };
-    // A box about each region ∩ cell, for the cheap tests: exact from the vertices where kept.
-    let piece_boxes: Vec<(Vec<f64>, Vec<f64>)> = regions
-        .iter()
-        .zip(vertices)
-        .map(|(&r, v)| match v {
-            Some(v) => v.bounding_box(),
-            None => b.clipped_box(r, &cell_box),
-        })
-        .collect();
     // Candidate hyperplanes: every row of the node's regions (of every k-th region on large
     // nodes, about CANDIDATE_REGIONS of them) that cuts the cell's bounding box.
     let step = regions.len().div_ceil(CANDIDATE_REGIONS).max(1);

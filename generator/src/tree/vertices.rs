@@ -148,9 +148,10 @@ impl VertexSet {
         &self.tight[k * self.words..(k + 1) * self.words]
     }
 
-    /// The two halves `{n·x ≤ o}` and `{n·x ≥ o}` (a new local row for both), `None` for a half
-    /// that holds no vertex beyond [`ON_TOLERANCE`] or whose vertex set would exceed
-    /// [`MAX_VERTICES`] (`Err` then: the caller cannot continue exactly).
+    /// The two halves `{n·x ≤ o}` and `{n·x ≥ o}`, labelled `label` where the hyperplane cuts
+    /// the polytope; `None` for a half that holds no vertex beyond [`ON_TOLERANCE`], the whole
+    /// set (without the row) for the other one then. `Err` when a half would exceed
+    /// [`MAX_VERTICES`]: the caller cannot continue exactly.
     #[allow(clippy::type_complexity)]
     pub fn split(&self, n: &[f64], o: f64, label: u32) -> Result<(Option<Self>, Option<Self>), ()> {
         let p = self.p;
@@ -158,6 +159,15 @@ impl VertexSet {
         let d: Vec<f64> = self.points().map(|x| dot(n, x) - o).collect();
         let below: Vec<usize> = (0..nv).filter(|&k| d[k] < -ON_TOLERANCE).collect();
         let above: Vec<usize> = (0..nv).filter(|&k| d[k] > ON_TOLERANCE).collect();
+        // A hyperplane that cuts nothing off one side leaves the polytope whole on the other,
+        // without the new row: a row tight on a face only would make its vertices degenerate
+        // (the slow edge test).
+        if above.is_empty() {
+            return Ok((Some(self.clone()), None));
+        }
+        if below.is_empty() {
+            return Ok((None, Some(self.clone())));
+        }
         let on: Vec<usize> = (0..nv).filter(|&k| d[k].abs() <= ON_TOLERANCE).collect();
         let rows = self.rows + 1;
         let words = rows.div_ceil(64);
@@ -168,47 +178,44 @@ impl VertexSet {
         // Crossing points of the cut edges, shared by both halves.
         let mut crossing_points: Vec<f64> = Vec::new();
         let mut crossing_tight: Vec<u64> = Vec::new();
-        if !below.is_empty() && !above.is_empty() {
-            let mut shared = vec![0u64; self.words];
-            for &i in &above {
-                for &j in &below {
-                    let mut count = 0;
-                    for (s, (a, b)) in shared.iter_mut().zip(self.bits(i).iter().zip(self.bits(j)))
-                    {
-                        *s = a & b;
-                        count += s.count_ones();
-                    }
-                    if (count as usize) + 1 < p {
-                        continue;
-                    }
-                    let simple = degree[i] as usize == p && degree[j] as usize == p;
-                    let edge = if simple {
-                        count as usize == p - 1
-                    } else {
-                        !(0..nv).any(|k| {
-                            k != i
-                                && k != j
-                                && shared.iter().zip(self.bits(k)).all(|(s, t)| s & t == *s)
-                        })
-                    };
-                    if !edge {
-                        continue;
-                    }
-                    let t = d[i] / (d[i] - d[j]);
-                    let (xi, xj) = (
-                        &self.points[i * p..(i + 1) * p],
-                        &self.points[j * p..(j + 1) * p],
-                    );
-                    crossing_points.extend(xi.iter().zip(xj).map(|(a, b)| a + t * (b - a)));
-                    let start = crossing_tight.len();
-                    crossing_tight.extend_from_slice(&shared);
-                    crossing_tight.resize(start + words, 0);
-                    crossing_tight[start + new_bit / 64] |= 1 << (new_bit % 64);
-                    if (crossing_points.len() / p) + below.len().max(above.len()) + on.len()
-                        > MAX_VERTICES
-                    {
-                        return Err(());
-                    }
+        let mut shared = vec![0u64; self.words];
+        for &i in &above {
+            for &j in &below {
+                let mut count = 0;
+                for (s, (a, b)) in shared.iter_mut().zip(self.bits(i).iter().zip(self.bits(j))) {
+                    *s = a & b;
+                    count += s.count_ones();
+                }
+                if (count as usize) + 1 < p {
+                    continue;
+                }
+                let simple = degree[i] as usize == p && degree[j] as usize == p;
+                let edge = if simple {
+                    count as usize == p - 1
+                } else {
+                    !(0..nv).any(|k| {
+                        k != i
+                            && k != j
+                            && shared.iter().zip(self.bits(k)).all(|(s, t)| s & t == *s)
+                    })
+                };
+                if !edge {
+                    continue;
+                }
+                let t = d[i] / (d[i] - d[j]);
+                let (xi, xj) = (
+                    &self.points[i * p..(i + 1) * p],
+                    &self.points[j * p..(j + 1) * p],
+                );
+                crossing_points.extend(xi.iter().zip(xj).map(|(a, b)| a + t * (b - a)));
+                let start = crossing_tight.len();
+                crossing_tight.extend_from_slice(&shared);
+                crossing_tight.resize(start + words, 0);
+                crossing_tight[start + new_bit / 64] |= 1 << (new_bit % 64);
+                if (crossing_points.len() / p) + below.len().max(above.len()) + on.len()
+                    > MAX_VERTICES
+                {
+                    return Err(());
                 }
             }
         }
@@ -250,18 +257,7 @@ impl VertexSet {
 
     /// The half `{n·x ≤ o}`: `Ok(None)` when empty, `Err` beyond [`MAX_VERTICES`].
     pub fn cut(&self, n: &[f64], o: f64, label: u32) -> Result<Option<Self>, ()> {
-        // A row that cuts nothing off stays out of the tight sets: the polytope is the same
-        // without it, and a redundant row tight on a face would only make its vertices
-        // degenerate (the slow edge test).
-        if self.range(n, o).1 <= ON_TOLERANCE {
-            return Ok(Some(self.clone()));
-        }
-        let (below, _) = self.split(n, o, label)?;
-        if below.is_some() {
-            return Ok(below);
-        }
-        // Every vertex on or above: the half is at most the face on the hyperplane (flat).
-        Ok(None)
+        Ok(self.split(n, o, label)?.0)
     }
 }
 

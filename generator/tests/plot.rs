@@ -58,10 +58,12 @@ fn slice_polygons_are_exactly_where_each_region_answers() {
             "x3,x4",
             Some("x1=0.1,gust_phi=0.4"),
         ),
+        // PWA: regions of different mode sequences overlap; the evaluator's pick (the lowest
+        // value) must be one of the polygons covering the point.
+        ("tests/fixtures/pwa_two_mode_n3.json", "x1,x2", None),
     ];
     for (file, axes, at) in cases {
         let a = load(file);
-        assert!(!a.overlapping);
         let slice = Slice::parse(&a, Some(axes), at).unwrap();
         let polygons = slice_polygons(&a, &slice);
         assert!(polygons.len() >= 3, "{file}: {} polygons", polygons.len());
@@ -92,6 +94,13 @@ fn slice_polygons_are_exactly_where_each_region_answers() {
                     .map(|(p, _)| p.region)
                     .collect();
                 match evaluate(&a, &slice.theta(x, y)).unwrap() {
+                    Evaluation::Ok { region, .. } if a.overlapping => {
+                        assert!(
+                            covering.contains(&region),
+                            "{file} at ({x}, {y}): {covering:?}"
+                        );
+                        ok += 1;
+                    }
                     Evaluation::Ok { region, .. } => {
                         assert_eq!(covering, vec![region], "{file} at ({x}, {y})");
                         ok += 1;
